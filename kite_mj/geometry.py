@@ -1,0 +1,177 @@
+"""The kite's geometry: one frozen description from which the MJCF is built.
+
+Frame (world, SI): x points downwind (the base wind blows along +x), z points
+up, y = z cross x points to the left of an observer looking downwind. The
+ground anchors sit at z = 0 near the origin; the ground is the plane z = 0.
+
+The canopy is `n_rows` rows of `n_cols` particles. Row 0 is the leading edge
+(upwind), row n_rows-1 the trailing edge. Seen from the front each row is a
+semicircular arc of radius `arc_radius` (the paper's Fig. 2); column 0 is the
+right wingtip (y < 0), column n_cols-1 the left one. Slice k, the canopy
+between columns k and k+1, is one aerodynamic element (the zigzag cuts).
+
+Sources of the defaults are given beside each field and in models/README.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class KiteGeometry:
+    """Everything that fixes the kite model's numbers (SI units)."""
+
+    # Paper, Fig. 2: "the default setup of two rows of 5 particles".
+    n_rows: int = 2
+    n_cols: int = 5
+    # A 4-line LEI kite of about 7 m^2 (a common mid-size sport kite):
+    # arc radius 2 m gives a 4 m projected span and a 6.3 m flat leading edge.
+    arc_radius: float = 2.0
+    # Root-to-tip mean chord of such a kite (area / flat span = 7.35 / 6.3).
+    chord: float = 1.2
+    # Mass of each row, leading edge first. A 7 m^2 LEI kite weighs about
+    # 2 kg; its inflatable leading edge and struts carry most of it (60 %).
+    row_masses: tuple[float, ...] = (1.2, 0.8)
+    # Paper, section 3: "25m here".
+    line_length: float = 25.0
+    # Extra length of both rear lines (m); 0: all four lines equal.
+    rear_trim: float = 0.0
+    # Half the distance between the left and right ground anchors (m):
+    # the ends of a 0.5 m control bar.
+    anchor_half_spacing: float = 0.25
+    # Paper, section 2.2: the extremes of the motor output correspond to a
+    # 1 m difference in rear-line lengths.
+    steer_length_difference: float = 1.0
+    # Which row the front and rear lines attach to (their wingtip particles).
+    front_row: int = 0
+    rear_row: int = -1
+    # Paper, section 2.1: "the time step ... is kept relatively small at 0.004".
+    timestep: float = 0.004
+    gravity: float = 9.81
+    # ISA sea-level air density (kg/m^3).
+    air_density: float = 1.225
+    # Constraint stiffness: solref time constant 2 * timestep (MuJoCo's
+    # minimum) and a hard impedance; MUJOCO-NOTES.md measured 1.4 mm link
+    # drift and 15.6 mm line overshoot under ~1 kN with these.
+    solref: tuple[float, float] = (0.008, 1.0)
+    solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.001, 0.5, 2.0)
+
+    def __post_init__(self):
+        problems = []
+        if self.n_rows < 2:
+            problems.append(f"n_rows must be >= 2 (leading and trailing edge), got {self.n_rows}")
+        if self.n_cols < 3:
+            problems.append(f"n_cols must be >= 3, got {self.n_cols}")
+        if len(self.row_masses) != self.n_rows:
+            problems.append(f"row_masses needs one mass per row ({self.n_rows}), got {len(self.row_masses)}")
+        if any(m <= 0 for m in self.row_masses):
+            problems.append(f"row_masses must be positive, got {self.row_masses}")
+        for name in ("arc_radius", "chord", "line_length", "timestep", "air_density"):
+            if getattr(self, name) <= 0:
+                problems.append(f"{name} must be positive, got {getattr(self, name)}")
+        if not -self.n_rows <= self.front_row < self.n_rows or not -self.n_rows <= self.rear_row < self.n_rows:
+            problems.append(f"front_row and rear_row must index one of the {self.n_rows} rows")
+        if self.anchor_half_spacing < 0 or self.anchor_half_spacing >= self.arc_radius:
+            problems.append("anchor_half_spacing must be in [0, arc_radius)")
+        if self.steer_length_difference < 0 or self.steer_length_difference / 2 >= self.line_length:
+            problems.append("steer_length_difference must be in [0, 2 * line_length)")
+        if problems:
+            raise ValueError("invalid KiteGeometry: " + "; ".join(problems))
+
+    @property
+    def n_particles(self) -> int:
+        return self.n_rows * self.n_cols
+
+    @property
+    def n_slices(self) -> int:
+        return self.n_cols - 1
+
+    @property
+    def total_mass(self) -> float:
+        return float(sum(self.row_masses))
+
+    @property
+    def rear_line_length(self) -> float:
+        return self.line_length + self.rear_trim
+
+    def particle_index(self, row: int, col: int) -> int:
+        return (row % self.n_rows) * self.n_cols + col
+
+    def particle_name(self, row: int, col: int) -> str:
+        return f"particle_r{row % self.n_rows}_c{col}"
+
+    def particle_masses(self) -> np.ndarray:
+        """(n_particles,) kg: each row's mass shared equally by its particles."""
+        return np.repeat(np.asarray(self.row_masses) / self.n_cols, self.n_cols)
+
+    def arc_offsets(self) -> np.ndarray:
+        """(n_cols, 2) (y, z) of each column relative to the arc centre, m."""
+        phi = np.linspace(-math.pi / 2, math.pi / 2, self.n_cols)
+        return np.stack([self.arc_radius * np.sin(phi), self.arc_radius * np.cos(phi)], axis=1)
+
+    def tether_height(self) -> float:
+        """Height (m) of the wingtips at zenith with every line exactly taut."""
+        dy = self.arc_radius - self.anchor_half_spacing
+        dx = self.chord / 2
+        return math.sqrt(self.line_length**2 - dx**2 - dy**2)
+
+    def zenith_positions(self) -> np.ndarray:
+        """(n_rows, n_cols, 3) m: the kite directly above the anchors, lines taut.
+
+        Rows are equally spaced along x from -chord/2 (leading edge) to
+        +chord/2 (trailing edge); the wingtips sit at the arc centre's height.
+        With rear_trim > 0 the rear lines start slack by the trim.
+        """
+        yz = self.arc_offsets()
+        xs = np.linspace(-self.chord / 2, self.chord / 2, self.n_rows)
+        pos = np.zeros((self.n_rows, self.n_cols, 3))
+        pos[:, :, 0] = xs[:, None]
+        pos[:, :, 1] = yz[None, :, 0]
+        pos[:, :, 2] = yz[None, :, 1] + self.tether_height()
+        return pos
+
+    def links(self) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+        """Pairs of (row, col) held at fixed distance (the paper's Fig. 2).
+
+        Along each row, between neighbouring rows of each column, the two
+        diagonals of every cell (shear), and along each row the links that
+        skip one particle: those keep the arc, as an LEI kite's inflatable
+        leading edge and struts do, and stop 'jellyfish' flapping.
+        """
+        pairs = []
+        for r in range(self.n_rows):
+            pairs += [((r, c), (r, c + 1)) for c in range(self.n_cols - 1)]
+        for r in range(self.n_rows - 1):
+            pairs += [((r, c), (r + 1, c)) for c in range(self.n_cols)]
+            for c in range(self.n_cols - 1):
+                pairs += [((r, c), (r + 1, c + 1)), ((r, c + 1), (r + 1, c))]
+        for r in range(self.n_rows):
+            pairs += [((r, c), (r, c + 2)) for c in range(self.n_cols - 2)]
+        return pairs
+
+    def lines(self) -> dict[str, tuple[tuple[int, int], str]]:
+        """Line name -> (tether particle (row, col), anchor site name).
+
+        Left is +y (column n_cols-1), right is -y (column 0).
+        """
+        last = self.n_cols - 1
+        return {
+            "front_left": ((self.front_row, last), "anchor_front_left"),
+            "front_right": ((self.front_row, 0), "anchor_front_right"),
+            "rear_left": ((self.rear_row, last), "anchor_rear_left"),
+            "rear_right": ((self.rear_row, 0), "anchor_rear_right"),
+        }
+
+    def anchors(self) -> dict[str, np.ndarray]:
+        """Anchor site name -> world position (m): the two ends of the bar."""
+        a = self.anchor_half_spacing
+        return {
+            "anchor_front_left": np.array([0.0, a, 0.0]),
+            "anchor_front_right": np.array([0.0, -a, 0.0]),
+            "anchor_rear_left": np.array([0.0, a, 0.0]),
+            "anchor_rear_right": np.array([0.0, -a, 0.0]),
+        }

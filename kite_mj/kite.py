@@ -1,0 +1,146 @@
+"""The compiled kite: MjModel plus every id and constant the simulation needs.
+
+Names are resolved to ids here, once; the rest of the package uses the arrays
+of a `Kite` instead of index arithmetic. The particle state is laid out as
+qpos = (positions - reference positions).ravel(), qvel = velocities.ravel(),
+one (x, y, z) slide-joint triple per particle in particle order; `Kite`
+checks that layout on construction.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+
+import mujoco
+import numpy as np
+
+from kite_mj.geometry import KiteGeometry
+from kite_mj.mjcf import build_spec
+from kite_mj.polar import Polar
+
+LINES = ("front_left", "front_right", "rear_left", "rear_right")
+LEFT_LINES = np.array([0, 2])  # indices into LINES
+RIGHT_LINES = np.array([1, 3])
+REAR_LEFT, REAR_RIGHT = 2, 3
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Kite:
+    """A kite model ready to fly. Build one with `Kite.build(geometry)`."""
+
+    geometry: KiteGeometry
+    polar: Polar
+    model: mujoco.MjModel
+    xml: str
+
+    @classmethod
+    def build(cls, geometry: KiteGeometry = KiteGeometry(), polar: Polar | None = None) -> "Kite":
+        spec = build_spec(geometry)
+        model = spec.compile()
+        kite = cls(geometry, polar or Polar.load(), model, spec.to_xml())
+        kite._check_layout()
+        return kite
+
+    def _check_layout(self) -> None:
+        g, m = self.geometry, self.model
+        for r in range(g.n_rows):
+            for c in range(g.n_cols):
+                p = g.particle_index(r, c)
+                for k, axis in enumerate("xyz"):
+                    jid = m.joint(f"{g.particle_name(r, c)}_{axis}").id
+                    if m.jnt_qposadr[jid] != 3 * p + k or m.jnt_dofadr[jid] != 3 * p + k:
+                        raise RuntimeError("kite model does not have the particle-major slide-joint layout")
+        if m.nq != 3 * g.n_particles or m.nv != 3 * g.n_particles:
+            raise RuntimeError("kite model has degrees of freedom other than the particles'")
+
+    @property
+    def model_hash(self) -> str:
+        """sha256 of the model's MJCF and the polar table: what a run was flown on."""
+        h = hashlib.sha256(self.xml.encode())
+        h.update(self.polar.table.tobytes())
+        return h.hexdigest()
+
+    @property
+    def n_particles(self) -> int:
+        return self.geometry.n_particles
+
+    @property
+    def timestep(self) -> float:
+        return float(self.model.opt.timestep)
+
+    @functools.cached_property
+    def reference_positions(self) -> np.ndarray:
+        """(P, 3) m, world frame: particle positions at qpos = 0 (zenith)."""
+        g = self.geometry
+        ids = [self.model.body(g.particle_name(r, c)).id for r in range(g.n_rows) for c in range(g.n_cols)]
+        return np.ascontiguousarray(self.model.body_pos[ids])
+
+    @functools.cached_property
+    def particle_masses(self) -> np.ndarray:
+        """(P,) kg, read back from the compiled model."""
+        g = self.geometry
+        ids = [self.model.body(g.particle_name(r, c)).id for r in range(g.n_rows) for c in range(g.n_cols)]
+        return self.model.body_mass[ids].copy()
+
+    @functools.cached_property
+    def slice_leading_edge(self) -> np.ndarray:
+        """(S, 2) int: the leading-edge particles of each slice, right to left."""
+        g = self.geometry
+        return np.array([[g.particle_index(0, k), g.particle_index(0, k + 1)] for k in range(g.n_slices)])
+
+    @functools.cached_property
+    def slice_trailing_edge(self) -> np.ndarray:
+        """(S, 2) int: the trailing-edge particles of each slice."""
+        g = self.geometry
+        return np.array([[g.particle_index(-1, k), g.particle_index(-1, k + 1)] for k in range(g.n_slices)])
+
+    @functools.cached_property
+    def slice_members(self) -> np.ndarray:
+        """(S, 2 * n_rows) int: the particles that share each slice's force."""
+        g = self.geometry
+        return np.array(
+            [[g.particle_index(r, c) for r in range(g.n_rows) for c in (k, k + 1)] for k in range(g.n_slices)]
+        )
+
+    @functools.cached_property
+    def slice_areas(self) -> np.ndarray:
+        """(S,) m^2: leading-edge segment length times chord, at the build pose."""
+        p = self.reference_positions
+        le, te = self.slice_leading_edge, self.slice_trailing_edge
+        span = p[le[:, 1]] - p[le[:, 0]]
+        chord = 0.5 * (p[te[:, 0]] + p[te[:, 1]] - p[le[:, 0]] - p[le[:, 1]])
+        return np.linalg.norm(np.cross(span, chord), axis=1)
+
+    @functools.cached_property
+    def line_tendon_ids(self) -> np.ndarray:
+        """(4,) int: tendon ids of LINES."""
+        return np.array([self.model.tendon(name).id for name in LINES])
+
+    @functools.cached_property
+    def line_tether_particles(self) -> np.ndarray:
+        """(4,) int: the particle each line of LINES is tied to."""
+        lines = self.geometry.lines()
+        return np.array([self.geometry.particle_index(*lines[name][0]) for name in LINES])
+
+    @functools.cached_property
+    def line_anchor_positions(self) -> np.ndarray:
+        """(4, 3) m, world frame: the ground end of each line of LINES."""
+        lines = self.geometry.lines()
+        return np.array([self.model.site(lines[name][1]).pos for name in LINES])
+
+    @functools.cached_property
+    def line_rest_lengths(self) -> np.ndarray:
+        """(4,) m: each line's length limit with the steering motor centred."""
+        return self.model.tendon_range[self.line_tendon_ids, 1].copy()
+
+    @functools.cached_property
+    def tension_sensor_adr(self) -> np.ndarray:
+        """(4,) int: sensordata index of each line's tension (N)."""
+        return np.array([self.model.sensor_adr[self.model.sensor(f"tension_{name}").id] for name in LINES])
+
+    @functools.cached_property
+    def zenith_key(self) -> np.ndarray:
+        """(nq,) the zenith start: every particle at its reference position."""
+        return np.zeros(self.model.nq)

@@ -1,0 +1,69 @@
+"""The lift and drag polar: CL(alpha), CD(alpha) from models/polar.csv."""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+
+import numpy as np
+
+POLAR_CSV = pathlib.Path(__file__).resolve().parent.parent / "models" / "polar.csv"
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Polar:
+    """A table on an even grid of angles of attack covering -180..180 deg.
+
+    table: (n, 3) float64 rows of (alpha rad, CL, CD), alpha ascending with a
+    constant step, first row -pi and last row +pi.
+    """
+
+    table: np.ndarray
+    source: str = ""
+
+    def __post_init__(self):
+        t = self.table
+        if t.ndim != 2 or t.shape[1] != 3 or t.shape[0] < 3:
+            raise ValueError(f"polar table must be (n >= 3, 3) rows of alpha, CL, CD; got shape {t.shape}")
+        if not np.all(np.isfinite(t)):
+            raise ValueError("polar table holds non-finite values")
+        step = np.diff(t[:, 0])
+        if not (np.allclose(step, step[0], rtol=1e-6) and step[0] > 0):
+            raise ValueError("polar angles must be ascending with a constant step")
+        if not (np.isclose(t[0, 0], -np.pi, atol=1e-9) and np.isclose(t[-1, 0], np.pi, atol=1e-9)):
+            raise ValueError("polar angles must run from -180 to 180 degrees")
+
+    @classmethod
+    def load(cls, path: pathlib.Path | str = POLAR_CSV) -> "Polar":
+        """Read a CSV of alpha_deg, cl, cd ('#' lines are comments)."""
+        path = pathlib.Path(path)
+        try:
+            lines = [ln for ln in path.read_text(encoding="utf-8").splitlines()
+                     if ln.strip() and not ln.lstrip().startswith("#")]
+            if lines and not _is_number(lines[0].split(",")[0]):
+                lines = lines[1:]  # the column names
+            data = np.array([[float(v) for v in ln.split(",")[:3]] for ln in lines], dtype=float)
+        except (OSError, ValueError, UnicodeDecodeError) as err:
+            raise ValueError(f"cannot read polar file {path}: {err}") from None
+        if data.ndim != 2 or data.shape[1] != 3:
+            raise ValueError(f"polar file {path} must have rows of alpha_deg, cl, cd")
+        data[:, 0] = np.radians(data[:, 0])
+        return cls(np.ascontiguousarray(data), source=str(path))
+
+    @property
+    def alpha_step(self) -> float:
+        return float(self.table[1, 0] - self.table[0, 0])
+
+    def coefficients(self, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """CL and CD at alpha (rad, any shape), linearly interpolated; for plots and tests."""
+        wrapped = (np.asarray(alpha) + np.pi) % (2 * np.pi) - np.pi
+        return (np.interp(wrapped, self.table[:, 0], self.table[:, 1]),
+                np.interp(wrapped, self.table[:, 0], self.table[:, 2]))
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+        return True
+    except ValueError:
+        return False
