@@ -64,19 +64,16 @@ def build_spec(geometry: KiteGeometry = KiteGeometry()) -> mujoco.MjSpec:
         for c in range(g.n_cols):
             name = g.particle_name(r, c)
             body = world.add_body(name=name, pos=zenith[r, c].tolist())
-            body.explicitinertial = True
-            body.mass = float(masses[r, c])
-            # A point mass: slide joints never rotate it, MuJoCo only needs
-            # a valid inertia (that of a 5 cm sphere of this mass).
-            body.inertia = [0.4 * masses[r, c] * 0.05**2] * 3
             for axis, label in zip(([1, 0, 0], [0, 1, 0], [0, 0, 1]), "xyz"):
                 body.add_joint(name=f"{name}_{label}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=axis)
             body.add_site(name=name, size=[0.02, 0, 0])
+            # The particle's mass sits in a small sphere: slide joints never
+            # rotate it, so its inertia only has to be valid.
             body.add_geom(
                 name=name,
                 type=mujoco.mjtGeom.mjGEOM_SPHERE,
                 size=[0.06, 0, 0],
-                mass=0,
+                mass=float(masses[r, c]),
                 contype=0,
                 conaffinity=0,
                 rgba=list(PARTICLE_RGBA),

@@ -1,0 +1,301 @@
+"""The `kite-mj` command line: fly, plot, analyze, evolve, polar, view."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+DEFAULT_RUN = "runs/evolve"
+
+
+class _Progress:
+    """One self-rewriting line on stderr: done/total, a note, and the ETA."""
+
+    def __init__(self, label: str):
+        self.label = label
+        self.start = time.perf_counter()
+        self.tty = sys.stderr.isatty()
+        self.last = 0.0
+
+    def __call__(self, done: int, total: int, note: str = ""):
+        now = time.perf_counter()
+        if now - self.last < (0.2 if self.tty else 5.0) and done < total:
+            return
+        self.last = now
+        elapsed = now - self.start
+        eta = elapsed / done * (total - done) if done else math.nan
+        bar = "#" * int(20 * done / max(total, 1))
+        line = f"{self.label} [{bar:<20}] {done}/{total} {note} eta {_clock(eta)}"
+        print(("\r" if self.tty else "") + line, end="" if self.tty else "\n", file=sys.stderr, flush=True)
+        if done >= total and self.tty:
+            print(file=sys.stderr)
+
+
+def _clock(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "--:--"
+    m, s = divmod(int(seconds), 60)
+    return f"{m}:{s:02d}"
+
+
+def _policy(args, kite):
+    from kite_mj.controllers import NetworkPolicy, load_controller
+    from kite_mj.rollout import NoSteering, SineSteering
+
+    if args.controller:
+        if args.steer != "none":
+            raise ValueError("give --controller or --steer, not both")
+        spec, genome, _ = load_controller(args.controller)
+        return NetworkPolicy(spec, genome[None, :], kite.timestep), f"controller {args.controller}"
+    if args.steer == "none":
+        return NoSteering(), "no steering"
+    kind, _, rest = args.steer.partition(":")
+    parts = rest.split(":")
+    if kind != "sine" or len(parts) != 2:
+        raise ValueError(f"--steer must be none or sine:AMPLITUDE:PERIOD, got {args.steer!r}")
+    try:
+        amplitude, period = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise ValueError(f"--steer sine:AMPLITUDE:PERIOD needs numbers, got {args.steer!r}") from None
+    return SineSteering(amplitude, period), f"sine steering {amplitude:g} x {period:g} s"
+
+
+def _start(text: str | None, kite):
+    from kite_mj.rollout import start_positions
+
+    if not text:
+        return None
+    try:
+        az, el = (float(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"--start must be AZIMUTH,ELEVATION in degrees, got {text!r}") from None
+    return start_positions(kite, math.radians(az), math.radians(el))
+
+
+def cmd_fly(args) -> int:
+    from kite_mj.analysis import analyze_record
+    from kite_mj.kite import Kite
+    from kite_mj.rollout import fly
+    from kite_mj.wind import parse_wind
+
+    if not args.duration > 0:
+        raise ValueError(f"--duration must be > 0 s, got {args.duration}")
+    wind = parse_wind(args.wind, args.wander)
+    kite = Kite.build()
+    policy, what = _policy(args, kite)
+    qpos0 = _start(args.start, kite)
+    n_steps = int(round(args.duration / kite.timestep))
+    winds = wind.trace(n_steps, kite.timestep, args.seed)[None]
+    progress = _Progress(f"fly {args.duration:g} s")
+    flight = fly(kite, policy, winds, [args.seed], qpos0=qpos0, record=True, progress=progress)
+    out = pathlib.Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    record = dict(flight.record, wind_name=np.array(wind.name), steering=np.array(what), seed=np.array(args.seed))
+    np.savez_compressed(out, **record)
+    print(f"{what}, wind {wind.name}, seed {args.seed}: wrote {out}")
+    for line in analyze_record(record).lines():
+        print("  " + line)
+    return 0
+
+
+def _load_npz(path: str) -> dict:
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            record = {k: z[k] for k in z.files}
+    except (OSError, ValueError) as err:
+        raise ValueError(f"cannot read flight file {path}: {err}") from None
+    missing = {"positions", "flying", "timestep", "aero_force", "line_force"} - set(record)
+    if missing:
+        raise ValueError(f"{path} is not a kite-mj flight (missing {', '.join(sorted(missing))})")
+    return record
+
+
+def cmd_plot(args) -> int:
+    from kite_mj.plots import plot_flight, plot_log
+
+    target = pathlib.Path(args.target)
+    if target.is_dir():
+        out = pathlib.Path(args.out or target / "fitness.png")
+        plot_log(target, out)
+    else:
+        out = pathlib.Path(args.out or target.with_suffix(".png"))
+        plot_flight(_load_npz(args.target), out)
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_analyze(args) -> int:
+    from kite_mj.analysis import analyze_record
+
+    for line in analyze_record(_load_npz(args.flight)).lines():
+        print(line)
+    return 0
+
+
+def cmd_polar(args) -> int:
+    from kite_mj.plots import plot_polar
+    from kite_mj.polar import Polar
+
+    out = plot_polar(Polar.load(args.polar) if args.polar else Polar.load(), pathlib.Path(args.out))
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_evolve(args) -> int:
+    from kite_mj.checkpoint import CheckpointError
+    from kite_mj.evolve import Evolution, EvolutionConfig
+
+    overrides = {f.name: getattr(args, f.name) for f in dataclasses.fields(EvolutionConfig)
+                 if getattr(args, f.name, None) is not None}
+    if args.resume:
+        extra = set(overrides) - {"generations"}
+        if extra or args.config:
+            raise ValueError(f"--resume takes its settings from the run; drop {', '.join(sorted(extra)) or '--config'}")
+        try:
+            evo = Evolution.resume(pathlib.Path(args.resume), overrides.get("generations"), nthread=args.threads)
+        except CheckpointError as err:
+            raise ValueError(str(err)) from None
+        print(f"resuming {args.resume} at generation {evo.generation} of {evo.config.generations}")
+    else:
+        base = EvolutionConfig.from_toml(pathlib.Path(args.config)) if args.config else EvolutionConfig()
+        config = EvolutionConfig.from_dict({**base.to_dict(), **overrides}, source="options")
+        evo = Evolution(config, pathlib.Path(args.out), nthread=args.threads)
+        evo.start()
+        print(f"evolving into {args.out}: {config.controller}, population {config.population}, "
+              f"{config.generations} generations of {config.trial_seconds:g} s trials, wind {config.wind}, "
+              f"seed {config.seed}")
+    bar = _Progress("evolve")
+    start_gen = evo.generation
+    try:
+        summary = evo.run(lambda row, total: bar(row["generation"], total,
+                                                 f"best {row['best']:.0f} N mean {row['mean']:.0f} N"))
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: generation {evo.generation} is checkpointed; "
+              f"continue with: kite-mj evolve --resume {evo.dir}", file=sys.stderr)
+        return 130
+    wall = time.perf_counter() - bar.start
+    print(f"{evo.generation - start_gen} generations in {wall:.0f} s; champion: population member "
+          f"{summary['index']}, mean fitness {summary['mean_fitness']:.1f} N, crashed on "
+          f"{summary['crashes']} of {summary['traces']} fresh traces -> {evo.dir / 'champion.json'}")
+    print(f"fly it: kite-mj fly --controller {evo.dir / 'champion.json'} --out flight.npz")
+    return 0
+
+
+def cmd_view(args) -> int:
+    import mujoco
+    import mujoco.viewer
+
+    from kite_mj.aero import passive_callback
+    from kite_mj.kite import Kite
+    from kite_mj.rollout import motor_gain
+    from kite_mj.sensors import NOISE_STD, line_readings
+    from kite_mj.wind import parse_wind
+
+    kite = Kite.build()
+    policy, _ = _policy(args, kite)
+    wind = parse_wind(args.wind, args.wander)
+    n_steps = int(round(args.duration / kite.timestep))
+    trace = wind.trace(n_steps, kite.timestep, args.seed)
+    model = kite.model
+    data = mujoco.MjData(model)
+    policy.reset(1)
+    readings, motor, gain = np.zeros((1, 5)), 0.0, motor_gain(kite.timestep)
+    rng = np.random.default_rng(args.seed)
+    rear = kite.line_tendon_ids[2:]
+    rest = kite.line_rest_lengths[2:]
+    with passive_callback(kite), mujoco.viewer.launch_passive(model, data) as viewer:
+        for step in range(n_steps):
+            if not viewer.is_running():
+                break
+            line_readings(data.qpos[None], data.sensordata[None], kite.reference_positions,
+                          kite.line_tether_particles, kite.line_anchor_positions, kite.tension_sensor_adr,
+                          rng.standard_normal((1, 5)), NOISE_STD, readings)
+            u = float(np.clip(policy(step * kite.timestep, readings)[0], -0.5, 0.5))
+            motor += gain * (u - motor)
+            model.tendon_range[rear, 1] = rest + np.array([1, -1]) * kite.geometry.steer_length_difference * motor
+            data.userdata[:3] = trace[step]
+            tick = time.perf_counter()
+            mujoco.mj_step(model, data)
+            viewer.sync()
+            time.sleep(max(0.0, kite.timestep - (time.perf_counter() - tick)))
+    return 0
+
+
+def _add_flight_options(p):
+    p.add_argument("--steer", default="none", help="none or sine:AMPLITUDE:PERIOD (command units, s)")
+    p.add_argument("--controller", help="a controller JSON (e.g. a run's champion.json)")
+    p.add_argument("--wind", default="gusty", help="constant, gusty, storm, fig5, phases like "
+                   "constant:40,storm:40,constant, or a CSV of time,speed[,direction_deg]")
+    p.add_argument("--wander", type=float, default=0.0, help="lateral wind direction wander, std in degrees")
+    p.add_argument("--seed", type=int, default=1, help="seed of the wind trace and the sensor noise")
+    p.add_argument("--duration", type=float, default=42.0, help="seconds (paper: 42)")
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(prog="kite-mj", description="Fly and evolve controllers for a MuJoCo kite.")
+    sub = top.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("fly", help="fly one kite and write its record as NPZ")
+    _add_flight_options(p)
+    p.add_argument("--start", help="AZIMUTH,ELEVATION in degrees (default: zenith)")
+    p.add_argument("--out", default="flight.npz")
+    p.set_defaults(func=cmd_fly)
+
+    p = sub.add_parser("plot", help="plot a flight NPZ, or a run directory's fitness per generation")
+    p.add_argument("target")
+    p.add_argument("--out", help="PNG path (default beside the input)")
+    p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("analyze", help="figure-eight analysis of a flight NPZ")
+    p.add_argument("flight")
+    p.set_defaults(func=cmd_analyze)
+
+    p = sub.add_parser("polar", help="plot the lift and drag polar (the paper's Fig. 3)")
+    p.add_argument("--polar", help="a polar CSV (default models/polar.csv)")
+    p.add_argument("--out", default="polar.png")
+    p.set_defaults(func=cmd_polar)
+
+    p = sub.add_parser("evolve", help="evolve controllers with the microbial GA")
+    p.add_argument("--config", help="a TOML file of the settings below (options override it)")
+    p.add_argument("--out", default=DEFAULT_RUN, help=f"run directory (default {DEFAULT_RUN})")
+    p.add_argument("--resume", metavar="RUNDIR", help="continue a run from its checkpoint")
+    p.add_argument("--controller", choices=("dtrnn", "ctrnn"))
+    p.add_argument("--fitness", choices=("line", "total"))
+    p.add_argument("--wind")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--population", type=int)
+    p.add_argument("--generations", type=int)
+    p.add_argument("--trial-seconds", dest="trial_seconds", type=float)
+    p.add_argument("--mutation", type=float)
+    p.add_argument("--recombination", type=float, help="REC: probability a loser gene is copied")
+    p.add_argument("--deme", type=int)
+    p.add_argument("--mode", choices=("batch", "sequential"))
+    p.add_argument("--trials-per-tournament", dest="trials_per_tournament", type=int)
+    p.add_argument("--champion-traces", dest="champion_traces", type=int)
+    p.add_argument("--centre-crossing", dest="centre_crossing", action="store_const", const=True)
+    p.add_argument("--threads", type=int, default=0, help="batch threads (0: all cores); results do not depend on it")
+    p.set_defaults(func=cmd_evolve)
+
+    p = sub.add_parser("view", help="watch a flight in the MuJoCo viewer (needs a screen)")
+    _add_flight_options(p)
+    p.set_defaults(func=cmd_view)
+    return top
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ValueError as err:
+        print(f"kite-mj {args.command}: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,147 @@
+"""The kite as a dm_control `control.Environment` (viewer-less RL-style use).
+
+observation: the five Table 1 readings (kite_mj.sensors), noisy, SI units
+action:      the steering command, one value in [-0.5, 0.5]
+reward:      the aero force along the lines ('line') or its magnitude
+             ('total'), N, applied during the step just taken
+episode:     starts at zenith; ends on a crash (discount 0) or the time limit.
+A diverged step raises dm_control's PhysicsError (never a silent reset).
+
+The aero forces come from the passive callback, installed around each
+physics step only. The physics uses plain mj_step (legacy_step off), so an
+action and the wind act in the step they are given for, as in kite_mj.rollout.
+
+    env = kite_mj.env.load(wind="gusty", seed=1)
+    step = env.reset(); step = env.step(0.1)
+"""
+
+from __future__ import annotations
+
+import collections
+import copy
+
+import numpy as np
+from dm_control import mujoco as dm_mujoco
+from dm_control.mujoco import wrapper
+from dm_control.rl import control
+from dm_env import specs
+
+from kite_mj.aero import passive_callback
+from kite_mj.kite import REAR_LEFT, REAR_RIGHT, Kite
+from kite_mj.rollout import COMMAND_LIMIT, motor_gain
+from kite_mj.sensors import NOISE_STD, SENSOR_NAMES, line_readings
+from kite_mj.wind import parse_wind
+
+
+class KitePhysics(dm_mujoco.Physics):
+    """Physics with the kite's vocabulary: named quantities, one method each."""
+
+    kite: Kite
+    slice_force: np.ndarray  # (S, 3) N of the last step
+
+    @classmethod
+    def from_kite(cls, kite: Kite) -> "KitePhysics":
+        physics = cls.from_model(wrapper.MjModel(copy.copy(kite.model)))
+        physics.kite = kite
+        physics.legacy_step = False
+        physics.slice_force = np.zeros((kite.geometry.n_slices, 3))
+        return physics
+
+    def step(self, nstep: int = 1) -> None:
+        with passive_callback(self.kite) as aero:
+            super().step(nstep)
+            self.slice_force = aero.slice_force[0].copy()
+
+    def particle_positions(self) -> np.ndarray:
+        """(P, 3) m, world frame."""
+        return self.kite.reference_positions + self.data.qpos.reshape(-1, 3)
+
+    def line_tensions(self) -> np.ndarray:
+        """(4,) N in kite_mj.kite.LINES order."""
+        return self.data.sensordata[self.kite.tension_sensor_adr].copy()
+
+    def set_wind(self, wind: np.ndarray) -> None:
+        """The wind (m/s, world frame) the aero callback reads."""
+        self.data.userdata[:3] = wind
+
+    def set_rear_lines(self, motor: float) -> None:
+        rest = self.kite.line_rest_lengths
+        throw = self.kite.geometry.steer_length_difference
+        ids = self.kite.line_tendon_ids
+        self.model.tendon_range[ids[REAR_LEFT], 1] = rest[REAR_LEFT] + throw * motor
+        self.model.tendon_range[ids[REAR_RIGHT], 1] = rest[REAR_RIGHT] - throw * motor
+
+    def aero_force(self) -> np.ndarray:
+        """(3,) N: total aero force of the last step."""
+        return self.slice_force.sum(axis=0)
+
+    def line_direction(self) -> np.ndarray:
+        """(3,) unit vector from the middle of the bar to the tether points."""
+        d = self.particle_positions()[self.kite.line_tether_particles].mean(axis=0)
+        d = d - self.kite.line_anchor_positions.mean(axis=0)
+        return d / np.linalg.norm(d)
+
+    def lowest_height(self) -> float:
+        return float(self.particle_positions()[:, 2].min())
+
+
+class KiteTask(control.Task):
+    """Fly the kite for force; randomness from one seeded generator."""
+
+    def __init__(self, wind: str = "gusty", reward: str = "line", duration: float = 42.0, seed: int = 0):
+        if reward not in ("line", "total"):
+            raise ValueError(f"reward must be 'line' or 'total', got {reward!r}")
+        self.wind = parse_wind(wind)
+        self.reward_kind = reward
+        self.duration = float(duration)
+        self.seeds = np.random.SeedSequence(seed)
+        self.motor = 0.0
+
+    def initialize_episode(self, physics: KitePhysics) -> None:
+        rng = np.random.default_rng(self.seeds.spawn(1)[0])
+        kite = physics.kite
+        n_steps = int(round(self.duration / kite.timestep)) + 1
+        self.trace = self.wind.trace(n_steps, kite.timestep, int(rng.integers(2**62)))
+        self.noise_rng = rng
+        self.motor = 0.0
+        self.step_index = 0
+        physics.data.qpos[:] = kite.zenith_key
+        physics.data.qvel[:] = 0.0
+        physics.set_rear_lines(0.0)
+        physics.set_wind(self.trace[0])
+
+    def action_spec(self, physics):
+        return specs.BoundedArray((1,), np.float64, -COMMAND_LIMIT, COMMAND_LIMIT, name="steering")
+
+    def before_step(self, action, physics: KitePhysics) -> None:
+        u = float(np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -COMMAND_LIMIT, COMMAND_LIMIT))
+        self.motor += motor_gain(physics.kite.timestep) * (u - self.motor)
+        physics.set_rear_lines(self.motor)
+        physics.set_wind(self.trace[min(self.step_index, len(self.trace) - 1)])
+        self.step_index += 1
+
+    def get_observation(self, physics: KitePhysics):
+        kite = physics.kite
+        out = np.zeros((1, 5))
+        line_readings(physics.data.qpos[None], physics.data.sensordata[None], kite.reference_positions,
+                      kite.line_tether_particles, kite.line_anchor_positions, kite.tension_sensor_adr,
+                      self.noise_rng.standard_normal((1, 5)), NOISE_STD, out)
+        return collections.OrderedDict((name, np.array([v])) for name, v in zip(SENSOR_NAMES, out[0]))
+
+    def get_reward(self, physics: KitePhysics) -> float:
+        force = physics.aero_force()
+        if self.reward_kind == "total":
+            return float(np.linalg.norm(force))
+        return float(force @ physics.line_direction())
+
+    def get_termination(self, physics: KitePhysics):
+        return 0.0 if physics.lowest_height() <= 0.0 else None
+
+
+def load(wind: str = "gusty", reward: str = "line", duration: float = 42.0, seed: int = 0,
+         kite: Kite | None = None) -> control.Environment:
+    """A viewer-less dm_control environment of the kite."""
+    kite = kite or Kite.build()
+    physics = KitePhysics.from_kite(kite)
+    task = KiteTask(wind=wind, reward=reward, duration=duration, seed=seed)
+    return control.Environment(physics, task, time_limit=duration)

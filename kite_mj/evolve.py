@@ -1,0 +1,290 @@
+"""Evolve neurocontrollers with the microbial GA on batched trials (section 2.3).
+
+A generation is P/2 tournaments. In `batch` mode the population is split into
+P/2 disjoint pairs, each pair flies on its own freshly generated wind trace
+(and identical sensor noise), and all P kites fly at once in one
+mujoco.batch.Batch. `sequential` mode is the faithful reference: one
+tournament at a time, each on its own trace, the next drawn only after the
+last was settled. Every trial starts at zenith.
+
+A run directory holds
+  run.json         the resolved config, the model's hash, the package version
+  log.csv          one row per generation (LOG_FIELDS)
+  checkpoint.json  written atomically after every generation (kite_mj.checkpoint)
+  best.json        the best single trial's controller so far
+  champion.json    the final champion (see choose_champion)
+The same seed and config give the same champion bit for bit, whatever the
+thread count (the Batch is bit-identical to a loop of single simulations).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import json
+import math
+import pathlib
+import time
+import tomllib
+
+import numpy as np
+
+from kite_mj import __version__
+from kite_mj.checkpoint import CheckpointError, atomic_write_text, read_checkpoint, write_checkpoint
+from kite_mj.controllers import NetworkPolicy, NetworkSpec, save_controller
+from kite_mj.ga import GAParams, disjoint_pairs, draw_pair, settle
+from kite_mj.kite import Kite
+from kite_mj.rollout import fly
+from kite_mj.wind import parse_wind
+
+LOG_FIELDS = ("generation", "best", "mean", "median", "worst", "trials", "crashes", "diverged", "wall_seconds")
+
+
+@dataclasses.dataclass(frozen=True)
+class EvolutionConfig:
+    """An evolution run. Defaults are the paper's unless marked."""
+
+    controller: str = "dtrnn"  # paper: the DTRNN found the best solutions
+    fitness: str = "line"  # 'line': aero force along the lines; 'total': its magnitude
+    wind: str = "gusty"  # kite_mj.wind.parse_wind form
+    seed: int = 1
+    population: int = 20
+    generations: int = 200
+    trial_seconds: float = 42.0
+    # Not given in the paper ("a small mutation"); 0.05 of the gene range
+    # freed runs that 0.02 left parked at the side of the window.
+    mutation: float = 0.05
+    recombination: float = 1.0  # paper: the loser is overwritten by the winner
+    deme: int = 0
+    mode: str = "batch"  # or 'sequential'
+    trials_per_tournament: int = 1  # traces each tournament is judged on (mean fitness)
+    champion_traces: int = 5  # fresh traces the final population is re-flown on
+    centre_crossing: bool = False  # CTRNN only: start at the centre-crossing condition
+
+    def __post_init__(self):
+        problems = []
+        if self.controller not in ("dtrnn", "ctrnn"):
+            problems.append(f"controller must be dtrnn or ctrnn, got {self.controller!r}")
+        if self.fitness not in ("line", "total"):
+            problems.append(f"fitness must be line or total, got {self.fitness!r}")
+        if self.mode not in ("batch", "sequential"):
+            problems.append(f"mode must be batch or sequential, got {self.mode!r}")
+        if self.generations < 0:
+            problems.append(f"generations must be >= 0, got {self.generations}")
+        if not (self.trial_seconds > 0 and math.isfinite(self.trial_seconds)):
+            problems.append(f"trial_seconds must be > 0, got {self.trial_seconds}")
+        if self.trials_per_tournament < 1 or self.champion_traces < 1:
+            problems.append("trials_per_tournament and champion_traces must be >= 1")
+        if self.centre_crossing and self.controller != "ctrnn":
+            problems.append("centre_crossing applies to the ctrnn controller only")
+        if problems:
+            raise ValueError("invalid evolution config: " + "; ".join(problems))
+        GAParams(self.population, self.mutation, self.recombination, self.deme)  # validates those
+        parse_wind(self.wind)  # validates the wind
+
+    @property
+    def ga(self) -> GAParams:
+        return GAParams(self.population, self.mutation, self.recombination, self.deme)
+
+    @property
+    def spec(self) -> NetworkSpec:
+        return NetworkSpec(kind=self.controller)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict, source: str = "config") -> "EvolutionConfig":
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - set(fields))
+        if unknown:
+            raise ValueError(f"{source}: unknown setting(s) {', '.join(unknown)}; allowed: {', '.join(fields)}")
+        typed = {}
+        for name, value in d.items():
+            kind = type(getattr(cls(), name))
+            if kind is float and isinstance(value, int) and not isinstance(value, bool):
+                value = float(value)
+            if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+                raise ValueError(f"{source}: {name} must be {kind.__name__}, got {value!r}")
+            typed[name] = value
+        return cls(**typed)
+
+    @classmethod
+    def from_toml(cls, path: pathlib.Path) -> "EvolutionConfig":
+        try:
+            data = tomllib.loads(pathlib.Path(path).read_text(encoding="utf-8"))
+        except OSError as err:
+            raise ValueError(f"cannot read config {path}: {err.strerror}") from None
+        except tomllib.TOMLDecodeError as err:
+            raise ValueError(f"config {path} is not valid TOML: {err}") from None
+        return cls.from_dict(data, source=str(path))
+
+
+class Evolution:
+    """One run's state; `run()` advances it generation by generation."""
+
+    def __init__(self, config: EvolutionConfig, directory: pathlib.Path, kite: Kite | None = None,
+                 nthread: int = 0):
+        self.config = config
+        self.dir = pathlib.Path(directory)
+        self.kite = kite or Kite.build()
+        self.nthread = nthread
+        self.spec = config.spec
+        self.wind = parse_wind(config.wind)
+        self.n_steps = int(round(config.trial_seconds / self.kite.timestep))
+        self.rng = np.random.default_rng(config.seed)
+        self.population = self.spec.random_genomes(self.rng, config.population, config.centre_crossing)
+        self.generation = 0
+        self.log: list[dict] = []
+        self.best = {"fitness": -math.inf, "genome": None, "generation": None}
+
+    # ---- run directory -------------------------------------------------
+    def run_info(self) -> dict:
+        return {"config": self.config.to_dict(), "model_hash": self.kite.model_hash, "kite_mj": __version__}
+
+    def start(self) -> None:
+        """Create the run directory; refuse one that already holds a run."""
+        if (self.dir / "run.json").exists():
+            raise ValueError(f"{self.dir} already holds a run: resume it with --resume {self.dir}, or choose another --out")
+        self.dir.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(self.dir / "run.json", json.dumps(self.run_info(), indent=1) + "\n")
+        self.save()
+
+    @classmethod
+    def resume(cls, directory: pathlib.Path, generations: int | None = None, nthread: int = 0) -> "Evolution":
+        """Load a run directory's checkpoint; refuse one that does not match."""
+        directory = pathlib.Path(directory)
+        try:
+            info = json.loads((directory / "run.json").read_text(encoding="utf-8"))
+            config = EvolutionConfig.from_dict(info["config"], source=str(directory / "run.json"))
+        except FileNotFoundError:
+            raise CheckpointError(f"{directory} is not a run directory (no run.json)") from None
+        except (OSError, json.JSONDecodeError, KeyError, TypeError) as err:
+            raise CheckpointError(f"{directory}/run.json is unreadable ({err})") from None
+        payload = read_checkpoint(directory / "checkpoint.json")
+        if payload.get("config") != info["config"]:
+            raise CheckpointError(f"{directory}: checkpoint.json belongs to another config than run.json; left as it is")
+        evo = cls(config, directory, nthread=nthread)
+        if info.get("model_hash") != evo.kite.model_hash or payload.get("model_hash") != evo.kite.model_hash:
+            raise CheckpointError(f"{directory} was evolved on another kite model (model hash differs); "
+                                  "resuming would mix models")
+        try:
+            evo.population = np.array(payload["population"], dtype=float)
+            evo.generation = int(payload["generation"])
+            evo.rng.bit_generator.state = payload["rng"]
+            evo.log = list(payload["log"])
+            best = payload["best"]
+            evo.best = {"fitness": float(best["fitness"]), "generation": best["generation"],
+                        "genome": None if best["genome"] is None else np.array(best["genome"])}
+        except (KeyError, TypeError, ValueError) as err:
+            raise CheckpointError(f"{directory}/checkpoint.json lacks a field ({err}); left as it is") from None
+        if evo.population.shape != (config.population, evo.spec.genome_size):
+            raise CheckpointError(f"{directory}/checkpoint.json population has the wrong shape")
+        if generations is not None:
+            if generations < evo.generation:
+                raise ValueError(f"--generations {generations} is below the {evo.generation} already run")
+            evo.config = dataclasses.replace(config, generations=generations)
+        return evo
+
+    def save(self) -> None:
+        """Checkpoint, log and best-so-far, each written atomically."""
+        payload = {
+            "config": self.run_info()["config"] if self.generation == 0 else self._original_config(),
+            "model_hash": self.kite.model_hash,
+            "generation": self.generation,
+            "population": self.population.tolist(),
+            "rng": self.rng.bit_generator.state,
+            "log": self.log,
+            "best": {"fitness": self.best["fitness"], "generation": self.best["generation"],
+                     "genome": None if self.best["genome"] is None else self.best["genome"].tolist()},
+        }
+        write_checkpoint(self.dir / "checkpoint.json", payload)
+        out = io.StringIO()
+        writer = csv.DictWriter(out, fieldnames=LOG_FIELDS)
+        writer.writeheader()
+        writer.writerows(self.log)
+        atomic_write_text(self.dir / "log.csv", out.getvalue())
+        if self.best["genome"] is not None:
+            save_controller(self.dir / "best.json", self.spec, self.best["genome"],
+                            fitness=self.best["fitness"], generation=self.best["generation"],
+                            evolved_under=self.config.to_dict(), model_hash=self.kite.model_hash)
+
+    def _original_config(self) -> dict:
+        """The config as run.json has it (generations may have been extended since)."""
+        try:
+            return json.loads((self.dir / "run.json").read_text(encoding="utf-8"))["config"]
+        except (OSError, json.JSONDecodeError, KeyError):
+            return self.config.to_dict()
+
+    # ---- evolution -----------------------------------------------------
+    def _fly(self, genomes: np.ndarray, trace_seeds: np.ndarray, noise_seeds: np.ndarray) -> np.ndarray:
+        winds = self.wind.traces(self.n_steps, self.kite.timestep, trace_seeds)
+        policy = NetworkPolicy(self.spec, genomes, self.kite.timestep)
+        flight = fly(self.kite, policy, winds, noise_seeds, nthread=self.nthread)
+        return flight
+
+    def step(self) -> dict:
+        """Run one generation (P/2 tournaments); returns its log row."""
+        start = time.perf_counter()
+        cfg, ga = self.config, self.config.ga
+        k = cfg.trials_per_tournament
+        tournaments = disjoint_pairs(self.rng, ga) if cfg.mode == "batch" else None
+        fitness_all, crashes, diverged = [], 0, 0
+        for pairs in ([tournaments] if cfg.mode == "batch" else [None] * (ga.population // 2)):
+            if pairs is None:
+                pairs = np.array([draw_pair(self.rng, ga)])
+            seeds = self.rng.integers(0, 2**62, size=(len(pairs), k, 2))  # (wind, noise) per pair and trace
+            # kites ordered pair, trace, member
+            genomes = self.population[np.repeat(pairs[:, None, :], k, axis=1).reshape(-1)]
+            trace_seeds = np.repeat(seeds[..., 0].reshape(-1), 2)
+            noise_seeds = np.repeat(seeds[..., 1].reshape(-1), 2)
+            flight = self._fly(genomes, trace_seeds, noise_seeds)
+            fit = flight.fitness(cfg.fitness).reshape(len(pairs), k, 2)
+            crashes += int(flight.crashed.sum())
+            diverged += int(flight.diverged.sum())
+            fitness_all.append(fit.reshape(-1))
+            mean_fit = fit.mean(axis=1)  # (pairs, 2)
+            top = np.unravel_index(np.argmax(mean_fit), mean_fit.shape)
+            if mean_fit[top] > self.best["fitness"]:
+                self.best = {"fitness": float(mean_fit[top]), "generation": self.generation + 1,
+                             "genome": self.population[pairs[top]].copy()}
+            settle(self.rng, self.population, pairs, mean_fit, ga)
+        fits = np.concatenate(fitness_all)
+        self.generation += 1
+        row = {"generation": self.generation, "best": float(fits.max()), "mean": float(fits.mean()),
+               "median": float(np.median(fits)), "worst": float(fits.min()), "trials": int(fits.size),
+               "crashes": crashes, "diverged": diverged, "wall_seconds": round(time.perf_counter() - start, 3)}
+        self.log.append(row)
+        return row
+
+    def run(self, progress=None) -> dict:
+        """Run to config.generations with a checkpoint after each; then choose
+        and write the champion. Ctrl-C leaves the last checkpoint intact."""
+        while self.generation < self.config.generations:
+            row = self.step()
+            self.save()
+            if progress is not None:
+                progress(row, self.config.generations)
+        return self.choose_champion()
+
+    def choose_champion(self) -> dict:
+        """Re-fly every final genome on `champion_traces` fresh traces (all on
+        the same traces); the champion crashes least, then has the best mean
+        fitness. Writes champion.json and returns its summary."""
+        cfg = self.config
+        m = cfg.champion_traces
+        seeds = np.random.default_rng([cfg.seed, self.generation, 7]).integers(0, 2**62, size=(m, 2))
+        genomes = np.tile(self.population, (m, 1))  # (m * P, G): trace-major
+        flight = self._fly(genomes, np.repeat(seeds[:, 0], cfg.population), np.repeat(seeds[:, 1], cfg.population))
+        fit = flight.fitness(cfg.fitness).reshape(m, cfg.population)
+        failed = (flight.crashed | flight.diverged).reshape(m, cfg.population).sum(axis=0)
+        mean = fit.mean(axis=0)
+        order = np.lexsort((-mean, failed))
+        i = int(order[0])
+        summary = {"index": i, "mean_fitness": float(mean[i]), "crashes": int(failed[i]), "traces": m,
+                   "generation": self.generation, "chosen_by": "fewest crashes, then best mean fitness, "
+                   f"over {m} fresh traces shared by the final population"}
+        save_controller(self.dir / "champion.json", self.spec, self.population[i], champion=summary,
+                        evolved_under=cfg.to_dict(), model_hash=self.kite.model_hash)
+        return summary

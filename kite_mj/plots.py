@@ -1,0 +1,110 @@
+"""Figures: the flight (the paper's Figs. 4-5), the polar (Fig. 3), evolution progress."""
+
+from __future__ import annotations
+
+import csv
+import pathlib
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only: no screen is assumed
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from kite_mj.analysis import path_angles  # noqa: E402
+
+
+def _wingtips(record: dict, kite_index: int) -> np.ndarray:
+    """(T, 2, 3) m: the leading-edge wingtips (particles of row 0, first and last column)."""
+    pos = np.asarray(record["positions"])[:, kite_index]
+    n_cols = np.asarray(record["alpha"]).shape[2] + 1
+    return pos[:, [0, n_cols - 1]]
+
+
+def plot_flight(record: dict, out: pathlib.Path, kite_index: int = 0) -> pathlib.Path:
+    """Wingtip trajectories in 3-D and as seen from the bar (the wind window),
+    and force, tensions, wind and steering against time."""
+    flying = np.asarray(record["flying"])[:, kite_index]
+    steps = int(flying.sum())
+    t = np.asarray(record["time"])[:steps]
+    tips = _wingtips(record, kite_index)[:steps]
+    fig = plt.figure(figsize=(13, 9))
+    ax3 = fig.add_subplot(2, 2, 1, projection="3d")
+    for k, label in enumerate(("right wingtip", "left wingtip")):
+        ax3.plot(tips[:, k, 0], tips[:, k, 1], tips[:, k, 2], lw=0.8, label=label)
+    ax3.scatter([0], [0], [0], c="k", s=10)
+    ax3.set(xlabel="x downwind (m)", ylabel="y left (m)", zlabel="z up (m)", title="Leading-edge wingtips")
+    ax3.legend(loc="upper left", fontsize=8)
+    ax = fig.add_subplot(2, 2, 2)
+    az, el = path_angles(np.asarray(record["positions"])[:steps, kite_index])
+    ax.plot(np.degrees(az), np.degrees(el), lw=0.8)
+    ax.set(xlabel="azimuth (deg, + left)", ylabel="elevation (deg)", title="Wind window seen from the bar",
+           xlim=(-90, 90), ylim=(0, 90))
+    ax.invert_xaxis()  # as seen looking downwind: left on the left
+    ax = fig.add_subplot(4, 2, 5)
+    ax.plot(t, np.linalg.norm(np.asarray(record["aero_force"])[:steps, kite_index], axis=1), lw=0.7,
+            label="|aero force|")
+    ax.plot(t, np.asarray(record["line_force"])[:steps, kite_index], lw=0.7, label="along lines")
+    ax.set(ylabel="N")
+    ax.legend(fontsize=8)
+    ax = fig.add_subplot(4, 2, 6)
+    tensions = np.asarray(record["tensions"])[:steps, kite_index]
+    for j, name in enumerate(("front left", "front right", "rear left", "rear right")):
+        ax.plot(t, tensions[:, j], lw=0.6, label=name)
+    ax.set(ylabel="line tension (N)")
+    ax.legend(fontsize=7, ncol=2)
+    ax = fig.add_subplot(4, 2, 7)
+    ax.plot(t, np.linalg.norm(np.asarray(record["wind"])[:steps, kite_index], axis=1), lw=0.8)
+    ax.set(xlabel="time (s)", ylabel="wind (m/s)")
+    ax = fig.add_subplot(4, 2, 8)
+    ax.plot(t, np.asarray(record["command"])[:steps, kite_index], lw=0.6, label="command")
+    ax.plot(t, np.asarray(record["motor"])[:steps, kite_index], lw=0.9, label="motor")
+    ax.set(xlabel="time (s)", ylabel="steering", ylim=(-0.55, 0.55))
+    ax.legend(fontsize=8)
+    crashed = bool(np.asarray(record["crashed"])[kite_index])
+    diverged = bool(np.asarray(record["diverged"])[kite_index])
+    fig.suptitle(f"{t[-1] if steps else 0:.1f} s flown" + (" - DIVERGED" if diverged else " - crashed" if crashed else ""))
+    fig.tight_layout()
+    out = pathlib.Path(out)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def plot_polar(polar, out: pathlib.Path) -> pathlib.Path:
+    alpha = np.radians(np.linspace(-180, 180, 721))
+    cl, cd = polar.coefficients(alpha)
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    ax.plot(np.degrees(alpha), cl, label="CL")
+    ax.plot(np.degrees(alpha), cd, label="CD")
+    ax.axhline(0, c="k", lw=0.5)
+    ax.set(xlabel="angle of attack (deg)", ylabel="coefficient", title=f"Kite polar ({pathlib.Path(polar.source).name})",
+           xlim=(-180, 180))
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return pathlib.Path(out)
+
+
+def plot_log(run_dir: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
+    """Best, mean and median trial fitness per generation of a run directory."""
+    path = pathlib.Path(run_dir) / "log.csv"
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+        gen = np.array([int(r["generation"]) for r in rows])
+        cols = {k: np.array([float(r[k]) for r in rows]) for k in ("best", "mean", "median")}
+    except (OSError, KeyError, ValueError) as err:
+        raise ValueError(f"cannot read evolution log {path}: {err}") from None
+    if not len(gen):
+        raise ValueError(f"{path} has no generations yet")
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for k, v in cols.items():
+        ax.plot(gen, v, label=k)
+    ax.set(xlabel="generation", ylabel="trial fitness (N)", title=f"Evolution: {pathlib.Path(run_dir).name}")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return pathlib.Path(out)
