@@ -14,14 +14,16 @@ Slice model (world frame, SI). For slice k between columns k and k+1:
   c  unit chord, leading to trailing edge, made perpendicular to e,
   n  = c x e, the canopy normal on the suction side (away from the lines).
   Apparent wind  va = wind - (mean velocity of the slice's particles).
-  Spanwise flow is dropped (the independence or cross-flow principle used
-  for swept and yawed wings, Hoerner 1965): only vn = va - (va.e) e makes
-  force, so a slice in pure spanwise flow carries no load.
-  Angle of attack  alpha = atan2(vn.n, vn.c): positive when the air meets
-  the pressure side (the side facing the lines).
-  Lift  0.5 rho CL(alpha) |vn|^2 A  along  unit(vn) x e  (Eq. 4: apparent
-  wind cross leading edge; perpendicular to vn, on the suction side at
-  positive CL). Drag  0.5 rho CD(alpha) |vn|^2 A  along unit(vn) (Eq. 5).
+  Angle of attack  alpha = atan2(va.n, va.c), the angle of va's projection
+  on the chord plane: positive when the air meets the pressure side (the
+  side facing the lines).
+  Lift  0.5 rho CL(alpha) |va|^2 A  along  unit(va) x e  (Eqs. 3-4 as
+  written: perpendicular to va, on the suction side at positive CL).
+  Drag  0.5 rho CD(alpha) |va|^2 A  along unit(va)  (Eq. 5).
+  Spanwise flow: it adds to the dynamic pressure and to the drag, so a slice
+  sliding along its span is damped; it does not change alpha, and it
+  shortens the lift vector, |unit(va) x e| = cos(sweep angle), so a slice
+  in pure spanwise flow makes drag only.
   The slice's force is shared equally by its particles (the paper's
   simplification), so interior columns receive a share from both slices.
 """
@@ -89,18 +91,14 @@ def aero_forces(qpos, qvel, wind, reference, leading, trailing, members, areas, 
             nx = c[1] * e[2] - c[2] * e[1]
             ny = c[2] * e[0] - c[0] * e[2]
             nz = c[0] * e[1] - c[1] * e[0]
-            vae = va[0] * e[0] + va[1] * e[1] + va[2] * e[2]
-            vn0 = va[0] - vae * e[0]
-            vn1 = va[1] - vae * e[1]
-            vn2 = va[2] - vae * e[2]
-            speed2 = vn0 * vn0 + vn1 * vn1 + vn2 * vn2
-            if not speed2 > TINY:  # also catches NaN: no force, no angle
+            speed2 = va[0] * va[0] + va[1] * va[1] + va[2] * va[2]
+            if speed2 <= TINY:  # still air: no force (NaN passes on, so MuJoCo flags it)
                 alpha_out[i, s] = 0.0
                 for k in range(3):
                     slice_force[i, s, k] = 0.0
                 continue
             speed = math.sqrt(speed2)
-            alpha = math.atan2(vn0 * nx + vn1 * ny + vn2 * nz, vn0 * c[0] + vn1 * c[1] + vn2 * c[2])
+            alpha = math.atan2(va[0] * nx + va[1] * ny + va[2] * nz, va[0] * c[0] + va[1] * c[1] + va[2] * c[2])
             alpha_out[i, s] = alpha
             # linear interpolation in the table, alpha in [-pi, pi]
             x = (alpha - polar[0, 0]) / alpha_step
@@ -108,7 +106,8 @@ def aero_forces(qpos, qvel, wind, reference, leading, trailing, members, areas, 
             w = x - lo
             cl = polar[lo, 1] + w * (polar[lo + 1, 1] - polar[lo, 1])
             cd = polar[lo, 2] + w * (polar[lo + 1, 2] - polar[lo, 2])
-            u0, u1, u2 = vn0 / speed, vn1 / speed, vn2 / speed
+            u0, u1, u2 = va[0] / speed, va[1] / speed, va[2] / speed
+            # Eq. 4 as written: unit(va) x e, of length cos(sweep)
             l0 = u1 * e[2] - u2 * e[1]
             l1 = u2 * e[0] - u0 * e[2]
             l2 = u0 * e[1] - u1 * e[0]
