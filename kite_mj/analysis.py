@@ -5,11 +5,13 @@ canopy's centroid from the middle of the bar. Its heading is the direction
 of motion on the sphere of directions, atan2(d elevation, cos(elevation) d
 azimuth); turning is the heading's unwrapped change.
 
-Lobes: the heading is split into runs of one turning direction, a run ending
-only when the heading has come back by more than REVERSAL (hysteresis, so
-that wiggles do not split a turn). A lobe is a run turning through at least
-LOBE_TURN (well over 180 degrees: a sweep back and forth turns through only
-about 180 at each end).
+Lobes: the path is resampled every MIN_STEP of arc (a kite at rest has no
+heading) and the heading is split into runs of one turning direction, a run
+ending only when the heading has come back by more than REVERSAL (hysteresis,
+so that wiggles do not split a turn) or at a cusp (the path reversing on
+itself). A lobe is a run turning through at least LOBE_TURN (well over 180
+degrees: a sweep back and forth turns through only about 180 at each end)
+whose path extends at least MIN_LOBE_SIZE.
 A figure-eight cycle: two consecutive lobes of opposite direction with the
 path crossing itself between the start of the first and the end of the
 second (each widened by an eighth of the pair's length, since the crossing
@@ -27,7 +29,9 @@ import numpy as np
 REVERSAL = math.radians(45.0)
 LOBE_TURN = math.radians(200.0)
 SMOOTH_SECONDS = 0.2
-MIN_STEP = math.radians(0.05)  # path samples closer than this are merged (no heading at rest)
+MIN_STEP = math.radians(0.5)  # path samples closer than this are merged (no heading at rest)
+CUSP = math.radians(150.0)  # a heading jump this big between samples is a reversal, not a turn
+MIN_LOBE_SIZE = math.radians(5.0)  # a lobe's path must extend at least this far
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,9 +125,19 @@ def count_patterns(azimuth: np.ndarray, elevation: np.ndarray, timestep: float) 
         return out
     x = az_s[keep] * np.cos(el_s[keep])
     y = el_s[keep]
-    heading = np.unwrap(np.arctan2(np.diff(el_s[keep]), np.cos(el_s[keep][1:]) * np.diff(az_s[keep])))
-    runs = _runs(heading - heading[0])
-    lobes = [(a, b, t) for a, b, t in runs if abs(t) >= LOBE_TURN]
+    raw = np.arctan2(np.diff(el_s[keep]), np.cos(el_s[keep][1:]) * np.diff(az_s[keep]))
+    step = (np.diff(raw) + math.pi) % (2 * math.pi) - math.pi
+    cusps = np.flatnonzero(np.abs(step) > CUSP) + 1
+    step[np.abs(step) > CUSP] = 0.0
+    turn = np.concatenate([[0.0], np.cumsum(step)])
+    runs = []
+    for lo, hi in zip(np.r_[0, cusps], np.r_[cusps, len(turn)]):
+        runs += [(a + lo, b + lo, t) for a, b, t in _runs(turn[lo:hi] - turn[lo])]
+
+    def extent(a, b):
+        return max(np.ptp(x[a:b + 2]), np.ptp(y[a:b + 2]))
+
+    lobes = [(a, b, t) for a, b, t in runs if abs(t) >= LOBE_TURN and extent(a, b) >= MIN_LOBE_SIZE]
     out["lobes"] = len(lobes)
     out["loops"] = int(sum(int(abs(t) // (2 * math.pi)) for _, _, t in runs))
     k = 0

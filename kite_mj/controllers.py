@@ -57,12 +57,13 @@ class NetworkSpec:
         lo, hi = self.tau_range
         if not 0 < lo <= hi:
             raise ValueError(f"tau_range must satisfy 0 < lo <= hi, got {self.tau_range}")
+        if self.threshold_range is None:  # resolved here so that equal specs compare equal
+            object.__setattr__(self, "threshold_range", 1.0 if self.kind == "dtrnn" else 10.0)
+        object.__setattr__(self, "tau_range", tuple(float(t) for t in self.tau_range))
 
     @property
     def thresholds(self) -> float:
-        if self.threshold_range is not None:
-            return self.threshold_range
-        return 1.0 if self.kind == "dtrnn" else 10.0
+        return float(self.threshold_range)
 
     @property
     def blocks(self) -> dict[str, int]:
