@@ -43,7 +43,6 @@ class KitePhysics(dm_mujoco.Physics):
     def from_kite(cls, kite: Kite) -> "KitePhysics":
         physics = cls.from_model(wrapper.MjModel(copy.copy(kite.model)))
         physics.kite = kite
-        physics.legacy_step = False
         physics.slice_force = np.zeros((kite.geometry.n_slices, 3))
         return physics
 
@@ -96,6 +95,7 @@ class KiteTask(control.Task):
         self.duration = float(duration)
         self.seeds = np.random.SeedSequence(seed)
         self.motor = 0.0
+        self.noise_rng = np.random.default_rng(self.seeds.spawn(1)[0])  # replaced each episode
 
     def initialize_episode(self, physics: KitePhysics) -> None:
         rng = np.random.default_rng(self.seeds.spawn(1)[0])
@@ -112,6 +112,9 @@ class KiteTask(control.Task):
 
     def action_spec(self, physics):
         return specs.BoundedArray((1,), np.float64, -COMMAND_LIMIT, COMMAND_LIMIT, name="steering")
+
+    def observation_spec(self, physics):
+        return collections.OrderedDict((name, specs.Array((1,), np.float64, name=name)) for name in SENSOR_NAMES)
 
     def before_step(self, action, physics: KitePhysics) -> None:
         u = float(np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -COMMAND_LIMIT, COMMAND_LIMIT))
@@ -144,4 +147,4 @@ def load(wind: str = "gusty", reward: str = "line", duration: float = 42.0, seed
     kite = kite or Kite.build()
     physics = KitePhysics.from_kite(kite)
     task = KiteTask(wind=wind, reward=reward, duration=duration, seed=seed)
-    return control.Environment(physics, task, time_limit=duration)
+    return control.Environment(physics, task, time_limit=duration, legacy_step=False)

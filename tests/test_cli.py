@@ -1,0 +1,62 @@
+import json
+
+import numpy as np
+import pytest
+
+from kite_mj.cli import main
+
+FLIGHT_KEYS = {"time", "positions", "velocities", "alpha", "slice_force", "aero_force", "line_force", "tensions",
+               "wind", "command", "motor", "readings", "flying", "crashed", "diverged", "crash_time", "timestep",
+               "model_hash", "wind_name", "steering", "seed"}
+
+
+def test_fly_writes_the_documented_record_then_plot_and_analyze_read_it(tmp_path, capsys):
+    out = tmp_path / "f.npz"
+    assert main(["fly", "--steer", "sine:0.2:8", "--wind", "constant", "--duration", "3", "--out", str(out)]) == 0
+    with np.load(out) as z:
+        assert set(z.files) == FLIGHT_KEYS
+        assert z["positions"].shape == (750, 1, 10, 3) and z["alpha"].shape == (750, 1, 4)
+    assert main(["analyze", str(out)]) == 0
+    assert "figure-eight cycles" in capsys.readouterr().out
+    assert main(["plot", str(out)]) == 0
+    assert (tmp_path / "f.png").stat().st_size > 10_000
+
+
+def test_evolve_then_resume_then_fly_the_champion(tmp_path, capsys):
+    run = tmp_path / "run"
+    args = ["evolve", "--out", str(run), "--population", "4", "--generations", "1", "--trial-seconds", "0.5",
+            "--champion-traces", "1"]
+    assert main(args) == 0
+    assert main(["evolve", "--resume", str(run), "--generations", "2"]) == 0
+    log = (run / "log.csv").read_text().splitlines()
+    assert len(log) == 3
+    assert main(["plot", str(run)]) == 0 and (run / "fitness.png").exists()
+    assert main(["fly", "--controller", str(run / "champion.json"), "--duration", "1", "--out",
+                 str(tmp_path / "c.npz")]) == 0
+    assert main(args) == 2  # the run directory is taken
+    assert "already holds a run" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["fly", "--steer", "zigzag"], "--steer must be none or sine"),
+    (["fly", "--steer", "sine:0.9:5"], "amplitude must be in"),
+    (["fly", "--wind", "tornado"], "unknown wind 'tornado'"),
+    (["fly", "--duration", "-1"], "--duration must be > 0"),
+    (["fly", "--controller", "missing.json"], "cannot read controller"),
+    (["fly", "--start", "10"], "--start must be AZIMUTH,ELEVATION"),
+    (["analyze", "missing.npz"], "cannot read flight file"),
+    (["evolve", "--population", "5"], "population must be an even number"),
+    (["evolve", "--config", "missing.toml"], "cannot read config"),
+    (["evolve", "--resume", "nowhere"], "not a run directory"),
+    (["evolve", "--resume", "x", "--seed", "3"], "--resume takes its settings from the run"),
+])
+def test_bad_input_is_one_clear_line(argv, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_polar_plot(tmp_path):
+    assert main(["polar", "--out", str(tmp_path / "p.png")]) == 0
+    assert (tmp_path / "p.png").stat().st_size > 10_000

@@ -1,0 +1,61 @@
+import numpy as np
+import pytest
+
+from kite_mj.env import load
+from kite_mj.sensors import SENSOR_NAMES
+
+
+def run_episode(env, actions):
+    ts = env.reset()
+    obs, rewards = [ts.observation], []
+    for a in actions:
+        ts = env.step(a)
+        obs.append(ts.observation)
+        rewards.append(ts.reward)
+        if ts.last():
+            break
+    return obs, rewards, ts
+
+
+def test_specs_and_finite_observations(kite):
+    env = load(duration=2.0, seed=1, kite=kite)
+    assert list(env.observation_spec()) == list(SENSOR_NAMES)
+    spec = env.action_spec()
+    assert spec.shape == (1,) and spec.minimum == -0.5 and spec.maximum == 0.5
+    obs, rewards, ts = run_episode(env, [np.array([0.1])] * 600)
+    assert ts.last() and len(rewards) == 500  # 2 s at 4 ms
+    for o in obs:
+        for name, value in o.items():
+            assert value.shape == env.observation_spec()[name].shape and np.all(np.isfinite(value))
+    assert np.all(np.isfinite(rewards)) and max(rewards) > 10
+
+
+def test_same_seed_same_episode(kite):
+    actions = [np.array([0.2 * np.sin(i / 50)]) for i in range(300)]
+    a = run_episode(load(duration=1.2, seed=7, kite=kite), actions)
+    b = run_episode(load(duration=1.2, seed=7, kite=kite), actions)
+    c = run_episode(load(duration=1.2, seed=8, kite=kite), actions)
+    assert a[1] == b[1]
+    assert a[1] != c[1]
+
+
+def test_matches_the_rollout_reward(kite):
+    """The env and kite_mj.rollout fly the same physics: uncontrolled, constant wind."""
+    from kite_mj.rollout import NoSteering, fly
+    from kite_mj.wind import parse_wind
+
+    env = load(wind="constant", duration=4.0, seed=1, kite=kite)
+    _, rewards, _ = run_episode(env, [np.array([0.0])] * 1000)
+    f = fly(kite, NoSteering(), parse_wind("constant").traces(1000, 0.004, [1]), [1], record=True)
+    np.testing.assert_allclose(rewards, f.record["line_force"][:, 0], rtol=1e-6, atol=1e-6)
+
+
+def test_crash_ends_the_episode_with_zero_discount(kite):
+    env = load(wind="constant", duration=30.0, seed=1, kite=kite)
+    _, rewards, ts = run_episode(env, [np.array([0.5])] * 7500)
+    assert ts.last() and ts.discount == 0.0 and len(rewards) < 7500
+
+
+def test_bad_reward_is_named():
+    with pytest.raises(ValueError, match="reward must be"):
+        load(reward="power")

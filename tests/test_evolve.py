@@ -1,0 +1,108 @@
+import json
+
+import numpy as np
+import pytest
+
+from kite_mj.checkpoint import CheckpointError
+from kite_mj.controllers import load_controller
+from kite_mj.evolve import LOG_FIELDS, Evolution, EvolutionConfig
+
+SMALL = dict(population=4, generations=3, trial_seconds=1.0, champion_traces=2)
+
+
+def run(tmp_path, name, nthread=0, **changes):
+    evo = Evolution(EvolutionConfig(**{**SMALL, **changes}), tmp_path / name, nthread=nthread)
+    evo.start()
+    return evo, evo.run()
+
+
+def test_smoke_evolution_writes_a_complete_run_directory(tmp_path):
+    evo, summary = run(tmp_path, "a")
+    files = {p.name for p in (tmp_path / "a").iterdir()}
+    assert {"run.json", "log.csv", "checkpoint.json", "best.json", "champion.json"} <= files
+    lines = (tmp_path / "a" / "log.csv").read_text().splitlines()
+    assert lines[0].split(",") == list(LOG_FIELDS) and len(lines) == 4
+    spec, genome, doc = load_controller(tmp_path / "a" / "champion.json")
+    assert spec.kind == "dtrnn" and doc["evolved_under"]["population"] == 4
+    np.testing.assert_array_equal(genome, evo.population[summary["index"]])
+    info = json.loads((tmp_path / "a" / "run.json").read_text())
+    assert info["model_hash"] == evo.kite.model_hash
+
+
+def test_same_seed_same_champion_whatever_the_thread_count(tmp_path):
+    _, a = run(tmp_path, "a", nthread=1)
+    _, b = run(tmp_path, "b", nthread=2)
+    ga = load_controller(tmp_path / "a" / "champion.json")[1]
+    gb = load_controller(tmp_path / "b" / "champion.json")[1]
+    assert np.array_equal(ga, gb) and a == b
+    _, c = run(tmp_path, "c", seed=2)
+    assert not np.array_equal(ga, load_controller(tmp_path / "c" / "champion.json")[1])
+
+
+def test_resume_gives_exactly_the_uninterrupted_result(tmp_path):
+    whole, _ = run(tmp_path, "whole", generations=4)
+    part = Evolution(EvolutionConfig(**{**SMALL, "generations": 4}), tmp_path / "part")
+    part.start()
+    for _ in range(2):  # stop after generation 2, as a Ctrl-C between generations would
+        part.step()
+        part.save()
+    resumed = Evolution.resume(tmp_path / "part")
+    assert resumed.generation == 2
+    resumed.run()
+    np.testing.assert_array_equal(resumed.population, whole.population)
+    assert [r["best"] for r in resumed.log] == [r["best"] for r in whole.log]
+    assert np.array_equal(load_controller(tmp_path / "part" / "champion.json")[1],
+                          load_controller(tmp_path / "whole" / "champion.json")[1])
+
+
+def test_corrupt_or_mismatched_checkpoint_is_refused_and_kept(tmp_path):
+    run(tmp_path, "a")
+    path = tmp_path / "a" / "checkpoint.json"
+    text = path.read_text()
+    path.write_text(text[: len(text) // 2])
+    with pytest.raises(CheckpointError, match="corrupt"):
+        Evolution.resume(tmp_path / "a")
+    assert path.read_text() == text[: len(text) // 2]  # never overwritten
+    doc = json.loads(text)
+    doc["payload"]["generation"] = 1  # edited without its checksum
+    path.write_text(json.dumps(doc))
+    with pytest.raises(CheckpointError, match="checksum"):
+        Evolution.resume(tmp_path / "a")
+    path.write_text(text)
+    info = json.loads((tmp_path / "a" / "run.json").read_text())
+    info["model_hash"] = "0" * 64
+    (tmp_path / "a" / "run.json").write_text(json.dumps(info))
+    with pytest.raises(CheckpointError, match="another kite model"):
+        Evolution.resume(tmp_path / "a")
+    with pytest.raises(CheckpointError, match="not a run directory"):
+        Evolution.resume(tmp_path / "nothing")
+
+
+def test_an_existing_run_is_not_overwritten(tmp_path):
+    run(tmp_path, "a")
+    with pytest.raises(ValueError, match="already holds a run"):
+        Evolution(EvolutionConfig(**SMALL), tmp_path / "a").start()
+
+
+def test_sequential_mode_and_two_trials_per_tournament_run(tmp_path):
+    evo, _ = run(tmp_path, "s", mode="sequential", generations=1)
+    assert evo.log[0]["trials"] == 4
+    evo, _ = run(tmp_path, "t", trials_per_tournament=2, generations=1)
+    assert evo.log[0]["trials"] == 8
+
+
+def test_config_from_toml_and_bad_settings_named(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('controller = "ctrnn"\npopulation = 6\nmutation = 0.1\n')
+    cfg = EvolutionConfig.from_toml(path)
+    assert (cfg.controller, cfg.population, cfg.mutation) == ("ctrnn", 6, 0.1)
+    path.write_text("popsize = 6\n")
+    with pytest.raises(ValueError, match="unknown setting"):
+        EvolutionConfig.from_toml(path)
+    path.write_text('population = "many"\n')
+    with pytest.raises(ValueError, match="population must be int"):
+        EvolutionConfig.from_toml(path)
+    with pytest.raises(ValueError, match="fitness must be"):
+        EvolutionConfig(fitness="power")
+    with pytest.raises(ValueError, match="unknown wind"):
+        EvolutionConfig(wind="hurricane")
