@@ -152,7 +152,10 @@ def count_patterns(azimuth: np.ndarray, elevation: np.ndarray, timestep: float) 
                 continue
         k += 1
     if lobes:
-        lo, hi = lobes[0][0], lobes[-1][1] + 1
+        # the pattern: from the end of the first lobe (which holds the entry
+        # from the start, e.g. the dive from zenith) to the end of the last
+        lo = lobes[0][1] if len(lobes) > 2 else lobes[0][0]
+        hi = lobes[-1][1] + 1
         out["span"] = (np.asarray(keep)[lo] + window // 2, np.asarray(keep)[min(hi, len(keep) - 1)] + window // 2)
     return out
 

@@ -59,7 +59,7 @@ class EvolutionConfig:
     deme: int = 0
     mode: str = "batch"  # or 'sequential'
     trials_per_tournament: int = 1  # traces each tournament is judged on (mean fitness)
-    champion_traces: int = 5  # fresh traces the final population is re-flown on
+    champion_traces: int = 10  # fresh traces the final population is re-flown on (5 % of the budget)
     centre_crossing: bool = False  # CTRNN only: start at the centre-crossing condition
 
     def __post_init__(self):

@@ -1,0 +1,74 @@
+"""Measure the model's physical behaviour: the numbers models/README.md reports.
+
+- constraint quality: largest link drift and line overshoot in flight;
+- the uncontrolled kite from zenith in constant 8 m/s wind: where it settles;
+- an open-loop sine-steered flight: azimuth sweep, peak force, patterns.
+
+    python scripts/measure_model.py [--controller champion.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from kite_mj.analysis import analyze_record, path_angles
+from kite_mj.controllers import NetworkPolicy, load_controller
+from kite_mj.kite import Kite
+from kite_mj.rollout import NoSteering, SineSteering, fly
+from kite_mj.wind import parse_wind
+
+
+def constraint_errors(kite, record):
+    """(max link drift, max line overshoot) in m over a recorded flight."""
+    pos = record["positions"][:, 0]
+    drift = 0.0
+    for (ra, ca), (rb, cb) in kite.geometry.links():
+        a, b = kite.geometry.particle_index(ra, ca), kite.geometry.particle_index(rb, cb)
+        rest = np.linalg.norm(kite.reference_positions[a] - kite.reference_positions[b])
+        drift = max(drift, float(np.abs(np.linalg.norm(pos[:, a] - pos[:, b], axis=1) - rest).max()))
+    lengths = np.linalg.norm(pos[:, kite.line_tether_particles] - kite.line_anchor_positions, axis=2)
+    limits = np.tile(kite.line_rest_lengths, (len(pos), 1))
+    throw = kite.geometry.steer_length_difference * record["motor"][:, 0]
+    limits[:, 2] += throw
+    limits[:, 3] -= throw
+    return drift, float((lengths - limits).max())
+
+
+def describe(name, kite, flight):
+    r = flight.record
+    a = analyze_record(r)
+    az, el = path_angles(r["positions"][:, 0])
+    drift, overshoot = constraint_errors(kite, r)
+    tension = r["tensions"][:, 0].sum(axis=1)
+    print(f"{name}:")
+    print(f"  flew {a.seconds_flown:.1f} s{' (crashed)' if a.crashed else ''}; cycles {a.cycles}, loops {a.loops}")
+    print(f"  azimuth {math.degrees(az.min()):+.0f}..{math.degrees(az.max()):+.0f} deg, "
+          f"elevation {math.degrees(el.min()):.0f}..{math.degrees(el.max()):.0f} deg")
+    print(f"  last 5 s: azimuth {math.degrees(az[-1250:].mean()):+.1f} deg, elevation "
+          f"{math.degrees(el[-1250:].mean()):.1f} deg, total tension {tension[-1250:].mean():.0f} N")
+    print(f"  mean line force {a.mean_line_force:.0f} N, peak |aero force| "
+          f"{np.linalg.norm(r['aero_force'][:, 0], axis=1).max():.0f} N, peak total tension {tension.max():.0f} N")
+    print(f"  largest link drift {drift * 1000:.1f} mm, largest line overshoot {overshoot * 1000:.1f} mm")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--controller", help="also measure a controller's flight (gusty wind, seed 1)")
+    args = ap.parse_args()
+    kite = Kite.build()
+    dt, n = kite.timestep, int(42 / kite.timestep)
+    constant = parse_wind("constant").traces(n, dt, [1])
+    describe("uncontrolled, constant 8 m/s", kite, fly(kite, NoSteering(), constant, [1], record=True))
+    describe("sine 0.2 x 8 s, constant 8 m/s", kite, fly(kite, SineSteering(0.2, 8.0), constant, [1], record=True))
+    if args.controller:
+        spec, genome, _ = load_controller(args.controller)
+        gusty = parse_wind("gusty").traces(n, dt, [1])
+        flight = fly(kite, NetworkPolicy(spec, genome[None], dt), gusty, [1], record=True)
+        describe(f"{args.controller}, gusty", kite, flight)
+
+
+if __name__ == "__main__":
+    main()
