@@ -117,7 +117,7 @@ def _load_npz(path: str) -> dict:
 
 
 def cmd_plot(args) -> int:
-    from kite_mj.plots import plot_flight, plot_log
+    from kite_mj.plots import plot_flight, plot_log, plot_phases
 
     target = pathlib.Path(args.target)
     if target.is_dir():
@@ -125,7 +125,11 @@ def cmd_plot(args) -> int:
         plot_log(target, out)
     else:
         out = pathlib.Path(args.out or target.with_suffix(".png"))
-        plot_flight(_load_npz(args.target), out)
+        record = _load_npz(args.target)
+        plot_flight(record, out)
+        if args.phases:
+            phases = plot_phases(record, out.with_name(out.stem + "_phases.png"), args.phases)
+            print(f"wrote {phases}")
     print(f"wrote {out}")
     return 0
 
@@ -250,6 +254,7 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("plot", help="plot a flight NPZ, or a run directory's fitness per generation")
     p.add_argument("target")
     p.add_argument("--out", help="PNG path (default beside the input)")
+    p.add_argument("--phases", type=float, help="also draw the path in stretches of this many seconds (Fig. 5)")
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("analyze", help="figure-eight analysis of a flight NPZ")

@@ -71,6 +71,32 @@ def plot_flight(record: dict, out: pathlib.Path, kite_index: int = 0) -> pathlib
     return out
 
 
+def plot_phases(record: dict, out: pathlib.Path, seconds: float, kite_index: int = 0) -> pathlib.Path:
+    """The wind-window path in consecutive stretches of `seconds` (the paper's
+    Fig. 5: A constant wind, B storm, C constant again)."""
+    if not seconds > 0:
+        raise ValueError(f"phase length must be > 0 s, got {seconds}")
+    steps = int(np.asarray(record["flying"])[:, kite_index].sum())
+    t = np.asarray(record["time"])[:steps]
+    az, el = path_angles(np.asarray(record["positions"])[:steps, kite_index])
+    n = max(1, int(np.ceil(t[-1] / seconds - 1e-9))) if steps else 1
+    fig, axes = plt.subplots(1, n, figsize=(4.5 * n, 4), squeeze=False)
+    for k, ax in enumerate(axes[0]):
+        sel = (t > k * seconds) & (t <= (k + 1) * seconds)
+        ax.plot(np.degrees(az[sel]), np.degrees(el[sel]), lw=0.7)
+        speed = np.linalg.norm(np.asarray(record["wind"])[:steps, kite_index][sel], axis=1)
+        label = f"{chr(65 + k)}: {k * seconds:g}-{(k + 1) * seconds:g} s"
+        if sel.any():
+            label += f", wind {speed.min():.1f}-{speed.max():.1f} m/s"
+        ax.set(title=label, xlabel="azimuth (deg, + left)", xlim=(90, -90), ylim=(0, 90))
+    axes[0, 0].set_ylabel("elevation (deg)")
+    fig.tight_layout()
+    out = pathlib.Path(out)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 def plot_polar(polar, out: pathlib.Path) -> pathlib.Path:
     alpha = np.radians(np.linspace(-180, 180, 721))
     cl, cd = polar.coefficients(alpha)

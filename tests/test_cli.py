@@ -18,8 +18,9 @@ def test_fly_writes_the_documented_record_then_plot_and_analyze_read_it(tmp_path
         assert z["positions"].shape == (750, 1, 10, 3) and z["alpha"].shape == (750, 1, 4)
     assert main(["analyze", str(out)]) == 0
     assert "figure-eight cycles" in capsys.readouterr().out
-    assert main(["plot", str(out)]) == 0
+    assert main(["plot", str(out), "--phases", "1"]) == 0
     assert (tmp_path / "f.png").stat().st_size > 10_000
+    assert (tmp_path / "f_phases.png").stat().st_size > 10_000
 
 
 def test_evolve_then_resume_then_fly_the_champion(tmp_path, capsys):
