@@ -142,6 +142,22 @@ def cmd_analyze(args) -> int:
     return 0
 
 
+def cmd_assess(args) -> int:
+    from kite_mj.assess import assess
+    from kite_mj.controllers import load_controller
+    from kite_mj.kite import Kite
+    from kite_mj.wind import parse_wind
+
+    wind = parse_wind(args.wind, args.wander)
+    spec, genome, _ = load_controller(args.controller)
+    result = assess(Kite.build(), spec, genome, wind, traces=args.traces, seconds=args.duration,
+                    progress=_Progress(f"assess {args.traces} flights"))
+    print(f"{args.controller} on {args.traces} fresh {wind.name} traces of {args.duration:g} s:")
+    for line in result.lines():
+        print("  " + line)
+    return 0
+
+
 def cmd_polar(args) -> int:
     from kite_mj.plots import plot_polar
     from kite_mj.polar import Polar
@@ -260,6 +276,14 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("analyze", help="figure-eight analysis of a flight NPZ")
     p.add_argument("flight")
     p.set_defaults(func=cmd_analyze)
+
+    p = sub.add_parser("assess", help="fly a controller on many fresh wind traces: crash rate, cycles, force")
+    p.add_argument("--controller", required=True, help="a controller JSON")
+    p.add_argument("--wind", default="gusty", help="as for fly")
+    p.add_argument("--wander", type=float, default=0.0, help="lateral wind direction wander, std in degrees")
+    p.add_argument("--traces", type=int, default=20)
+    p.add_argument("--duration", type=float, default=42.0, help="seconds per flight")
+    p.set_defaults(func=cmd_assess)
 
     p = sub.add_parser("polar", help="plot the lift and drag polar (the paper's Fig. 3)")
     p.add_argument("--polar", help="a polar CSV (default models/polar.csv)")

@@ -256,6 +256,8 @@ def fly(
         time = step * dt
         line_readings(sim.qpos, sim.sensordata, *sensor_constants, noise[step], NOISE_STD, readings)
         command = np.asarray(policy(time, readings), dtype=float)
+        if command.shape != (n,):
+            raise ValueError(f"the steering policy must return ({n},) commands, got shape {command.shape}")
         _steer(command, flying, gain, throw, rear_ids, rear_rest, motor, sim.tendon_range)
         sim.step(winds[step], active)
         bad = sim.bad_acceleration()

@@ -61,3 +61,14 @@ def test_bad_input_is_one_clear_line(argv, message, capsys, tmp_path, monkeypatc
 def test_polar_plot(tmp_path):
     assert main(["polar", "--out", str(tmp_path / "p.png")]) == 0
     assert (tmp_path / "p.png").stat().st_size > 10_000
+
+
+def test_assess_reports_crash_rate_and_cycles(tmp_path, capsys):
+    from kite_mj.controllers import NetworkSpec, save_controller
+
+    spec = NetworkSpec()
+    save_controller(tmp_path / "c.json", spec, np.zeros(spec.genome_size))
+    assert main(["assess", "--controller", str(tmp_path / "c.json"), "--traces", "2", "--duration", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "crash rate" in out and "figure-eight cycles" in out
+    assert main(["assess", "--controller", str(tmp_path / "c.json"), "--traces", "0"]) == 2
