@@ -308,6 +308,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--trials-per-tournament", dest="trials_per_tournament", type=int)
     p.add_argument("--champion-traces", dest="champion_traces", type=int)
     p.add_argument("--centre-crossing", dest="centre_crossing", action="store_const", const=True)
+    p.add_argument("--start", help="zenith (default), random, or AZIMUTH,ELEVATION in degrees")
     p.add_argument("--threads", type=int, default=0, help="batch threads (0: all cores); results do not depend on it")
     p.set_defaults(func=cmd_evolve)
 

@@ -5,7 +5,7 @@ P/2 disjoint pairs, each pair flies on its own freshly generated wind trace
 (and identical sensor noise), and all P kites fly at once in one
 mujoco.batch.Batch. `sequential` mode is the faithful reference: one
 tournament at a time, each on its own trace, the next drawn only after the
-last was settled. Every trial starts at zenith.
+last was settled. Every trial starts at zenith (the paper) unless `start` says otherwise.
 
 A run directory holds
   run.json         the resolved config, the model's hash, the package version
@@ -35,8 +35,25 @@ from kite_mj.checkpoint import CheckpointError, atomic_write_text, read_checkpoi
 from kite_mj.controllers import NetworkPolicy, NetworkSpec, save_controller
 from kite_mj.ga import GAParams, disjoint_pairs, draw_pair, settle
 from kite_mj.kite import Kite
-from kite_mj.rollout import fly
+from kite_mj.rollout import fly, start_positions
 from kite_mj.wind import parse_wind
+
+RANDOM_START_AZIMUTH = (-45.0, 45.0)  # degrees
+RANDOM_START_ELEVATION = (30.0, 80.0)
+
+
+def parse_start(text: str) -> tuple[float, float] | str:
+    """'zenith', 'random', or (azimuth, elevation) in degrees from 'AZ,EL'."""
+    if text in ("zenith", "random"):
+        return text
+    try:
+        az, el = (float(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"start must be zenith, random or AZIMUTH,ELEVATION in degrees, got {text!r}") from None
+    if not (-90 <= az <= 90 and 0 < el <= 90):
+        raise ValueError(f"start azimuth must be in [-90, 90] and elevation in (0, 90] degrees, got {text!r}")
+    return az, el
+
 
 LOG_FIELDS = ("generation", "best", "mean", "median", "worst", "trials", "crashes", "diverged", "wall_seconds")
 
@@ -61,6 +78,10 @@ class EvolutionConfig:
     trials_per_tournament: int = 1  # traces each tournament is judged on (mean fitness)
     champion_traces: int = 10  # fresh traces the final population is re-flown on (5 % of the budget)
     centre_crossing: bool = False  # CTRNN only: start at the centre-crossing condition
+    # Where trials start: 'zenith' (the paper), 'AZ,EL' in degrees, or 'random':
+    # each tournament from its own azimuth U(-45, 45) and elevation U(30, 80)
+    # degrees (the paper's suggested remedy for evolution's side-parking bias).
+    start: str = "zenith"
 
     def __post_init__(self):
         problems = []
@@ -81,6 +102,7 @@ class EvolutionConfig:
         if problems:
             raise ValueError("invalid evolution config: " + "; ".join(problems))
         GAParams(self.population, self.mutation, self.recombination, self.deme)  # validates those
+        parse_start(self.start)  # validates the start
         parse_wind(self.wind)  # validates the wind
 
     @property
@@ -218,11 +240,23 @@ class Evolution:
             return self.config.to_dict()
 
     # ---- evolution -----------------------------------------------------
-    def _fly(self, genomes: np.ndarray, trace_seeds: np.ndarray, noise_seeds: np.ndarray) -> np.ndarray:
+    def _fly(self, genomes: np.ndarray, trace_seeds: np.ndarray, noise_seeds: np.ndarray,
+             starts: np.ndarray | None = None):
         winds = self.wind.traces(self.n_steps, self.kite.timestep, trace_seeds)
         policy = NetworkPolicy(self.spec, genomes, self.kite.timestep)
-        flight = fly(self.kite, policy, winds, noise_seeds, nthread=self.nthread)
-        return flight
+        return fly(self.kite, policy, winds, noise_seeds, qpos0=starts, nthread=self.nthread)
+
+    def _starts(self, count: int, rng: np.random.Generator) -> np.ndarray | None:
+        """(count, nq) start states for `count` trials (None: zenith for all)."""
+        start = parse_start(self.config.start)
+        if start == "zenith":
+            return None
+        if start == "random":
+            az = rng.uniform(*RANDOM_START_AZIMUTH, size=count)
+            el = rng.uniform(*RANDOM_START_ELEVATION, size=count)
+        else:
+            az, el = np.full(count, start[0]), np.full(count, start[1])
+        return np.stack([start_positions(self.kite, np.radians(a), np.radians(e)) for a, e in zip(az, el)])
 
     def step(self) -> dict:
         """Run one generation (P/2 tournaments); returns its log row."""
@@ -239,7 +273,10 @@ class Evolution:
             genomes = self.population[np.repeat(pairs[:, None, :], k, axis=1).reshape(-1)]
             trace_seeds = np.repeat(seeds[..., 0].reshape(-1), 2)
             noise_seeds = np.repeat(seeds[..., 1].reshape(-1), 2)
-            flight = self._fly(genomes, trace_seeds, noise_seeds)
+            starts = self._starts(len(pairs) * k, self.rng)
+            if starts is not None:
+                starts = np.repeat(starts, 2, axis=0)  # both members of a pair start alike
+            flight = self._fly(genomes, trace_seeds, noise_seeds, starts)
             fit = flight.fitness(cfg.fitness).reshape(len(pairs), k, 2)
             crashes += int(flight.crashed.sum())
             diverged += int(flight.diverged.sum())
@@ -274,9 +311,14 @@ class Evolution:
         fitness. Writes champion.json and returns its summary."""
         cfg = self.config
         m = cfg.champion_traces
-        seeds = np.random.default_rng([cfg.seed, self.generation, 7]).integers(0, 2**62, size=(m, 2))
+        rng = np.random.default_rng([cfg.seed, self.generation, 7])  # apart from the GA's stream
+        seeds = rng.integers(0, 2**62, size=(m, 2))
         genomes = np.tile(self.population, (m, 1))  # (m * P, G): trace-major
-        flight = self._fly(genomes, np.repeat(seeds[:, 0], cfg.population), np.repeat(seeds[:, 1], cfg.population))
+        starts = self._starts(m, rng)
+        if starts is not None:
+            starts = np.repeat(starts, cfg.population, axis=0)
+        flight = self._fly(genomes, np.repeat(seeds[:, 0], cfg.population), np.repeat(seeds[:, 1], cfg.population),
+                           starts)
         fit = flight.fitness(cfg.fitness).reshape(m, cfg.population)
         failed = (flight.crashed | flight.diverged).reshape(m, cfg.population).sum(axis=0)
         mean = fit.mean(axis=0)

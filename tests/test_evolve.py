@@ -106,3 +106,13 @@ def test_config_from_toml_and_bad_settings_named(tmp_path):
         EvolutionConfig(fitness="power")
     with pytest.raises(ValueError, match="unknown wind"):
         EvolutionConfig(wind="hurricane")
+
+
+def test_trials_can_start_away_from_zenith(tmp_path):
+    evo, _ = run(tmp_path, "r", start="random", generations=1)
+    assert evo.log[0]["trials"] == 4
+    starts = evo._starts(3, np.random.default_rng(0))
+    assert starts.shape == (3, evo.kite.model.nq) and np.any(starts != 0)
+    assert evo._starts(2, np.random.default_rng(0)) is not None
+    with pytest.raises(ValueError, match="start must be zenith, random"):
+        EvolutionConfig(start="sideways")
