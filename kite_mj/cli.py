@@ -158,6 +158,14 @@ def cmd_assess(args) -> int:
     return 0
 
 
+def cmd_render(args) -> int:
+    from kite_mj.render import render_flight  # first, so that MuJoCo starts with offscreen OpenGL
+
+    out = render_flight(_load_npz(args.flight), pathlib.Path(args.out), camera=args.camera, fps=args.fps)
+    print(f"wrote {out}")
+    return 0
+
+
 def cmd_polar(args) -> int:
     from kite_mj.plots import plot_polar
     from kite_mj.polar import Polar
@@ -285,6 +293,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=42.0, help="seconds per flight")
     p.set_defaults(func=cmd_assess)
 
+    p = sub.add_parser("render", help="render a flight NPZ offscreen to an animated GIF")
+    p.add_argument("flight")
+    p.add_argument("--out", default="flight.gif")
+    p.add_argument("--camera", default="bar", help="a camera of models/scene.xml: bar (default) or side")
+    p.add_argument("--fps", type=float, default=20.0)
+    p.set_defaults(func=cmd_render)
+
     p = sub.add_parser("polar", help="plot the lift and drag polar (the paper's Fig. 3)")
     p.add_argument("--polar", help="a polar CSV (default models/polar.csv)")
     p.add_argument("--out", default="polar.png")
@@ -320,6 +335,8 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
+    if args.command == "render":
+        import kite_mj.render  # noqa: F401  before anything imports mujoco
     try:
         return args.func(args)
     except ValueError as err:

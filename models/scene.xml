@@ -20,7 +20,7 @@
   <worldbody>
     <light pos="0 0 60" dir="0 0 -1" directional="true"/>
     <geom name="ground" type="plane" size="60 60 0.1" material="groundplane" contype="0" conaffinity="0"/>
-    <camera name="bar" pos="-6 0 2" xyaxes="0 -1 0 0.35 0 1" fovy="90"/>
+    <camera name="bar" pos="-4 0 1.5" xyaxes="0 -1 0 -0.57 0 0.82" fovy="60"/>
     <camera name="side" pos="12 -45 12" xyaxes="1 0 0 0 0 1" fovy="50"/>
   </worldbody>
 

@@ -72,3 +72,19 @@ def test_assess_reports_crash_rate_and_cycles(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "crash rate" in out and "figure-eight cycles" in out
     assert main(["assess", "--controller", str(tmp_path / "c.json"), "--traces", "0"]) == 2
+
+
+def test_render_writes_an_animation(tmp_path):
+    from kite_mj.render import render_flight
+
+    out = tmp_path / "f.npz"
+    assert main(["fly", "--duration", "0.2", "--out", str(out)]) == 0
+    with np.load(out) as z:
+        record = {k: z[k] for k in z.files}
+    gif = render_flight(record, tmp_path / "f.gif", width=64, height=48, fps=25, max_frames=3)
+    from PIL import Image
+
+    with Image.open(gif) as im:
+        assert im.n_frames == 3 and im.size == (64, 48)
+    with pytest.raises(ValueError, match="unknown camera"):
+        render_flight(record, tmp_path / "g.gif", camera="drone")
