@@ -149,6 +149,7 @@ class Evolution:
     def __init__(self, config: EvolutionConfig, directory: pathlib.Path, kite: Kite | None = None,
                  nthread: int = 0):
         self.config = config
+        self.recorded_config = config.to_dict()  # as run.json holds it (resume may extend generations)
         self.dir = pathlib.Path(directory)
         self.kite = kite or Kite.build()
         self.nthread = nthread
@@ -188,6 +189,7 @@ class Evolution:
         if payload.get("config") != info["config"]:
             raise CheckpointError(f"{directory}: checkpoint.json belongs to another config than run.json; left as it is")
         evo = cls(config, directory, nthread=nthread)
+        evo.recorded_config = info["config"]
         if info.get("model_hash") != evo.kite.model_hash or payload.get("model_hash") != evo.kite.model_hash:
             raise CheckpointError(f"{directory} was evolved on another kite model (model hash differs); "
                                   "resuming would mix models")
@@ -212,7 +214,7 @@ class Evolution:
     def save(self) -> None:
         """Checkpoint, log and best-so-far, each written atomically."""
         payload = {
-            "config": self.run_info()["config"] if self.generation == 0 else self._original_config(),
+            "config": self.recorded_config,
             "model_hash": self.kite.model_hash,
             "generation": self.generation,
             "population": self.population.tolist(),
@@ -231,13 +233,6 @@ class Evolution:
             save_controller(self.dir / "best.json", self.spec, self.best["genome"],
                             fitness=self.best["fitness"], generation=self.best["generation"],
                             evolved_under=self.config.to_dict(), model_hash=self.kite.model_hash)
-
-    def _original_config(self) -> dict:
-        """The config as run.json has it (generations may have been extended since)."""
-        try:
-            return json.loads((self.dir / "run.json").read_text(encoding="utf-8"))["config"]
-        except (OSError, json.JSONDecodeError, KeyError):
-            return self.config.to_dict()
 
     # ---- evolution -----------------------------------------------------
     def _fly(self, genomes: np.ndarray, trace_seeds: np.ndarray, noise_seeds: np.ndarray,
