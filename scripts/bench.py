@@ -1,18 +1,20 @@
 """Benchmark: microseconds per kite-step of each way to fly the kite.
 
-Every path starts from the same flying state (the uncontrolled kite settled
-downwind, lines taut) so that all of them solve the same constraints. The
-floors step the physics with the aero force frozen in qfrc_applied (MuJoCo's
-work without the aero kernel); the paths with aero compute it every step.
+Every path flies the same flight: an open-loop sine-steered figure-eight
+from zenith in constant wind, so that all of them solve the same constraints.
+The floors replay that flight's recorded aero forces into qfrc_applied, one
+step at a time (MuJoCo's work without the aero kernel); the paths with aero
+compute them every step.
 Rows are medians over repeats in this one run; ratios are to the floor of
 the same kind (single or batch). Budget: the paper's 4,000 trials of 42 s.
 
-    python scripts/bench.py [--repeats 5]
+    python scripts/bench.py [--repeats 5] [--controller FILE]
 """
 
 from __future__ import annotations
 
 import argparse
+import pathlib
 import time
 
 import mujoco
@@ -20,18 +22,26 @@ import mujoco.batch
 import numpy as np
 
 from kite_mj.aero import passive_callback
-from kite_mj.controllers import NetworkPolicy, NetworkSpec
+from kite_mj.controllers import NetworkPolicy, load_controller
 from kite_mj.kite import Kite
-from kite_mj.rollout import NoSteering, fly
+from kite_mj.rollout import SineSteering, fly
 from kite_mj.wind import parse_wind
 
 BUDGET_KITE_STEPS = 4000 * 10500  # 4,000 trials of 42 s at dt 0.004
+CHAMPION = pathlib.Path(__file__).resolve().parent.parent / "models" / "controllers" / "dtrnn_seed4.json"
 
 
-def flying_state(kite):
-    f = fly(kite, NoSteering(), parse_wind("constant").traces(5000, kite.timestep, [1]), [1], record=True)
-    qpos = f.record["positions"][-1, 0] - kite.reference_positions
-    return qpos.ravel(), f.record["velocities"][-1, 0].ravel(), f.record["slice_force"][-1, 0]
+def recorded_flight(kite, n_steps):
+    """(n_steps, nv) per-dof aero forces of a sine-steered flight, and its steering."""
+    steer = SineSteering(0.2, 8.0)
+    f = fly(kite, steer, parse_wind("constant").traces(n_steps, kite.timestep, [1]), [1], record=True)
+    if f.crashed[0] or f.diverged[0]:
+        raise RuntimeError("the benchmark flight crashed")
+    forces = np.zeros((n_steps, kite.model.nv))
+    for s, members in enumerate(kite.slice_members):
+        for p in members:
+            forces[:, 3 * p:3 * p + 3] += f.record["slice_force"][:, 0, s] / len(members)
+    return forces, f.record["motor"][:, 0]
 
 
 def median_time(fn, repeats):
@@ -46,55 +56,62 @@ def median_time(fn, repeats):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--steps", type=int, default=2000, help="steps per repeat")
+    ap.add_argument("--steps", type=int, default=2500, help="steps per repeat")
+    ap.add_argument("--controller", default=str(CHAMPION), help="the controller the batched rows fly")
     args = ap.parse_args()
     kite = Kite.build()
+    spec, genome, _ = load_controller(args.controller)
     model = kite.model
-    qpos, qvel, slice_force = flying_state(kite)
-    frozen = np.zeros(model.nv)
-    for s, members in enumerate(kite.slice_members):
-        for p in members:
-            frozen[3 * p:3 * p + 3] += slice_force[s] / len(members)
     n_steps = args.steps
+    forces, motor = recorded_flight(kite, n_steps)
+    rest = kite.line_rest_lengths
+    rear = kite.line_tendon_ids[2:]
+    throw = kite.geometry.steer_length_difference
+    wind = np.array([8.0, 0.0, 0.0])
     rows = {}
 
     data = mujoco.MjData(model)
 
-    def single(with_aero):
-        data.qpos[:], data.qvel[:] = qpos, qvel
-        data.userdata[:3] = [8.0, 0, 0]
-        data.qfrc_applied[:] = 0 if with_aero else frozen
-        mujoco.mj_step(model, data, n_steps)
+    def single(replay):
+        mujoco.mj_resetData(model, data)
+        data.userdata[:3] = wind
+        for t in range(n_steps):
+            model.tendon_range[rear, 1] = rest[2:] + np.array([1.0, -1.0]) * throw * motor[t]
+            if replay:
+                data.qfrc_applied[:] = forces[t]
+            mujoco.mj_step(model, data)
 
-    floor = "single floor: mj_step, aero frozen"
-    rows[floor] = (median_time(lambda: single(False), args.repeats) / n_steps, floor)
+    floor = "single floor: mj_step, recorded aero replayed"
+    rows[floor] = (median_time(lambda: single(True), args.repeats) / n_steps, floor)
     with passive_callback(kite):
-        single(True)  # compile and warm up
+        single(False)  # compile and warm up
         rows["single: mj_step + passive aero callback"] = (
-            median_time(lambda: single(True), args.repeats) / n_steps, floor)
+            median_time(lambda: single(False), args.repeats) / n_steps, floor)
+    model.tendon_range[rear, 1] = rest[2:]
 
     for n in (20, 100):
         batch = mujoco.batch.Batch(model, n)
-        b_qpos, b_qvel, b_applied = batch.bind("qpos"), batch.bind("qvel"), batch.bind("qfrc_applied")
+        applied, ranges = batch.bind("qfrc_applied"), batch.expand("tendon_range")
 
         def batch_floor():
-            b_qpos[:], b_qvel[:], b_applied[:] = qpos, qvel, frozen
-            for _ in range(n_steps):
+            batch.reset()
+            for t in range(n_steps):
+                ranges[:, rear, 1] = rest[2:] + np.array([1.0, -1.0]) * throw * motor[t]
+                applied[:] = forces[t]
                 batch.step()
 
-        floor = f"batch floor N={n}: Batch.step, aero frozen"
+        floor = f"batch floor N={n}: Batch.step, recorded aero replayed"
         rows[floor] = (median_time(batch_floor, args.repeats) / n_steps / n, floor)
-        spec = NetworkSpec("dtrnn")
-        genomes = spec.random_genomes(np.random.default_rng(0), n) * 0.1  # gentle: all keep flying
         winds = parse_wind("gusty").traces(n_steps, kite.timestep, range(n))
-        start = np.tile(qpos, (n, 1))
+        policy = NetworkPolicy(spec, np.tile(genome, (n, 1)), kite.timestep)
+        flown = []
 
         def closed_loop():
-            fly(kite, NetworkPolicy(spec, genomes, kite.timestep), winds, np.arange(n), qpos0=start)
+            flown.append(fly(kite, policy, winds, np.arange(n)).steps_flown.sum())
 
         closed_loop()  # compile
-        rows[f"batch N={n}: aero + sensors + DTRNN population, all cores"] = (
-            median_time(closed_loop, args.repeats) / n_steps / n, floor)
+        seconds = median_time(closed_loop, args.repeats)
+        rows[f"batch N={n}: aero + sensors + DTRNN champion, all cores"] = (seconds / np.median(flown), floor)
 
     print(f"mujoco {mujoco.__version__}, {n_steps} steps x {args.repeats} repeats, medians")
     print("| path | us/kite-step | x floor | paper budget (min) |")

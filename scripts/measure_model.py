@@ -22,7 +22,7 @@ from kite_mj.wind import parse_wind
 
 
 def constraint_errors(kite, record):
-    """(max link drift, max line overshoot) in m over a recorded flight."""
+    """(max link drift, max front-line overshoot, max rear-line overshoot) in m."""
     pos = record["positions"][:, 0]
     drift = 0.0
     for (ra, ca), (rb, cb) in kite.geometry.links():
@@ -34,14 +34,15 @@ def constraint_errors(kite, record):
     throw = kite.geometry.steer_length_difference * record["motor"][:, 0]
     limits[:, 2] += throw
     limits[:, 3] -= throw
-    return drift, float((lengths - limits).max())
+    over = lengths - limits
+    return drift, float(over[:, :2].max()), float(over[:, 2:].max())
 
 
 def describe(name, kite, flight):
     r = flight.record
     a = analyze_record(r)
     az, el = path_angles(r["positions"][:, 0])
-    drift, overshoot = constraint_errors(kite, r)
+    drift, front, rear = constraint_errors(kite, r)
     tension = r["tensions"][:, 0].sum(axis=1)
     print(f"{name}:")
     print(f"  flew {a.seconds_flown:.1f} s{' (crashed)' if a.crashed else ''}; cycles {a.cycles}, loops {a.loops}")
@@ -51,7 +52,8 @@ def describe(name, kite, flight):
           f"{math.degrees(el[-1250:].mean()):.1f} deg, total tension {tension[-1250:].mean():.0f} N")
     print(f"  mean line force {a.mean_line_force:.0f} N, peak |aero force| "
           f"{np.linalg.norm(r['aero_force'][:, 0], axis=1).max():.0f} N, peak total tension {tension.max():.0f} N")
-    print(f"  largest link drift {drift * 1000:.1f} mm, largest line overshoot {overshoot * 1000:.1f} mm")
+    print(f"  largest link drift {drift * 1000:.1f} mm, largest line overshoot: front {front * 1000:.1f} mm, "
+          f"rear {rear * 1000:.1f} mm (the rear limit moves with the motor, up to 39 mm a step)")
 
 
 def main():
