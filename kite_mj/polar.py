@@ -7,6 +7,8 @@ import pathlib
 
 import numpy as np
 
+from kite_mj.tables import read_numeric_csv
+
 POLAR_CSV = pathlib.Path(__file__).resolve().parent.parent / "models" / "polar.csv"
 
 
@@ -37,16 +39,7 @@ class Polar:
     def load(cls, path: pathlib.Path | str = POLAR_CSV) -> "Polar":
         """Read a CSV of alpha_deg, cl, cd ('#' lines are comments)."""
         path = pathlib.Path(path)
-        try:
-            lines = [ln for ln in path.read_text(encoding="utf-8").splitlines()
-                     if ln.strip() and not ln.lstrip().startswith("#")]
-            if lines and not _is_number(lines[0].split(",")[0]):
-                lines = lines[1:]  # the column names
-            data = np.array([[float(v) for v in ln.split(",")[:3]] for ln in lines], dtype=float)
-        except (OSError, ValueError, UnicodeDecodeError) as err:
-            raise ValueError(f"cannot read polar file {path}: {err}") from None
-        if data.ndim != 2 or data.shape[1] != 3:
-            raise ValueError(f"polar file {path} must have rows of alpha_deg, cl, cd")
+        data = read_numeric_csv(path, "polar file", ("alpha_deg", "cl", "cd"))
         data[:, 0] = np.radians(data[:, 0])
         return cls(np.ascontiguousarray(data), source=str(path))
 
@@ -60,10 +53,3 @@ class Polar:
         return (np.interp(wrapped, self.table[:, 0], self.table[:, 1]),
                 np.interp(wrapped, self.table[:, 0], self.table[:, 2]))
 
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-        return True
-    except ValueError:
-        return False

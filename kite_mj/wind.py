@@ -15,13 +15,14 @@ time and replaces the current one.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 import pathlib
 
 import numba
 import numpy as np
+
+from kite_mj.tables import read_numeric_csv
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,19 +146,7 @@ def _gust_kernel(n, dt, base, p_start, max_dev, on_lo, on_hi, off_lo, off_hi, s_
 
 def _csv_trace(path: pathlib.Path, n_steps: int, dt: float) -> np.ndarray:
     """Wind from a CSV of time (s), speed (m/s)[, direction (deg from +x)]."""
-    try:
-        with open(path, newline="", encoding="utf-8") as f:
-            rows = [r for r in csv.reader(f) if r and not r[0].lstrip().startswith("#")]
-    except OSError as err:
-        raise ValueError(f"cannot read wind file {path}: {err.strerror}") from None
-    if rows and not _is_number(rows[0][0]):
-        rows = rows[1:]
-    try:
-        data = np.array([[float(v) for v in r[:3]] + ([0.0] if len(r) == 2 else []) for r in rows], dtype=float)
-    except ValueError:
-        raise ValueError(f"wind file {path}: every row must be time, speed[, direction] numbers") from None
-    if data.ndim != 2 or len(data) < 1 or data.shape[1] != 3:
-        raise ValueError(f"wind file {path}: needs rows of time, speed[, direction]")
+    data = read_numeric_csv(path, "wind file", ("time", "speed", "direction"), optional=1)
     t, speed, direction = data.T
     if not np.all(np.isfinite(data)) or np.any(np.diff(t) <= 0) or np.any(speed < 0):
         raise ValueError(f"wind file {path}: times must increase and speeds be finite and >= 0")
@@ -168,14 +157,6 @@ def _csv_trace(path: pathlib.Path, n_steps: int, dt: float) -> np.ndarray:
     s = np.interp(times, t, speed)
     psi = np.radians(np.interp(times, t, direction))
     return np.stack([s * np.cos(psi), s * np.sin(psi), np.zeros(n_steps)], axis=1)
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-        return True
-    except ValueError:
-        return False
 
 
 def parse_wind(text: str, wander_deg: float = 0.0) -> Wind:

@@ -65,5 +65,5 @@ def test_bad_wind_names_what_is_allowed(text, message):
 def test_bad_csv_is_a_clear_error(tmp_path):
     path = tmp_path / "bad.csv"
     path.write_text("time,speed\n0,abc\n")
-    with pytest.raises(ValueError, match="every row must be"):
+    with pytest.raises(ValueError, match="every row must be numbers"):
         parse_wind(str(path)).trace(10, DT, 0)
