@@ -256,8 +256,8 @@ def fly(
         time = step * dt
         line_readings(sim.qpos, sim.sensordata, *sensor_constants, noise[step], NOISE_STD, readings)
         command = np.asarray(policy(time, readings), dtype=float)
-        if command.shape != (n,):
-            raise ValueError(f"the steering policy must return ({n},) commands, got shape {command.shape}")
+        if command.shape != (n,) or not np.all(np.isfinite(command)):
+            raise ValueError(f"the steering policy must return ({n},) finite commands, got {command!r}")
         _steer(command, flying, gain, throw, rear_ids, rear_rest, motor, sim.tendon_range)
         sim.step(winds[step], active)
         bad = sim.bad_acceleration()
@@ -289,8 +289,6 @@ def _steer(command, flying, gain, throw, rear_ids, rear_rest, motor, tendon_rang
         if not flying[i]:
             continue
         u = min(max(command[i], -COMMAND_LIMIT), COMMAND_LIMIT)
-        if u != u:  # NaN command: hold the motor
-            u = motor[i]
         command[i] = u
         motor[i] += gain * (u - motor[i])
         tendon_range[i, rear_ids[0], 1] = rear_rest[0] + throw * motor[i]

@@ -125,3 +125,15 @@ def test_bad_arguments_are_named(kite, kwargs, message):
 def test_bad_sine_is_refused():
     with pytest.raises(ValueError, match="amplitude"):
         SineSteering(0.8, 5)
+
+
+def test_a_policy_returning_garbage_is_refused(kite):
+    class Broken:
+        def reset(self, n):
+            pass
+
+        def __call__(self, t, r):
+            return np.full(len(r), np.nan)
+
+    with pytest.raises(ValueError, match="finite commands"):
+        fly(kite, Broken(), winds(1, 0.1), [1])
