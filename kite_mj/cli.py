@@ -221,7 +221,7 @@ def cmd_view(args) -> int:
 
     from kite_mj.aero import passive_callback
     from kite_mj.kite import Kite
-    from kite_mj.rollout import motor_gain
+    from kite_mj.rollout import Motor
     from kite_mj.sensors import NOISE_STD, line_readings
     from kite_mj.wind import parse_wind
 
@@ -233,10 +233,8 @@ def cmd_view(args) -> int:
     model = kite.model
     data = mujoco.MjData(model)
     policy.reset(1)
-    readings, motor, gain = np.zeros((1, 5)), 0.0, motor_gain(kite.timestep)
+    readings, motor, flying = np.zeros((1, 5)), Motor(kite, 1), np.ones(1, bool)
     rng = np.random.default_rng(args.seed)
-    rear = kite.line_tendon_ids[2:]
-    rest = kite.line_rest_lengths[2:]
     with passive_callback(kite), mujoco.viewer.launch_passive(model, data) as viewer:
         for step in range(n_steps):
             if not viewer.is_running():
@@ -244,9 +242,8 @@ def cmd_view(args) -> int:
             line_readings(data.qpos[None], data.sensordata[None], kite.reference_positions,
                           kite.line_tether_particles, kite.line_anchor_positions, kite.tension_sensor_adr,
                           rng.standard_normal((1, 5)), NOISE_STD, readings)
-            u = float(np.clip(policy(step * kite.timestep, readings)[0], -0.5, 0.5))
-            motor += gain * (u - motor)
-            model.tendon_range[rear, 1] = rest + np.array([1, -1]) * kite.geometry.steer_length_difference * motor
+            command = np.array(policy(step * kite.timestep, readings), dtype=float)
+            motor.apply(command, flying, model.tendon_range[None])
             data.userdata[:3] = trace[step]
             tick = time.perf_counter()
             mujoco.mj_step(model, data)

@@ -27,8 +27,8 @@ from dm_control.rl import control
 from dm_env import specs
 
 from kite_mj.aero import passive_callback
-from kite_mj.kite import REAR_LEFT, REAR_RIGHT, Kite
-from kite_mj.rollout import COMMAND_LIMIT, motor_gain
+from kite_mj.kite import Kite
+from kite_mj.rollout import COMMAND_LIMIT, Motor
 from kite_mj.sensors import NOISE_STD, SENSOR_NAMES, line_readings
 from kite_mj.wind import parse_wind
 
@@ -63,12 +63,9 @@ class KitePhysics(dm_mujoco.Physics):
         """The wind (m/s, world frame) the aero callback reads."""
         self.data.userdata[:3] = wind
 
-    def set_rear_lines(self, motor: float) -> None:
-        rest = self.kite.line_rest_lengths
-        throw = self.kite.geometry.steer_length_difference
-        ids = self.kite.line_tendon_ids
-        self.model.tendon_range[ids[REAR_LEFT], 1] = rest[REAR_LEFT] + throw * motor
-        self.model.tendon_range[ids[REAR_RIGHT], 1] = rest[REAR_RIGHT] - throw * motor
+    def steer(self, motor: Motor, command: float) -> None:
+        """Move the motor towards command and set the rear lines' limits."""
+        motor.apply(np.array([command]), np.ones(1, bool), self.model.tendon_range[None])
 
     def aero_force(self) -> np.ndarray:
         """(3,) N: total aero force of the last step."""
@@ -94,7 +91,6 @@ class KiteTask(control.Task):
         self.reward_kind = reward
         self.duration = float(duration)
         self.seeds = np.random.SeedSequence(seed)
-        self.motor = 0.0
         self.noise_rng = np.random.default_rng(self.seeds.spawn(1)[0])  # replaced each episode
 
     def initialize_episode(self, physics: KitePhysics) -> None:
@@ -103,11 +99,11 @@ class KiteTask(control.Task):
         n_steps = int(round(self.duration / kite.timestep)) + 1
         self.trace = self.wind.trace(n_steps, kite.timestep, int(rng.integers(2**62)))
         self.noise_rng = rng
-        self.motor = 0.0
+        self.motor = Motor(kite, 1)
         self.step_index = 0
         physics.data.qpos[:] = kite.zenith_key
         physics.data.qvel[:] = 0.0
-        physics.set_rear_lines(0.0)
+        physics.model.tendon_range[kite.line_tendon_ids, 1] = kite.line_rest_lengths
         physics.set_wind(self.trace[0])
 
     def action_spec(self, physics):
@@ -117,9 +113,7 @@ class KiteTask(control.Task):
         return collections.OrderedDict((name, specs.Array((1,), np.float64, name=name)) for name in SENSOR_NAMES)
 
     def before_step(self, action, physics: KitePhysics) -> None:
-        u = float(np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -COMMAND_LIMIT, COMMAND_LIMIT))
-        self.motor += motor_gain(physics.kite.timestep) * (u - self.motor)
-        physics.set_rear_lines(self.motor)
+        physics.steer(self.motor, float(np.asarray(action, dtype=float).reshape(-1)[0]))
         physics.set_wind(self.trace[min(self.step_index, len(self.trace) - 1)])
         self.step_index += 1
 

@@ -83,6 +83,25 @@ def motor_gain(timestep: float) -> float:
     return 1.0 - (1.0 - MOTOR_RATE_PER_MS) ** (timestep / 1e-3)
 
 
+class Motor:
+    """The steering motors of N kites and the rear-line limits they set.
+
+    position: (N,) in [-0.5, 0.5]; apply() moves it towards the commands and
+    writes the rear lines' upper length limits into tendon_range (N, ntendon, 2).
+    """
+
+    def __init__(self, kite: Kite, n: int):
+        self.gain = motor_gain(kite.timestep)
+        self.rear_ids = kite.line_tendon_ids[[REAR_LEFT, REAR_RIGHT]]
+        self.rear_rest = kite.line_rest_lengths[[REAR_LEFT, REAR_RIGHT]]
+        self.throw = float(kite.geometry.steer_length_difference)
+        self.position = np.zeros(n)
+
+    def apply(self, command: np.ndarray, flying: np.ndarray, tendon_range: np.ndarray) -> None:
+        """command (N,) is clipped to [-0.5, 0.5] in place; stopped kites are left alone."""
+        _steer(command, flying, self.gain, self.throw, self.rear_ids, self.rear_rest, self.position, tendon_range)
+
+
 @dataclasses.dataclass
 class Flight:
     """What N trials flew. Per-step arrays are (T, N, ...), T steps recorded.
@@ -231,10 +250,7 @@ def fly(
     sim = _BatchStepper(kite, n, nthread) if stepper == "batch" else _CallbackStepper(kite, n)
     sim.start(qpos0)
     dt = kite.timestep
-    gain = motor_gain(dt)
-    rear_ids = kite.line_tendon_ids[[REAR_LEFT, REAR_RIGHT]]
-    rear_rest = kite.line_rest_lengths[[REAR_LEFT, REAR_RIGHT]]
-    throw = float(kite.geometry.steer_length_difference)
+    motor = Motor(kite, n)
     winds = np.ascontiguousarray(winds.transpose(1, 0, 2))  # (T, N, 3): one contiguous row per step
     noise = np.stack([np.random.default_rng(int(s)).standard_normal((n_steps, 5)) for s in noise_seeds], axis=1)
     sensor_constants = (kite.reference_positions, kite.line_tether_particles, kite.line_anchor_positions,
@@ -242,7 +258,6 @@ def fly(
     account_constants = (kite.reference_positions, kite.line_tether_particles,
                          kite.line_anchor_positions.mean(axis=0))
     readings = np.zeros((n, 5))
-    motor = np.zeros(n)
     flying = np.ones(n, bool)
     crashed = np.zeros(n, bool)
     diverged = np.zeros(n, bool)
@@ -258,11 +273,11 @@ def fly(
         command = np.asarray(policy(time, readings), dtype=float)
         if command.shape != (n,) or not np.all(np.isfinite(command)):
             raise ValueError(f"the steering policy must return ({n},) finite commands, got {command!r}")
-        _steer(command, flying, gain, throw, rear_ids, rear_rest, motor, sim.tendon_range)
+        motor.apply(command, flying, sim.tendon_range)
         sim.step(winds[step], active)
         bad = sim.bad_acceleration()
         if rec is not None:
-            rec.write(step, time + dt, sim, winds[step], command, motor, readings, flying)
+            rec.write(step, time + dt, sim, winds[step], command, motor.position, readings, flying)
         if _account(sim.qpos, sim.qvel, sim.kernel.slice_force, bad, *account_constants, flying, crashed,
                     diverged, steps_flown, sums, step_force):
             if not flying.any():

@@ -59,3 +59,12 @@ def test_crash_ends_the_episode_with_zero_discount(kite):
 def test_bad_reward_is_named():
     with pytest.raises(ValueError, match="reward must be"):
         load(reward="power")
+
+
+def test_action_moves_the_rear_lines(kite):
+    env = load(duration=1.0, seed=1, kite=kite)
+    env.reset()
+    for _ in range(50):
+        env.step(np.array([0.5]))
+    limits = env.physics.model.tendon_range[kite.line_tendon_ids, 1]
+    assert limits[2] > 25.3 and limits[3] < 24.7 and np.all(limits[:2] == 25.0)
