@@ -216,6 +216,11 @@ def cmd_evolve(args) -> int:
 
 
 def cmd_view(args) -> int:
+    import os
+
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ValueError("the viewer needs a screen (no DISPLAY is set); "
+                         "kite-mj fly then kite-mj render makes an offscreen GIF instead")
     import mujoco
     import mujoco.viewer
 

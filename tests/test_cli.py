@@ -50,9 +50,12 @@ def test_evolve_then_resume_then_fly_the_champion(tmp_path, capsys):
     (["evolve", "--config", "missing.toml"], "cannot read config"),
     (["evolve", "--resume", "nowhere"], "not a run directory"),
     (["evolve", "--resume", "x", "--seed", "3"], "--resume takes its settings from the run"),
+    (["view"], "the viewer needs a screen"),
 ])
 def test_bad_input_is_one_clear_line(argv, message, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("DISPLAY", raising=False)  # so that `view` has no screen here
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
