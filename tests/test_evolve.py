@@ -116,3 +116,14 @@ def test_trials_can_start_away_from_zenith(tmp_path):
     assert evo._starts(2, np.random.default_rng(0)) is not None
     with pytest.raises(ValueError, match="start must be zenith, random"):
         EvolutionConfig(start="sideways")
+
+
+def test_run_files_have_a_plain_files_mode(tmp_path):
+    import os
+    import stat
+
+    from kite_mj.checkpoint import _umask
+
+    run(tmp_path, "a", generations=1)
+    for name in ("champion.json", "checkpoint.json", "log.csv"):
+        assert stat.S_IMODE(os.stat(tmp_path / "a" / name).st_mode) == 0o666 & ~_umask()
