@@ -258,11 +258,10 @@ class Evolution:
         start = time.perf_counter()
         cfg, ga = self.config, self.config.ga
         k = cfg.trials_per_tournament
-        tournaments = disjoint_pairs(self.rng, ga) if cfg.mode == "batch" else None
         fitness_all, crashes, diverged = [], 0, 0
-        for pairs in ([tournaments] if cfg.mode == "batch" else [None] * (ga.population // 2)):
-            if pairs is None:
-                pairs = np.array([draw_pair(self.rng, ga)])
+        # batch: all P/2 tournaments in one flight; sequential: one at a time
+        for _ in range(1 if cfg.mode == "batch" else ga.population // 2):
+            pairs = disjoint_pairs(self.rng, ga) if cfg.mode == "batch" else np.array([draw_pair(self.rng, ga)])
             seeds = self.rng.integers(0, 2**62, size=(len(pairs), k, 2))  # (wind, noise) per pair and trace
             # kites ordered pair, trace, member
             genomes = self.population[np.repeat(pairs[:, None, :], k, axis=1).reshape(-1)]
