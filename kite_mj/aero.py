@@ -164,8 +164,8 @@ def passive_callback(kite):
     model = kite.model
 
     def add_aero(m, d):
-        if m is not model and m.nv != model.nv:
-            return  # another model stepped inside the block: not a kite
+        if m.nv != model.nv:
+            return  # another model stepped inside the block: not this kite (copies of it are)
         kernel(d.qpos[None, :], d.qvel[None, :], d.userdata[None, :3])
         d.qfrc_passive += kernel.force[0]
 
