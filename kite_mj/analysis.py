@@ -142,7 +142,7 @@ def count_patterns(azimuth: np.ndarray, elevation: np.ndarray, timestep: float) 
     out["loops"] = int(sum(int(abs(t) // (2 * math.pi)) for _, _, t in runs))
     k = 0
     while k + 1 < len(lobes):
-        (a0, b0, t0), (a1, b1, t1) = lobes[k], lobes[k + 1]
+        (a0, _, t0), (_, b1, t1) = lobes[k], lobes[k + 1]
         if t0 * t1 < 0 and abs(t0) < 2 * math.pi and abs(t1) < 2 * math.pi:
             margin = max(2, (b1 - a0) // 8)
             lo, hi = max(0, a0 - margin), b1 + margin + 1

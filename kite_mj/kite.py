@@ -21,8 +21,6 @@ from kite_mj.mjcf import build_spec
 from kite_mj.polar import Polar
 
 LINES = ("front_left", "front_right", "rear_left", "rear_right")
-LEFT_LINES = np.array([0, 2])  # indices into LINES
-RIGHT_LINES = np.array([1, 3])
 REAR_LEFT, REAR_RIGHT = 2, 3
 
 

@@ -57,7 +57,6 @@ def test_positive_command_turns_the_kite_to_its_right(kite):
     y = f.record["positions"][:, :, :, 1].mean(axis=2)
     steps = min(f.steps_flown)
     assert y[steps - 1, 0] < -1.0 < 1.0 < y[steps - 1, 1]
-    rear = kite.line_tendon_ids[2:]
     assert f.record["motor"][steps - 1, 0] > 0
 
 
