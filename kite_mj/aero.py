@@ -161,13 +161,18 @@ def passive_callback(kite):
     the yielded AeroKernel (batch of 1).
     """
     kernel = AeroKernel(kite, 1)
-    model = kite.model
+    nv = kite.model.nv
+    views = {}  # id(data) -> (data, its arrays): MjData hands out new views on each access
 
     def add_aero(m, d):
-        if m.nv != model.nv:
+        if m.nv != nv:
             return  # another model stepped inside the block: not this kite (copies of it are)
-        kernel(d.qpos[None, :], d.qvel[None, :], d.userdata[None, :3])
-        d.qfrc_passive += kernel.force[0]
+        cached = views.get(id(d))
+        if cached is None or cached[0] is not d:
+            cached = views[id(d)] = (d, d.qpos[None, :], d.qvel[None, :], d.userdata[None, :3], d.qfrc_passive)
+        _, qpos, qvel, wind, passive = cached
+        kernel(qpos, qvel, wind)
+        passive += kernel.force[0]
 
     previous = mujoco.get_mjcb_passive()
     mujoco.set_mjcb_passive(add_aero)

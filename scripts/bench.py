@@ -5,8 +5,9 @@ from zenith in constant wind, so that all of them solve the same constraints.
 The floors replay that flight's recorded aero forces into qfrc_applied, one
 step at a time (MuJoCo's work without the aero kernel); the paths with aero
 compute them every step.
-Rows are medians over repeats in this one run; ratios are to the floor of
-the same kind (single or batch). Budget: the paper's 4,000 trials of 42 s.
+Each variant is timed alternately with its floor, repeat by repeat, so that
+both meet the same machine load; times are medians, ratios the median of the
+per-repeat ratios. Budget: the paper's 4,000 trials of 42 s.
 
     python scripts/bench.py [--repeats 5] [--controller FILE]
 """
@@ -44,13 +45,25 @@ def recorded_flight(kite, n_steps):
     return forces, f.record["motor"][:, 0]
 
 
-def median_time(fn, repeats):
-    times = []
+def interleaved(floor, variant, repeats, per_floor, per_variant=None):
+    """Time floor and variant alternately, so both meet the same machine load.
+
+    Returns medians (s per unit) of floor and variant and the median of the
+    per-repeat ratios. per_floor / per_variant: units of work in one call
+    (a callable for the variant, read after each call, when it varies)."""
+    floors, variants, ratios = [], [], []
     for _ in range(repeats):
         start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
+        floor()
+        f = (time.perf_counter() - start) / per_floor
+        start = time.perf_counter()
+        variant()
+        units = per_variant() if callable(per_variant) else (per_variant or per_floor)
+        v = (time.perf_counter() - start) / units
+        floors.append(f)
+        variants.append(v)
+        ratios.append(v / f)
+    return float(np.median(floors)), float(np.median(variants)), float(np.median(ratios))
 
 
 def main():
@@ -68,8 +81,6 @@ def main():
     rear = kite.line_tendon_ids[2:]
     throw = kite.geometry.steer_length_difference
     wind = np.array([8.0, 0.0, 0.0])
-    rows = {}
-
     data = mujoco.MjData(model)
 
     def single(replay):
@@ -81,12 +92,14 @@ def main():
                 data.qfrc_applied[:] = forces[t]
             mujoco.mj_step(model, data)
 
-    floor = "single floor: mj_step, recorded aero replayed"
-    rows[floor] = (median_time(lambda: single(True), args.repeats) / n_steps, floor)
-    with passive_callback(kite):
-        single(False)  # compile and warm up
-        rows["single: mj_step + passive aero callback"] = (
-            median_time(lambda: single(False), args.repeats) / n_steps, floor)
+    def single_with_callback():
+        with passive_callback(kite):
+            single(False)
+
+    single_with_callback()  # compile and warm up
+    f, v, r = interleaved(lambda: single(True), single_with_callback, args.repeats, n_steps)
+    rows = [("single floor: mj_step, recorded aero replayed", f, 1.0),
+            ("single: mj_step + passive aero callback", v, r)]
     model.tendon_range[rear, 1] = rest[2:]
 
     for n in (20, 100):
@@ -100,24 +113,22 @@ def main():
                 applied[:] = forces[t]
                 batch.step()
 
-        floor = f"batch floor N={n}: Batch.step, recorded aero replayed"
-        rows[floor] = (median_time(batch_floor, args.repeats) / n_steps / n, floor)
         winds = parse_wind("gusty").traces(n_steps, kite.timestep, range(n))
         policy = NetworkPolicy(spec, np.tile(genome, (n, 1)), kite.timestep)
         flown = []
 
         def closed_loop():
-            flown.append(fly(kite, policy, winds, np.arange(n)).steps_flown.sum())
+            flown.append(int(fly(kite, policy, winds, np.arange(n)).steps_flown.sum()))
 
         closed_loop()  # compile
-        seconds = median_time(closed_loop, args.repeats)
-        rows[f"batch N={n}: aero + sensors + DTRNN champion, all cores"] = (seconds / np.median(flown), floor)
+        f, v, r = interleaved(batch_floor, closed_loop, args.repeats, n_steps * n, lambda: flown[-1])
+        rows += [(f"batch floor N={n}: Batch.step, recorded aero replayed", f, 1.0),
+                 (f"batch N={n}: aero + sensors + DTRNN champion, all cores", v, r)]
 
     print(f"mujoco {mujoco.__version__}, {n_steps} steps x {args.repeats} repeats, medians")
-    print("| path | us/kite-step | x floor | paper budget (min) |")
+    print("| path | us/kite-step | x its floor (median of per-repeat ratios) | paper budget (min) |")
     print("|---|---|---|---|")
-    for name, (value, floor) in rows.items():
-        ratio = value / rows[floor][0]
+    for name, value, ratio in rows:
         print(f"| {name} | {value * 1e6:.1f} | {ratio:.2f} | {value * BUDGET_KITE_STEPS / 60:.1f} |")
 
 
