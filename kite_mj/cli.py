@@ -67,15 +67,16 @@ def _policy(args, kite):
 
 
 def _start(text: str | None, kite):
-    from kite_mj.rollout import start_positions
+    from kite_mj.rollout import parse_start, start_positions
 
     if not text:
         return None
-    try:
-        az, el = (float(v) for v in text.split(","))
-    except ValueError:
-        raise ValueError(f"--start must be AZIMUTH,ELEVATION in degrees, got {text!r}") from None
-    return start_positions(kite, math.radians(az), math.radians(el))
+    start = parse_start(text)
+    if start == "random":
+        raise ValueError("--start for one flight must be zenith or AZIMUTH,ELEVATION in degrees")
+    if start == "zenith":
+        return None
+    return start_positions(kite, math.radians(start[0]), math.radians(start[1]))
 
 
 def cmd_fly(args) -> int:

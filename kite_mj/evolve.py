@@ -35,24 +35,11 @@ from kite_mj.checkpoint import CheckpointError, atomic_write_text, read_checkpoi
 from kite_mj.controllers import NetworkPolicy, NetworkSpec, save_controller
 from kite_mj.ga import GAParams, disjoint_pairs, draw_pair, settle
 from kite_mj.kite import Kite
-from kite_mj.rollout import fly, start_positions
+from kite_mj.rollout import fly, parse_start, start_positions
 from kite_mj.wind import parse_wind
 
 RANDOM_START_AZIMUTH = (-45.0, 45.0)  # degrees
 RANDOM_START_ELEVATION = (30.0, 80.0)
-
-
-def parse_start(text: str) -> tuple[float, float] | str:
-    """'zenith', 'random', or (azimuth, elevation) in degrees from 'AZ,EL'."""
-    if text in ("zenith", "random"):
-        return text
-    try:
-        az, el = (float(v) for v in text.split(","))
-    except ValueError:
-        raise ValueError(f"start must be zenith, random or AZIMUTH,ELEVATION in degrees, got {text!r}") from None
-    if not (-90 <= az <= 90 and 0 < el <= 90):
-        raise ValueError(f"start azimuth must be in [-90, 90] and elevation in (0, 90] degrees, got {text!r}")
-    return az, el
 
 
 LOG_FIELDS = ("generation", "best", "mean", "median", "worst", "trials", "crashes", "diverged", "wall_seconds")

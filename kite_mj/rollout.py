@@ -217,6 +217,19 @@ def start_positions(kite: Kite, azimuth: float = 0.0, elevation: float = math.pi
     return (pos - ref).ravel()
 
 
+def parse_start(text: str) -> tuple[float, float] | str:
+    """'zenith', 'random', or (azimuth, elevation) in degrees from 'AZ,EL'."""
+    if text in ("zenith", "random"):
+        return text
+    try:
+        az, el = (float(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"start must be zenith, random or AZIMUTH,ELEVATION in degrees, got {text!r}") from None
+    if not (-90 <= az <= 90 and 0 < el <= 90):
+        raise ValueError(f"start azimuth must be in [-90, 90] and elevation in (0, 90] degrees, got {text!r}")
+    return az, el
+
+
 def fly(
     kite: Kite,
     policy: Policy,
