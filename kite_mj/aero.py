@@ -59,15 +59,15 @@ def aero_forces(qpos, qvel, wind, reference, leading, trailing, members, areas, 
     n_slices = areas.shape[0]
     n_members = members.shape[1]
     n_table = polar.shape[0]
+    e = np.empty(3)  # scratch, fully rewritten for every slice
+    c = np.empty(3)
+    va = np.empty(3)
     for i in range(n_kites):
         for j in range(force.shape[1]):
             force[i, j] = 0.0
         for s in range(n_slices):
             a0, a1 = leading[s, 0], leading[s, 1]
             b0, b1 = trailing[s, 0], trailing[s, 1]
-            e = np.empty(3)
-            c = np.empty(3)
-            va = np.empty(3)
             for k in range(3):
                 pa0 = reference[a0, k] + qpos[i, 3 * a0 + k]
                 pa1 = reference[a1, k] + qpos[i, 3 * a1 + k]

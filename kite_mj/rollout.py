@@ -329,6 +329,8 @@ def _account(qpos, qvel, slice_force, bad, reference, tether, mid_anchor, flying
     """Book one step for every kite that flew it; True if a kite stopped."""
     stopped = False
     n_particles = reference.shape[0]
+    f = np.zeros(3)  # scratch: this kite's total aero force and line direction
+    d = np.zeros(3)
     for i in range(qpos.shape[0]):
         for k in range(4):
             step_force[i, k] = 0.0
@@ -347,11 +349,11 @@ def _account(qpos, qvel, slice_force, bad, reference, tether, mid_anchor, flying
             flying[i] = False
             stopped = True
             continue
-        f = np.zeros(3)
+        f[:] = 0.0
         for s in range(slice_force.shape[1]):
             for k in range(3):
                 f[k] += slice_force[i, s, k]
-        d = np.zeros(3)
+        d[:] = 0.0
         for j in range(tether.shape[0]):
             p = tether[j]
             for k in range(3):

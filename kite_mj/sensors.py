@@ -40,12 +40,12 @@ def line_readings(qpos, sensordata, reference, tether, anchors, tension_adr, noi
     noise: (N, 5) standard normal draws; noise_std: (5,).
     out: (N, 5), overwritten with the readings (SI units above).
     """
+    el_rear = np.empty(2)  # scratch, rewritten for every kite
     for i in range(qpos.shape[0]):
         total = 0.0
         diff = 0.0
         az = 0.0
         el = 0.0
-        el_rear = np.empty(2)
         for j in range(4):
             t = sensordata[i, tension_adr[j]]
             total += t
