@@ -24,8 +24,11 @@ Slice model (world frame, SI). For slice k between columns k and k+1:
   sliding along its span is damped; it does not change alpha, and it
   shortens the lift vector, |unit(va) x e| = cos(sweep angle), so a slice
   in pure spanwise flow makes drag only.
-  The slice's force is shared equally by its particles (the paper's
-  simplification), so interior columns receive a share from both slices.
+  The slice's force is shared by its particles so that it acts at the
+  centre of pressure (KiteGeometry.pressure_centre, along the chord; half to
+  each side of the slice); interior columns receive a share from both
+  slices. The paper shares it equally (pressure_centre 0.5). The apparent
+  wind is taken at the mean velocity of all the slice's particles.
 """
 
 from __future__ import annotations
@@ -41,7 +44,8 @@ TINY = 1e-12
 
 
 @numba.njit(cache=True, nogil=True)
-def aero_forces(qpos, qvel, wind, reference, leading, trailing, members, areas, air_density, polar, alpha_step,
+def aero_forces(qpos, qvel, wind, reference, leading, trailing, members, shares, areas, air_density, polar,
+                alpha_step,
                 force, alpha_out, slice_force):
     """Aerodynamic forces on N kites.
 
@@ -49,7 +53,8 @@ def aero_forces(qpos, qvel, wind, reference, leading, trailing, members, areas, 
     wind: (N, 3) m/s, world frame.
     reference: (P, 3) m, particle positions at qpos = 0.
     leading, trailing: (S, 2) int, each slice's leading/trailing-edge particles.
-    members: (S, M) int, the particles sharing each slice's force.
+    members: (S, M) int, the particles sharing each slice's force;
+    shares: (S, M) their shares of it (each row sums to 1).
     areas: (S,) m^2. air_density: kg/m^3.
     polar: (n, 3) rows of (alpha rad from -pi, CL, CD) on a grid of alpha_step.
     Outputs, overwritten: force (N, 3P) N per particle dof; alpha_out (N, S)
@@ -120,9 +125,10 @@ def aero_forces(qpos, qvel, wind, reference, leading, trailing, members, areas, 
             slice_force[i, s, 2] = f2
             for m in range(n_members):
                 p = members[s, m]
-                force[i, 3 * p] += f0 / n_members
-                force[i, 3 * p + 1] += f1 / n_members
-                force[i, 3 * p + 2] += f2 / n_members
+                share = shares[s, m]
+                force[i, 3 * p] += f0 * share
+                force[i, 3 * p + 1] += f1 * share
+                force[i, 3 * p + 2] += f2 * share
 
 
 class AeroKernel:
@@ -134,6 +140,7 @@ class AeroKernel:
             kite.slice_leading_edge,
             kite.slice_trailing_edge,
             kite.slice_members,
+            kite.slice_member_shares,
             kite.slice_areas,
             float(kite.geometry.air_density),
             kite.polar.table,

@@ -24,6 +24,9 @@ FRESH_SEED = 10**9
 class Assessment:
     flights: tuple[PathAnalysis, ...]
     launch_seconds: float  # failures before this count as launch failures
+    # share of flying time in which some slice's angle of attack is past the
+    # polar's stall angle (its CL peak), over all flights
+    stall_share: float = float("nan")
 
     @property
     def crash_rate(self) -> float:
@@ -53,6 +56,7 @@ class Assessment:
             f"pattern centre      {self.median_of_patterns('centre_azimuth_deg'):+.0f} deg azimuth (median)",
             f"azimuth span        {self.median_of_patterns('azimuth_span_deg'):.0f} deg (median)",
             f"elevation span      {self.median_of_patterns('elevation_span_deg'):.0f} deg (median)",
+            f"time past stall     {100 * self.stall_share:.1f} % (any slice)",
         ]
 
 
@@ -68,4 +72,12 @@ def assess(kite: Kite, spec: NetworkSpec, genome: np.ndarray, wind: Wind, traces
     steps = int(round(seconds / kite.timestep))
     policy = NetworkPolicy(spec, np.tile(genome, (traces, 1)), kite.timestep)
     flight = fly(kite, policy, wind.traces(steps, kite.timestep, seeds), seeds, record=True, progress=progress)
-    return Assessment(tuple(analyze_record(flight.record, i) for i in range(traces)), launch_seconds)
+    return Assessment(tuple(analyze_record(flight.record, i) for i in range(traces)), launch_seconds,
+                      stall_share(flight.record, kite.polar.summary()["cl_max_deg"]))
+
+
+def stall_share(record: dict, stall_deg: float) -> float:
+    """Share of all kites' flying steps in which any slice's alpha exceeds stall_deg."""
+    flying = record["flying"]
+    past = (np.degrees(record["alpha"]) > stall_deg).any(axis=2)
+    return float(past[flying].mean()) if flying.any() else float("nan")

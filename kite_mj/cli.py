@@ -79,16 +79,27 @@ def _start(text: str | None, kite):
     return start_positions(kite, math.radians(start[0]), math.radians(start[1]))
 
 
+def _kite(args):
+    """The kite to fly: --kite, else the controller's own, else the default."""
+    from kite_mj.controllers import load_controller
+    from kite_mj.geometry import kite_geometry
+    from kite_mj.kite import Kite
+
+    name = args.kite
+    if name is None and getattr(args, "controller", None):
+        name = load_controller(args.controller)[2].get("evolved_under", {}).get("kite")
+    return Kite.build(kite_geometry(name or "default"))
+
+
 def cmd_fly(args) -> int:
     from kite_mj.analysis import analyze_record
-    from kite_mj.kite import Kite
     from kite_mj.rollout import fly
     from kite_mj.wind import parse_wind
 
     if not args.duration > 0:
         raise ValueError(f"--duration must be > 0 s, got {args.duration}")
     wind = parse_wind(args.wind, args.wander)
-    kite = Kite.build()
+    kite = _kite(args)
     policy, what = _policy(args, kite)
     qpos0 = _start(args.start, kite)
     n_steps = int(round(args.duration / kite.timestep))
@@ -146,12 +157,11 @@ def cmd_analyze(args) -> int:
 def cmd_assess(args) -> int:
     from kite_mj.assess import assess
     from kite_mj.controllers import load_controller
-    from kite_mj.kite import Kite
     from kite_mj.wind import parse_wind
 
     wind = parse_wind(args.wind, args.wander)
     spec, genome, _ = load_controller(args.controller)
-    result = assess(Kite.build(), spec, genome, wind, traces=args.traces, seconds=args.duration,
+    result = assess(_kite(args), spec, genome, wind, traces=args.traces, seconds=args.duration,
                     progress=_Progress(f"assess {args.traces} flights"))
     print(f"{args.controller} on {args.traces} fresh {wind.name} traces of {args.duration:g} s:")
     for line in result.lines():
@@ -169,9 +179,15 @@ def cmd_render(args) -> int:
 
 def cmd_polar(args) -> int:
     from kite_mj.plots import plot_polar
-    from kite_mj.polar import Polar
+    from kite_mj.polar import Polar, polar_path
 
-    out = plot_polar(Polar.load(args.polar) if args.polar else Polar.load(), pathlib.Path(args.out))
+    names = args.polar or ["polar.csv", "polar_flat_plate.csv"]
+    polars = [Polar.load(polar_path(name)) for name in names]
+    for polar in polars:
+        s = polar.summary()
+        print(f"{pathlib.Path(polar.source).name}: CL(0) {s['cl_0']:.3f}; CL_max {s['cl_max']:.2f} at "
+              f"{s['cl_max_deg']:.0f} deg (stall); best L/D {s['ld_max']:.1f} at {s['ld_max_deg']:.0f} deg")
+    out = plot_polar(polars, pathlib.Path(args.out))
     print(f"wrote {out}")
     return 0
 
@@ -226,12 +242,11 @@ def cmd_view(args) -> int:
     import mujoco.viewer
 
     from kite_mj.aero import passive_callback
-    from kite_mj.kite import Kite
     from kite_mj.rollout import Motor
     from kite_mj.sensors import NOISE_STD, line_readings
     from kite_mj.wind import parse_wind
 
-    kite = Kite.build()
+    kite = _kite(args)
     policy, _ = _policy(args, kite)
     wind = parse_wind(args.wind, args.wander)
     n_steps = int(round(args.duration / kite.timestep))
@@ -266,6 +281,8 @@ def _add_flight_options(p):
     p.add_argument("--wander", type=float, default=0.0, help="lateral wind direction wander, std in degrees")
     p.add_argument("--seed", type=int, default=1, help="seed of the wind trace and the sensor noise")
     p.add_argument("--duration", type=float, default=42.0, help="seconds (paper: 42)")
+    p.add_argument("--kite", help="a kite variant: default or flat-plate (default: the controller's own, "
+                   "else default)")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -294,6 +311,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--wander", type=float, default=0.0, help="lateral wind direction wander, std in degrees")
     p.add_argument("--traces", type=int, default=20)
     p.add_argument("--duration", type=float, default=42.0, help="seconds per flight")
+    p.add_argument("--kite", help="a kite variant: default or flat-plate (default: the controller's own, "
+                   "else default)")
     p.set_defaults(func=cmd_assess)
 
     p = sub.add_parser("render", help="render a flight NPZ offscreen to an animated GIF")
@@ -304,7 +323,9 @@ def parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("polar", help="plot the lift and drag polar (the paper's Fig. 3)")
-    p.add_argument("--polar", help="a polar CSV (default models/polar.csv)")
+    p.add_argument("--polar", action="append",
+                   help="a polar CSV, a file in models/ or a path; repeat to compare "
+                        "(default: polar.csv and polar_flat_plate.csv)")
     p.add_argument("--out", default="polar.png")
     p.set_defaults(func=cmd_polar)
 
@@ -327,6 +348,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--champion-traces", dest="champion_traces", type=int)
     p.add_argument("--centre-crossing", dest="centre_crossing", action="store_const", const=True)
     p.add_argument("--start", help="zenith (default), random, or AZIMUTH,ELEVATION in degrees")
+    p.add_argument("--kite", help="a kite variant: default or flat-plate")
     p.add_argument("--threads", type=int, default=0, help="batch threads (0: all cores); results do not depend on it")
     p.set_defaults(func=cmd_evolve)
 

@@ -34,6 +34,7 @@ from kite_mj import __version__
 from kite_mj.checkpoint import CheckpointError, atomic_write_text, read_checkpoint, write_checkpoint
 from kite_mj.controllers import NetworkPolicy, NetworkSpec, save_controller
 from kite_mj.ga import GAParams, disjoint_pairs, draw_pair, settle
+from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.rollout import fly, parse_start, start_positions
 from kite_mj.wind import parse_wind
@@ -69,6 +70,7 @@ class EvolutionConfig:
     # each tournament from its own azimuth U(-45, 45) and elevation U(30, 80)
     # degrees (the paper's suggested remedy for evolution's side-parking bias).
     start: str = "zenith"
+    kite: str = "default"  # a kite_mj.geometry.KITES variant
 
     def __post_init__(self):
         problems = []
@@ -91,6 +93,7 @@ class EvolutionConfig:
         GAParams(self.population, self.mutation, self.recombination, self.deme)  # validates those
         parse_start(self.start)  # validates the start
         parse_wind(self.wind)  # validates the wind
+        kite_geometry(self.kite)  # validates the kite
 
     @property
     def ga(self) -> GAParams:
@@ -138,7 +141,7 @@ class Evolution:
         self.config = config
         self.recorded_config = config.to_dict()  # as run.json holds it (resume may extend generations)
         self.dir = pathlib.Path(directory)
-        self.kite = kite or Kite.build()
+        self.kite = kite or Kite.build(kite_geometry(config.kite))
         self.nthread = nthread
         self.spec = config.spec
         self.wind = parse_wind(config.wind)

@@ -38,7 +38,13 @@ class KiteGeometry:
     row_masses: tuple[float, ...] = (1.2, 0.8)
     # Paper, section 3: "25m here".
     line_length: float = 25.0
-    # Extra length of both rear lines (m); 0: all four lines equal.
+    # Extra length of both rear lines (m), the trim strap of a 4-line bar:
+    # negative pulls the trailing edge down and raises the canopy's angle of
+    # attack. With the LEI polar and the quarter-chord centre of pressure, 0
+    # puts the uncontrolled kite's slices at 5 deg (outer; the polar's best
+    # L/D is at 6 deg) and 13 deg (inner, 11 deg below stall) at 8 m/s; -0.1
+    # gives 8 and 19 deg, -0.15 stalls and flips at launch, +0.06 gives 4 and
+    # 10 deg (scripts/measure_model.py --trim-sweep; models/README.md).
     rear_trim: float = 0.0
     # Half the distance between the left and right ground anchors (m):
     # the ends of a 0.5 m control bar.
@@ -54,6 +60,19 @@ class KiteGeometry:
     gravity: float = 9.81
     # ISA sea-level air density (kg/m^3).
     air_density: float = 1.225
+    # Where along the chord each slice's aero force acts, as a fraction of
+    # the chord from the leading edge; the rows share the force so that its
+    # moment about the slice is that of this point. 0.25: an attached
+    # airfoil's quarter-chord centre of pressure (thin-airfoil theory;
+    # Anderson, Fundamentals of Aerodynamics, ch. 4). 0.5 is the paper's
+    # equal sharing. It sets the kite's pitch stability off its lines: with
+    # 0.5 the cambered kite launched from zenith glides off at 1 deg angle of
+    # attack on slack lines and crashes (scripts/measure_model.py).
+    pressure_centre: float = 0.25
+    # The lift and drag table: a file in models/ or a path. Default: the
+    # cambered LEI traction-kite polar; 'polar_flat_plate.csv' is the earlier
+    # symmetric flat plate (scripts/make_polar.py writes both, with sources).
+    polar: str = "polar.csv"
     # Constraint stiffness: solref time constant 2 * timestep (MuJoCo's
     # minimum) and a hard impedance; MUJOCO-NOTES.md measured 1.4 mm link
     # drift and 15.6 mm line overshoot under ~1 kN with these.
@@ -77,8 +96,14 @@ class KiteGeometry:
             problems.append(f"front_row and rear_row must index one of the {self.n_rows} rows")
         if self.anchor_half_spacing < 0 or self.anchor_half_spacing >= self.arc_radius:
             problems.append("anchor_half_spacing must be in [0, arc_radius)")
+        if not 0 <= self.pressure_centre <= 1:
+            problems.append(f"pressure_centre must be in [0, 1] (fraction of the chord), got {self.pressure_centre}")
+        if not abs(self.rear_trim) < self.line_length / 2:
+            problems.append(f"rear_trim must be within +-line_length / 2, got {self.rear_trim}")
         if self.steer_length_difference < 0 or self.steer_length_difference / 2 >= self.line_length:
             problems.append("steer_length_difference must be in [0, 2 * line_length)")
+        if not isinstance(self.polar, str) or not self.polar:
+            problems.append(f"polar must name a polar CSV file, got {self.polar!r}")
         if problems:
             raise ValueError("invalid KiteGeometry: " + "; ".join(problems))
 
@@ -98,6 +123,19 @@ class KiteGeometry:
     def rear_line_length(self) -> float:
         return self.line_length + self.rear_trim
 
+    def row_force_shares(self) -> np.ndarray:
+        """(n_rows,) each row's share of a slice's force, summing to 1.
+
+        Rows sit evenly along the chord (0 leading edge, 1 trailing edge); the
+        two rows around `pressure_centre` share the force in inverse
+        proportion to their distance from it (the lever rule).
+        """
+        x = self.pressure_centre * (self.n_rows - 1)
+        lo = min(int(x), self.n_rows - 2)
+        shares = np.zeros(self.n_rows)
+        shares[lo], shares[lo + 1] = lo + 1 - x, x - lo
+        return shares
+
     def particle_index(self, row: int, col: int) -> int:
         return (row % self.n_rows) * self.n_cols + col
 
@@ -114,17 +152,17 @@ class KiteGeometry:
         return np.stack([self.arc_radius * np.sin(phi), self.arc_radius * np.cos(phi)], axis=1)
 
     def tether_height(self) -> float:
-        """Height (m) of the wingtips at zenith with every line exactly taut."""
+        """Height (m) of the wingtips at zenith with the shorter lines exactly taut."""
         dy = self.arc_radius - self.anchor_half_spacing
         dx = self.chord / 2
-        return math.sqrt(self.line_length**2 - dx**2 - dy**2)
+        return math.sqrt(min(self.line_length, self.rear_line_length) ** 2 - dx**2 - dy**2)
 
     def zenith_positions(self) -> np.ndarray:
         """(n_rows, n_cols, 3) m: the kite directly above the anchors, lines taut.
 
         Rows are equally spaced along x from -chord/2 (leading edge) to
         +chord/2 (trailing edge); the wingtips sit at the arc centre's height.
-        With rear_trim > 0 the rear lines start slack by the trim.
+        The longer pair of lines starts slack by |rear_trim|.
         """
         yz = self.arc_offsets()
         xs = np.linspace(-self.chord / 2, self.chord / 2, self.n_rows)
@@ -175,3 +213,21 @@ class KiteGeometry:
             "anchor_rear_left": np.array([0.0, a, 0.0]),
             "anchor_rear_right": np.array([0.0, -a, 0.0]),
         }
+
+
+# Named kite variants, for runs, flights and comparisons: small factories of
+# one geometry, never copies of it.
+KITES = {
+    "default": KiteGeometry,
+    # The model before the LEI polar: symmetric flat plate, force shared
+    # equally by a slice's particles (the paper's simplification).
+    "flat-plate": lambda: KiteGeometry(polar="polar_flat_plate.csv", pressure_centre=0.5),
+}
+
+
+def kite_geometry(name: str) -> KiteGeometry:
+    """The KiteGeometry of a named variant (KITES)."""
+    try:
+        return KITES[name]()
+    except KeyError:
+        raise ValueError(f"unknown kite {name!r}; known: {', '.join(KITES)}") from None

@@ -18,7 +18,7 @@ import numpy as np
 
 from kite_mj.geometry import KiteGeometry
 from kite_mj.mjcf import build_spec
-from kite_mj.polar import Polar
+from kite_mj.polar import Polar, polar_path
 
 LINES = ("front_left", "front_right", "rear_left", "rear_right")
 REAR_LEFT, REAR_RIGHT = 2, 3
@@ -35,9 +35,10 @@ class Kite:
 
     @classmethod
     def build(cls, geometry: KiteGeometry = KiteGeometry(), polar: Polar | None = None) -> "Kite":
+        """Compile `geometry`; its polar file unless `polar` is given."""
         spec = build_spec(geometry)
         model = spec.compile()
-        kite = cls(geometry, polar or Polar.load(), model, spec.to_xml())
+        kite = cls(geometry, polar or Polar.load(polar_path(geometry.polar)), model, spec.to_xml())
         kite._check_layout()
         return kite
 
@@ -55,9 +56,12 @@ class Kite:
 
     @property
     def model_hash(self) -> str:
-        """sha256 of the model's MJCF and the polar table: what a run was flown on."""
+        """sha256 of what a run was flown on: the MJCF, the polar table and the
+        aero settings that live outside the MJCF."""
         h = hashlib.sha256(self.xml.encode())
         h.update(self.polar.table.tobytes())
+        g = self.geometry
+        h.update(repr((g.pressure_centre, g.air_density)).encode())
         return h.hexdigest()
 
     @property
@@ -101,6 +105,16 @@ class Kite:
         return np.array(
             [[g.particle_index(r, c) for r in range(g.n_rows) for c in (k, k + 1)] for k in range(g.n_slices)]
         )
+
+    @functools.cached_property
+    def slice_member_shares(self) -> np.ndarray:
+        """(S, 2 * n_rows): each member's share of its slice's force (sums to 1).
+
+        Half of the row's share (KiteGeometry.row_force_shares) to each of the
+        slice's two columns, in the order of slice_members.
+        """
+        rows = np.repeat(self.geometry.row_force_shares() / 2, 2)
+        return np.tile(rows, (self.geometry.n_slices, 1))
 
     @functools.cached_property
     def slice_areas(self) -> np.ndarray:

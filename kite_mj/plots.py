@@ -97,16 +97,24 @@ def plot_phases(record: dict, out: pathlib.Path, seconds: float, kite_index: int
     return out
 
 
-def plot_polar(polar, out: pathlib.Path) -> pathlib.Path:
-    alpha = np.radians(np.linspace(-180, 180, 721))
-    cl, cd = polar.coefficients(alpha)
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    ax.plot(np.degrees(alpha), cl, label="CL")
-    ax.plot(np.degrees(alpha), cd, label="CD")
-    ax.axhline(0, c="k", lw=0.5)
-    ax.set(xlabel="angle of attack (deg)", ylabel="coefficient", title=f"Kite polar ({pathlib.Path(polar.source).name})",
-           xlim=(-180, 180))
-    ax.legend()
+def plot_polar(polars, out: pathlib.Path) -> pathlib.Path:
+    """The paper's Fig. 3 style: CL and CD over the full circle, and the
+    attached-flow range enlarged, for one or more polars (solid: the first)."""
+    polars = list(polars)
+    alpha = np.radians(np.linspace(-180, 180, 1441))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), gridspec_kw={"width_ratios": [3, 2]})
+    for k, polar in enumerate(polars):
+        cl, cd = polar.coefficients(alpha)
+        name, style = pathlib.Path(polar.source).name, "-" if k == 0 else "--"
+        for ax in axes:
+            ax.plot(np.degrees(alpha), cl, style, c="C0", label=f"CL {name}")
+            ax.plot(np.degrees(alpha), cd, style, c="C3", label=f"CD {name}")
+    for ax, lim in zip(axes, [(-180, 180), (-10, 40)]):
+        ax.axhline(0, c="k", lw=0.5)
+        ax.set(xlabel="angle of attack (deg)", ylabel="coefficient", xlim=lim)
+    axes[0].set_title("Kite polars, full circle")
+    axes[1].set_title("attached flow and stall")
+    axes[0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)

@@ -9,7 +9,14 @@ import numpy as np
 
 from kite_mj.tables import read_numeric_csv
 
-POLAR_CSV = pathlib.Path(__file__).resolve().parent.parent / "models" / "polar.csv"
+MODELS_DIR = pathlib.Path(__file__).resolve().parent.parent / "models"
+POLAR_CSV = MODELS_DIR / "polar.csv"
+
+
+def polar_path(name: str) -> pathlib.Path:
+    """A polar named by KiteGeometry.polar: a file in models/, else a path."""
+    in_models = MODELS_DIR / name
+    return in_models if in_models.is_file() else pathlib.Path(name)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -53,3 +60,17 @@ class Polar:
         return (np.interp(wrapped, self.table[:, 0], self.table[:, 1]),
                 np.interp(wrapped, self.table[:, 0], self.table[:, 2]))
 
+
+    def summary(self) -> dict:
+        """The polar's landmarks on its own grid (angles in degrees).
+
+        cl_0: CL at 0 deg; cl_max and cl_max_deg: the peak lift and its angle
+        (the stall angle); ld_max and ld_max_deg: the best lift-to-drag ratio
+        and its angle; the search runs over -90..90 deg.
+        """
+        alpha = np.degrees(self.table[:, 0])
+        front = (alpha >= -90) & (alpha <= 90)
+        a, cl, cd = alpha[front], self.table[front, 1], self.table[front, 2]
+        i, j = int(np.argmax(cl)), int(np.argmax(cl / cd))
+        return {"cl_0": float(self.coefficients(np.array(0.0))[0]), "cl_max": float(cl[i]),
+                "cl_max_deg": float(a[i]), "ld_max": float(cl[j] / cd[j]), "ld_max_deg": float(a[j])}

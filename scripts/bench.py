@@ -39,9 +39,9 @@ def recorded_flight(kite, n_steps):
     if f.crashed[0] or f.diverged[0]:
         raise RuntimeError("the benchmark flight crashed")
     forces = np.zeros((n_steps, kite.model.nv))
-    for s, members in enumerate(kite.slice_members):
-        for p in members:
-            forces[:, 3 * p:3 * p + 3] += f.record["slice_force"][:, 0, s] / len(members)
+    for s, (members, shares) in enumerate(zip(kite.slice_members, kite.slice_member_shares)):
+        for p, w in zip(members, shares):
+            forces[:, 3 * p:3 * p + 3] += f.record["slice_force"][:, 0, s] * w
     return forces, f.record["motor"][:, 0]
 
 

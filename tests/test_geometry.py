@@ -13,12 +13,17 @@ def test_default_kite_is_the_papers_two_rows_of_five():
     assert g.particle_masses().sum() == pytest.approx(g.total_mass)
 
 
-def test_lines_are_exactly_taut_at_zenith():
-    g = KiteGeometry()
+@pytest.mark.parametrize("trim", [-0.05, 0.0, 0.1])
+def test_shorter_lines_are_exactly_taut_at_zenith(trim):
+    g = KiteGeometry(rear_trim=trim)
     pos = g.zenith_positions()
     anchors = g.anchors()
-    for (row_col, anchor) in g.lines().values():
-        assert np.linalg.norm(pos[row_col] - anchors[anchor]) == pytest.approx(g.line_length, abs=1e-12)
+    shorter = min(g.line_length, g.rear_line_length)
+    for name, (row_col, anchor) in g.lines().items():
+        length = np.linalg.norm(pos[row_col] - anchors[anchor])
+        limit = g.rear_line_length if name.startswith("rear") else g.line_length
+        assert length == pytest.approx(shorter, abs=1e-12)
+        assert length <= limit + 1e-12  # no line starts stretched past its limit
 
 
 def test_zenith_arc_is_a_semicircle_seen_from_the_front():

@@ -37,7 +37,7 @@ def test_uncontrolled_kite_settles_downwind_and_pulls(kite):
     assert not f.crashed[0] and not f.diverged[0]
     tail = f.record["positions"][-500:, 0].mean(axis=(0, 1))
     elevation = math.degrees(math.atan2(tail[2], math.hypot(tail[0], tail[1])))
-    assert 50 < elevation < 75 and abs(tail[1]) < 0.5
+    assert 50 < elevation < 85 and abs(tail[1]) < 0.5
     assert 100 < f.record["tensions"][-500:, 0].sum(axis=1).mean() < 250
 
 
