@@ -33,9 +33,10 @@ import numpy as np
 from kite_mj import __version__
 from kite_mj.checkpoint import CheckpointError, atomic_write_text, read_checkpoint, write_checkpoint
 from kite_mj.controllers import NetworkPolicy, NetworkSpec, save_controller
-from kite_mj.ga import GAParams, disjoint_pairs, draw_pair, settle
+from kite_mj.ga import GAParams
 from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
+from kite_mj.optimizers import CMA_SIGMA0, CMAES, MicrobialGA
 from kite_mj.rollout import fly, parse_start, start_positions
 from kite_mj.wind import parse_wind
 
@@ -71,6 +72,11 @@ class EvolutionConfig:
     # degrees (the paper's suggested remedy for evolution's side-parking bias).
     start: str = "zenith"
     kite: str = "default"  # a kite_mj.geometry.KITES variant
+    # 'ga': the paper's microbial GA; 'cmaes': CMA-ES (pycma), `population`
+    # candidates a generation sharing one trace; mutation, recombination and
+    # deme then do not apply (kite_mj.optimizers).
+    optimizer: str = "ga"
+    cma_sigma: float = CMA_SIGMA0
 
     def __post_init__(self):
         problems = []
@@ -86,6 +92,12 @@ class EvolutionConfig:
             problems.append(f"trial_seconds must be > 0, got {self.trial_seconds}")
         if self.trials_per_tournament < 1 or self.champion_traces < 1:
             problems.append("trials_per_tournament and champion_traces must be >= 1")
+        if self.optimizer not in ("ga", "cmaes"):
+            problems.append(f"optimizer must be ga or cmaes, got {self.optimizer!r}")
+        if self.optimizer == "cmaes" and self.mode != "batch":
+            problems.append("the cmaes optimizer flies each generation as one batch: mode must be batch")
+        if not self.cma_sigma > 0:
+            problems.append(f"cma_sigma must be > 0, got {self.cma_sigma}")
         if self.centre_crossing and self.controller != "ctrnn":
             problems.append("centre_crossing applies to the ctrnn controller only")
         if problems:
@@ -147,7 +159,11 @@ class Evolution:
         self.wind = parse_wind(config.wind)
         self.n_steps = int(round(config.trial_seconds / self.kite.timestep))
         self.rng = np.random.default_rng(config.seed)
-        self.population = self.spec.random_genomes(self.rng, config.population, config.centre_crossing)
+        initial = self.spec.random_genomes(self.rng, config.population, config.centre_crossing)
+        if config.optimizer == "cmaes":
+            self.optimizer = CMAES(initial, config.cma_sigma)
+        else:
+            self.optimizer = MicrobialGA(config.ga, initial, sequential=config.mode == "sequential")
         self.generation = 0
         self.log: list[dict] = []
         self.best = {"fitness": -math.inf, "genome": None, "generation": None}
@@ -184,7 +200,7 @@ class Evolution:
             raise CheckpointError(f"{directory} was evolved on another kite model (model hash differs); "
                                   "resuming would mix models")
         try:
-            evo.population = np.array(payload["population"], dtype=float)
+            evo.optimizer.load(payload.get("optimizer", payload))
             evo.generation = int(payload["generation"])
             evo.rng.bit_generator.state = payload["rng"]
             evo.log = list(payload["log"])
@@ -192,9 +208,8 @@ class Evolution:
             evo.best = {"fitness": float(best["fitness"]), "generation": best["generation"],
                         "genome": None if best["genome"] is None else np.array(best["genome"])}
         except (KeyError, TypeError, ValueError) as err:
-            raise CheckpointError(f"{directory}/checkpoint.json lacks a field ({err}); left as it is") from None
-        if evo.population.shape != (config.population, evo.spec.genome_size):
-            raise CheckpointError(f"{directory}/checkpoint.json population has the wrong shape")
+            raise CheckpointError(f"{directory}/checkpoint.json lacks a field or is malformed ({err}); "
+                                  "left as it is") from None
         if generations is not None:
             if generations < evo.generation:
                 raise ValueError(f"--generations {generations} is below the {evo.generation} already run")
@@ -207,12 +222,16 @@ class Evolution:
             "config": self.recorded_config,
             "model_hash": self.kite.model_hash,
             "generation": self.generation,
-            "population": self.population.tolist(),
             "rng": self.rng.bit_generator.state,
             "log": self.log,
             "best": {"fitness": self.best["fitness"], "generation": self.best["generation"],
                      "genome": None if self.best["genome"] is None else self.best["genome"].tolist()},
         }
+        state = self.optimizer.state()
+        if isinstance(self.optimizer, MicrobialGA):
+            payload.update(state)  # the GA's checkpoint layout predates the optimizer seam
+        else:
+            payload["optimizer"] = state
         write_checkpoint(self.dir / "checkpoint.json", payload)
         out = io.StringIO()
         writer = csv.DictWriter(out, fieldnames=LOG_FIELDS)
@@ -243,34 +262,39 @@ class Evolution:
             az, el = np.full(count, start[0]), np.full(count, start[1])
         return np.stack([start_positions(self.kite, np.radians(a), np.radians(e)) for a, e in zip(az, el)])
 
+    @property
+    def population(self) -> np.ndarray:
+        """(P, G) the optimiser's current genomes (the GA's population, CMA-ES's last candidates)."""
+        return self.optimizer.population
+
     def step(self) -> dict:
-        """Run one generation (P/2 tournaments); returns its log row."""
+        """Run one generation (the optimiser's asks, each flown as one batch); returns its log row."""
         start = time.perf_counter()
-        cfg, ga = self.config, self.config.ga
+        cfg = self.config
         k = cfg.trials_per_tournament
         fitness_all, crashes, diverged = [], 0, 0
-        # batch: all P/2 tournaments in one flight; sequential: one at a time
-        for _ in range(1 if cfg.mode == "batch" else ga.population // 2):
-            pairs = disjoint_pairs(self.rng, ga) if cfg.mode == "batch" else np.array([draw_pair(self.rng, ga)])
-            seeds = self.rng.integers(0, 2**62, size=(len(pairs), k, 2))  # (wind, noise) per pair and trace
-            # kites ordered pair, trace, member
-            genomes = self.population[np.repeat(pairs[:, None, :], k, axis=1).reshape(-1)]
-            trace_seeds = np.repeat(seeds[..., 0].reshape(-1), 2)
-            noise_seeds = np.repeat(seeds[..., 1].reshape(-1), 2)
-            starts = self._starts(len(pairs) * k, self.rng)
+        for _ in range(self.optimizer.asks_per_generation):
+            groups = self.optimizer.ask(self.rng)  # (G, M, genes): members of a group share traces
+            n_groups, members = groups.shape[:2]
+            seeds = self.rng.integers(0, 2**62, size=(n_groups, k, 2))  # (wind, noise) per group and trace
+            # kites ordered group, trace, member
+            genomes = np.repeat(groups[:, None], k, axis=1).reshape(-1, groups.shape[2])
+            trace_seeds = np.repeat(seeds[..., 0].reshape(-1), members)
+            noise_seeds = np.repeat(seeds[..., 1].reshape(-1), members)
+            starts = self._starts(n_groups * k, self.rng)
             if starts is not None:
-                starts = np.repeat(starts, 2, axis=0)  # both members of a pair start alike
+                starts = np.repeat(starts, members, axis=0)  # a group's members start alike
             flight = self._fly(genomes, trace_seeds, noise_seeds, starts)
-            fit = flight.fitness(cfg.fitness).reshape(len(pairs), k, 2)
+            fit = flight.fitness(cfg.fitness).reshape(n_groups, k, members)
             crashes += int(flight.crashed.sum())
             diverged += int(flight.diverged.sum())
             fitness_all.append(fit.reshape(-1))
-            mean_fit = fit.mean(axis=1)  # (pairs, 2)
+            mean_fit = fit.mean(axis=1)  # (groups, members)
             top = np.unravel_index(np.argmax(mean_fit), mean_fit.shape)
             if mean_fit[top] > self.best["fitness"]:
                 self.best = {"fitness": float(mean_fit[top]), "generation": self.generation + 1,
-                             "genome": self.population[pairs[top]].copy()}
-            settle(self.rng, self.population, pairs, mean_fit, ga)
+                             "genome": groups[top].copy()}
+            self.optimizer.tell(self.rng, mean_fit)
         fits = np.concatenate(fitness_all)
         self.generation += 1
         row = {"generation": self.generation, "best": float(fits.max()), "mean": float(fits.mean()),
