@@ -192,6 +192,29 @@ def cmd_polar(args) -> int:
     return 0
 
 
+def cmd_grid(args) -> int:
+    from kite_mj.checkpoint import CheckpointError
+    from kite_mj.grid import Grid, run_grid
+
+    grid = Grid.load(pathlib.Path(args.grid))
+    start = time.perf_counter()
+    try:
+        results = run_grid(grid, pathlib.Path(args.out), use_ray=not args.no_ray, address=args.address)
+    except CheckpointError as err:
+        raise ValueError(str(err)) from None
+    robust = sum(r["robust"] for r in results)
+    print(f"grid {args.out}: {len(results)} runs finished, {robust} with robust figure-eights; "
+          f"this call took {time.perf_counter() - start:.0f} s. Report: kite-mj report {args.out}")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from kite_mj.report import write_report
+
+    print(f"wrote {write_report(pathlib.Path(args.grid_dir), figures=not args.no_figures)}")
+    return 0
+
+
 def cmd_evolve(args) -> int:
     from kite_mj.checkpoint import CheckpointError
     from kite_mj.evolve import Evolution, EvolutionConfig
@@ -353,6 +376,19 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--cma-sigma", dest="cma_sigma", type=float, help="CMA-ES initial step size in gene units")
     p.add_argument("--threads", type=int, default=0, help="batch threads (0: all cores); results do not depend on it")
     p.set_defaults(func=cmd_evolve)
+
+    p = sub.add_parser("grid", help="run an experiment grid (conditions x seeds) on Ray; resumable")
+    p.add_argument("grid", help="a GRID.toml (kite_mj/grid.py describes it)")
+    p.add_argument("--out", required=True, help="the grid directory: DIR/<condition>/seed<S>/ per run")
+    p.add_argument("--address", help="an existing Ray cluster (auto, or ray://HOST:PORT); default: a local "
+                   "instance on 127.0.0.1 with one run per core")
+    p.add_argument("--no-ray", action="store_true", help="run the cells one after another in this process")
+    p.set_defaults(func=cmd_grid)
+
+    p = sub.add_parser("report", help="write a grid's REPORT.md and figures from its run directories")
+    p.add_argument("grid_dir")
+    p.add_argument("--no-figures", action="store_true", help="skip Figs. 3-5 (which re-fly the best champion)")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("view", help="watch a flight in the MuJoCo viewer (needs a screen)")
     _add_flight_options(p)

@@ -63,6 +63,10 @@ PRESETS = {
     # The evolution default: about one gust or lull every 5 s, up to
     # +-2.5 m/s, approached in about 1 s, gone in about 3 s.
     "gusty": GustModel(gust_rate=0.2, max_deviation=2.5),
+    # Paper, section 3: controllers evolved in constant wind "crashed in
+    # slight gusts". Slight: the gusty preset's timing, deviations of at most
+    # 1 m/s, and never outside 7-9 m/s.
+    "light": GustModel(gust_rate=0.2, max_deviation=1.0, min_speed=7.0, max_speed=9.0),
     # Paper, Fig. 5 B: "severe fast onset and offset gusts", 5 to 11 m/s.
     "storm": GustModel(gust_rate=0.6, max_deviation=3.0, onset_time=(0.1, 0.4), decay_time=(0.3, 1.0),
                        min_speed=5.0, max_speed=11.0),

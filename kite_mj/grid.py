@@ -1,0 +1,290 @@
+"""Experiment grids: named conditions x seeds, each cell one ordinary run directory.
+
+GRID.toml:
+
+    seeds = [1, 2, 3]                 # every condition runs every seed
+    test_traces = 20                  # optional: traces per wind of the test set (fig5: a quarter)
+    [base]                            # kite-mj evolve --config keys
+    generations = 200
+    [conditions.dtrnn-line-gusty]     # each condition: a few overriding keys
+    [conditions.ctrnn-line-gusty]
+    controller = "ctrnn"
+    [continuations.plateau]           # optional: runs carried on further
+    from = "dtrnn-line-gusty"
+    seeds = [1, 2, 3]
+    generations = 1000
+
+Cell (condition, seed) is the run directory DIR/<condition>/seed<S>/, which
+`kite-mj evolve --resume` also accepts. A continuation starts from a copy of
+its source's finished checkpoint (DIR/<name>/seed<S>/) and runs on to more
+generations, so the source keeps its own champion; since the champion's
+choice draws from its own generator, the continued run is exactly the run
+that would have gone straight to the larger number.
+
+Each finished run is judged on the held-out test set (kite_mj.assess.battery)
+into assessment.json beside it. Re-running a grid skips finished cells,
+resumes unfinished ones from their checkpoints (a killed grid loses at most
+the generation in flight of each run) and refuses a DIR whose GRID.toml
+differs.
+
+Runs go out as Ray tasks of one CPU each: by default a local Ray instance on
+this machine, listening on 127.0.0.1 only, with as many workers as cores, so
+that each core evolves one run (the runs are independent; a one-thread batch
+is the most efficient use of a core). `address` reaches an existing cluster
+instead; `use_ray=False` runs the cells one after another in this process
+with all cores. The results are the same bit for bit either way.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pathlib
+import shutil
+import time
+import tomllib
+
+from kite_mj.checkpoint import CheckpointError, atomic_write_text
+
+GRID_FILE = "GRID.toml"
+
+
+@dataclasses.dataclass(frozen=True)
+class Cell:
+    name: str  # condition or continuation
+    seed: int
+    config: dict  # EvolutionConfig keys
+    source: str | None = None  # continuation: the condition it carries on
+    test_traces: int = 20  # traces per wind of the held-out test set
+
+    def directory(self, root: pathlib.Path) -> pathlib.Path:
+        return pathlib.Path(root) / self.name / f"seed{self.seed}"
+
+
+@dataclasses.dataclass(frozen=True)
+class Grid:
+    text: str  # GRID.toml as given
+    data: dict
+
+    @classmethod
+    def load(cls, path: pathlib.Path) -> "Grid":
+        try:
+            text = pathlib.Path(path).read_text(encoding="utf-8")
+        except OSError as err:
+            raise ValueError(f"cannot read grid {path}: {err.strerror}") from None
+        return cls.parse(text, str(path))
+
+    @classmethod
+    def parse(cls, text: str, source: str = "grid") -> "Grid":
+        from kite_mj.evolve import EvolutionConfig
+
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as err:
+            raise ValueError(f"{source} is not valid TOML: {err}") from None
+        unknown = sorted(set(data) - {"seeds", "test_traces", "base", "conditions", "continuations"})
+        if unknown:
+            raise ValueError(f"{source}: unknown section(s) {', '.join(unknown)}; "
+                             "allowed: seeds, test_traces, base, conditions, continuations")
+        traces = data.get("test_traces", 20)
+        if not isinstance(traces, int) or isinstance(traces, bool) or traces < 1:
+            raise ValueError(f"{source}: test_traces must be an integer >= 1, got {traces!r}")
+        seeds = data.get("seeds")
+        if not (isinstance(seeds, list) and seeds and all(isinstance(s, int) and not isinstance(s, bool)
+                                                          for s in seeds)):
+            raise ValueError(f"{source}: seeds must be a non-empty list of integers, got {seeds!r}")
+        if len(set(seeds)) != len(seeds):
+            raise ValueError(f"{source}: seeds repeat: {seeds}")
+        conditions = data.get("conditions")
+        if not isinstance(conditions, dict) or not conditions:
+            raise ValueError(f"{source}: give at least one [conditions.NAME] table")
+        base = data.get("base", {})
+        if "seed" in base or any("seed" in c for c in conditions.values() if isinstance(c, dict)):
+            raise ValueError(f"{source}: seeds come from the top-level seeds list, not from 'seed' keys")
+        grid = cls(text, data)
+        for cell in grid.cells():  # validates every key of every cell
+            EvolutionConfig.from_dict(cell.config, source=f"{source}, {cell.name}")
+        for name, cont in data.get("continuations", {}).items():
+            if not isinstance(cont, dict) or cont.get("from") not in conditions:
+                raise ValueError(f"{source}: continuation {name} needs from = one of the conditions")
+            if name in conditions:
+                raise ValueError(f"{source}: continuation {name} has a condition's name")
+            extra = sorted(set(cont) - {"from", "seeds", "generations"})
+            if extra:
+                raise ValueError(f"{source}: continuation {name}: unknown key(s) {', '.join(extra)}; "
+                                 "allowed: from, seeds, generations")
+            missing = set(cont.get("seeds", [])) - set(seeds)
+            if missing:
+                raise ValueError(f"{source}: continuation {name} names seeds not in the grid: {sorted(missing)}")
+            source_generations = EvolutionConfig.from_dict({**grid.config(cont["from"]), "seed": 1}).generations
+            if not isinstance(cont.get("generations"), int) or cont["generations"] <= source_generations:
+                raise ValueError(f"{source}: continuation {name} needs generations above its source's")
+        return grid
+
+    def config(self, condition: str) -> dict:
+        return {**self.data.get("base", {}), **self.data["conditions"][condition]}
+
+    def cells(self) -> list[Cell]:
+        """Every run: the conditions' cells, condition by condition, then the continuations'."""
+        traces = self.data.get("test_traces", 20)
+        out = [Cell(name, seed, {**self.config(name), "seed": seed}, test_traces=traces)
+               for name in self.data["conditions"] for seed in self.data["seeds"]]
+        for name, cont in self.data.get("continuations", {}).items():
+            for seed in cont.get("seeds", []):
+                cfg = {**self.config(cont["from"]), "seed": seed, "generations": cont["generations"]}
+                out.append(Cell(name, seed, cfg, source=cont["from"], test_traces=traces))
+        return out
+
+    def same_as(self, other: "Grid") -> bool:
+        return self.data == other.data
+
+
+def prepare(grid: Grid, root: pathlib.Path) -> None:
+    """Start DIR with its GRID.toml, or check that it was started with this one."""
+    root = pathlib.Path(root)
+    recorded = root / GRID_FILE
+    if recorded.exists():
+        if not grid.same_as(Grid.parse(recorded.read_text(encoding="utf-8"), str(recorded))):
+            raise ValueError(f"{root} was started with another grid ({recorded} differs from this one); "
+                             "results would mix. Use another --out, or the original GRID.toml")
+    else:
+        root.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(recorded, grid.text)
+
+
+def cell_status(cell: Cell, root: pathlib.Path) -> str:
+    d = cell.directory(root)
+    if (d / "assessment.json").exists():
+        return "done"
+    if (d / "champion.json").exists():
+        return "assess"
+    if (d / "checkpoint.json").exists():
+        return "resume"
+    return "new"
+
+
+def run_cell(cell: Cell, root: str, nthread: int = 1) -> dict:
+    """Evolve (or resume) one cell, then assess it; returns its summary line's fields."""
+    from kite_mj.assess import battery
+    from kite_mj.controllers import load_controller
+    from kite_mj.evolve import Evolution, EvolutionConfig
+    from kite_mj.geometry import kite_geometry
+    from kite_mj.kite import Kite
+
+    start = time.perf_counter()
+    root = pathlib.Path(root)
+    d = cell.directory(root)
+    config = EvolutionConfig.from_dict(cell.config, source=f"{cell.name}/seed{cell.seed}")
+    status = cell_status(cell, root)
+    if status in ("resume", "assess"):
+        info = json.loads((d / "run.json").read_text(encoding="utf-8"))
+        recorded = EvolutionConfig.from_dict(info["config"], source=str(d / "run.json"))
+        if dataclasses.replace(recorded, generations=config.generations) != config:
+            raise CheckpointError(f"{d} holds a run of another config than its grid cell; left as it is")
+    if status == "new" and cell.source is not None:
+        src = Cell(cell.source, cell.seed, {}).directory(root)
+        if not (src / "champion.json").exists():
+            raise CheckpointError(f"{d}: its source run {src} has not finished")
+        if d.exists():
+            shutil.rmtree(d)  # a copy cut short; the source is intact
+        tmp = d.with_name(d.name + ".copying")
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir(parents=True)
+        for name in ("run.json", "checkpoint.json", "log.csv", "best.json"):
+            if (src / name).exists():
+                shutil.copy2(src / name, tmp / name)
+        tmp.rename(d)
+        status = "resume"
+    if status == "new":
+        if d.exists():
+            shutil.rmtree(d)  # killed before its first checkpoint: nothing to lose
+        evo = Evolution(config, d, nthread=nthread)
+        evo.start()
+    elif status == "resume":
+        evo = Evolution.resume(d, config.generations, nthread=nthread)
+    if status in ("new", "resume"):
+        evo.run()
+    if status != "done":
+        spec, genome, _ = load_controller(d / "champion.json")
+        kite = Kite.build(kite_geometry(config.kite))
+        atomic_write_text(d / "assessment.json", json.dumps(battery(kite, spec, genome, cell.test_traces), indent=1) + "\n")
+    doc = json.loads((d / "champion.json").read_text(encoding="utf-8"))
+    assessment = json.loads((d / "assessment.json").read_text(encoding="utf-8"))
+    return {"name": cell.name, "seed": cell.seed, "fitness": doc["champion"]["mean_fitness"],
+            "robust": assessment["robust_figure_eights"], "seconds": time.perf_counter() - start,
+            "was": status}
+
+
+def _line(result: dict, done: int, total: int, started: float, remaining_work: int) -> str:
+    elapsed = time.perf_counter() - started
+    eta = elapsed / done * remaining_work if done else float("nan")
+    eta_text = "--" if eta != eta else f"{eta / 60:.0f} min"
+    return (f"[{done}/{total}] {result['name']} seed {result['seed']}: champion {result['fitness']:.0f} N, "
+            f"robust figure-eights {'yes' if result['robust'] else 'no'}, {result['seconds']:.0f} s "
+            f"({result['was']}); grid eta {eta_text}")
+
+
+def run_grid(grid: Grid, root: pathlib.Path, use_ray: bool = True, address: str | None = None,
+             echo=print) -> list[dict]:
+    """Run every unfinished cell of the grid; returns the cells' summaries in grid order."""
+    root = pathlib.Path(root)
+    prepare(grid, root)
+    cells = grid.cells()
+    results: dict[tuple[str, int], dict] = {}
+    # seed-major: a grid cut short has as many seeds of every condition as it could
+    order = {seed: k for k, seed in enumerate(grid.data["seeds"])}
+    todo = sorted((c for c in cells if cell_status(c, root) != "done"),
+                  key=lambda c: (c.source is not None, order[c.seed]))
+    echo(f"grid {root}: {len(cells)} runs, {len(cells) - len(todo)} done, {len(todo)} to run")
+    for c in cells:
+        if c not in todo:
+            results[(c.name, c.seed)] = run_cell(c, str(root))  # reads the finished run's files
+    started, finished = time.perf_counter(), 0
+    if not use_ray:
+        for c in todo:
+            r = results[(c.name, c.seed)] = run_cell(c, str(root), nthread=0)
+            finished += 1
+            echo(_line(r, finished, len(todo), started, len(todo) - finished))
+        return [results[(c.name, c.seed)] for c in cells]
+
+    ray = _ray(address)
+    remote = ray.remote(num_cpus=1, max_retries=0)(run_cell)
+    waiting = [c for c in todo if c.source is not None]  # continuations wait for their sources
+    pending = {remote.remote(c, str(root)): c for c in todo if c.source is None}
+
+    def release():
+        for c in list(waiting):
+            src_done = (c.source, c.seed) in results or cell_status(Cell(c.source, c.seed, {}), root) == "done"
+            if src_done:
+                waiting.remove(c)
+                pending[remote.remote(c, str(root))] = c
+
+    release()
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        c = pending.pop(ready[0])
+        r = results[(c.name, c.seed)] = ray.get(ready[0])
+        finished += 1
+        echo(_line(r, finished, len(todo), started, len(todo) - finished))
+        release()
+    return [results[(c.name, c.seed)] for c in cells]
+
+
+def _ray(address: str | None):
+    """Ray, connected: to `address`, or to a new local instance on loopback."""
+    if address is None:
+        # Before Ray starts: every Ray process of a local instance then
+        # listens on 127.0.0.1 only (measured with ray 2.61).
+        os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("kite-mj grid runs on Ray: pip install -e '.[grid]', or give --no-ray") from None
+    if not ray.is_initialized():
+        if address is None:
+            ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
+                     configure_logging=False)
+        else:
+            ray.init(address=address, log_to_driver=False)
+    return ray
