@@ -1,0 +1,195 @@
+"""The kite for Gymnasium: `KiteEnv` (one kite) and `KiteVectorEnv` (N kites in one Batch).
+
+Both are one simulation, `KiteBatch`, N kites in a mujoco.batch.Batch, so a
+vector env's kite i flies exactly as a lone KiteEnv reset with the same seed
+(tests/test_gym.py). Per kite, as in kite_mj.rollout:
+
+observation  Box(5) float32: the Table 1 readings (kite_mj.sensors), noisy,
+             divided by SENSOR_SCALE (300 N, 100 N, 1 rad, 1 rad, 0.1 rad),
+             the scaling the evolved networks use, so each is of order 1
+action       Box(1) float32 in [-0.5, 0.5]: the steering command (the motor
+             lag and rear-line limits act on it)
+reward       the aero force along the lines during the step just taken (N),
+             the dm_control env's 'line' reward
+terminated   the kite touched the ground (info["crashed"]), or the step
+             diverged (info["diverged"]; never reset silently)
+truncated    the time limit (`duration`, default the paper's 42 s)
+An episode starts at zenith in a fresh wind trace; reset(seed=s) seeds the
+trace and the sensor noise, later resets draw from that seed's generator.
+
+    import gymnasium, kite_mj.gym
+    env = gymnasium.make("kite_mj/Kite-v0", wind="gusty")
+    envs = gymnasium.make_vec("kite_mj/Kite-v0", num_envs=64, vectorization_mode="vector_entry_point")
+
+The vector env follows Gymnasium 1.x's next-step autoreset: the step after
+an episode ends resets that kite (its action is ignored) and returns the new
+episode's first observation with reward 0.
+"""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+
+from kite_mj.controllers import SENSOR_SCALE
+from kite_mj.kite import Kite
+from kite_mj.rollout import COMMAND_LIMIT, Motor, _account, _BatchStepper
+from kite_mj.sensors import NOISE_STD, line_readings
+from kite_mj.wind import parse_wind
+
+ENV_ID = "kite_mj/Kite-v0"
+
+
+class KiteBatch:
+    """N kites stepped together; each with its own episode, trace and noise."""
+
+    def __init__(self, n: int, wind: str = "gusty", duration: float = 42.0, kite: Kite | None = None,
+                 nthread: int = 0):
+        if n < 1:
+            raise ValueError(f"the number of kites must be >= 1, got {n}")
+        if not duration > 0:
+            raise ValueError(f"duration must be > 0 s, got {duration}")
+        self.kite = kite or Kite.build()
+        self.wind = parse_wind(wind)
+        self.n = n
+        self.n_steps = int(round(duration / self.kite.timestep))
+        self.sim = _BatchStepper(self.kite, n, nthread)
+        self.sim.start(np.broadcast_to(self.kite.zenith_key, (n, self.kite.model.nq)))
+        self.motor = Motor(self.kite, n)
+        self.winds = np.zeros((n, self.n_steps, 3))
+        self.noise = np.zeros((n, self.n_steps + 1, 5))
+        self.step_index = np.zeros(n, np.int64)
+        self.flying = np.zeros(n, bool)
+        self.crashed, self.diverged = np.zeros(n, bool), np.zeros(n, bool)
+        self.readings = np.zeros((n, 5))
+        self._steps_flown = np.zeros(n, np.int64)
+        self._sums = np.zeros((n, 2))
+        self._step_force = np.zeros((n, 4))
+        self._wind_now = np.zeros((n, 3))
+        self._sensor_constants = (self.kite.reference_positions, self.kite.line_tether_particles,
+                                  self.kite.line_anchor_positions, self.kite.tension_sensor_adr)
+        self._account_constants = (self.kite.reference_positions, self.kite.line_tether_particles,
+                                   self.kite.line_anchor_positions.mean(axis=0))
+
+    def reset(self, ids: np.ndarray, rngs: list[np.random.Generator]) -> None:
+        """Start a new episode for kites `ids`, each drawing its trace and noise from its generator."""
+        k = self.kite
+        for i, rng in zip(ids, rngs):
+            trace_seed, noise_seed = rng.integers(0, 2**62, size=2)
+            self.winds[i] = self.wind.trace(self.n_steps, k.timestep, int(trace_seed))
+            self.noise[i] = np.random.default_rng(int(noise_seed)).standard_normal((self.n_steps + 1, 5))
+        ids = np.asarray(ids)
+        self.sim.batch.reset(ids=ids, stage=0)
+        self.sim.qpos[ids] = k.zenith_key
+        self.sim.qvel[ids] = 0.0
+        self.sim.tendon_range[ids[:, None], k.line_tendon_ids[None, :], 1] = k.line_rest_lengths
+        self.sim.batch.forward(ids=ids)
+        self.motor.position[ids] = 0.0
+        self.step_index[ids] = 0
+        self.flying[ids] = True
+        self.crashed[ids] = False
+        self.diverged[ids] = False
+
+    def observe(self) -> np.ndarray:
+        """(N, 5) float32 scaled readings at each kite's current step."""
+        noise = self.noise[np.arange(self.n), self.step_index]
+        line_readings(self.sim.qpos, self.sim.sensordata, *self._sensor_constants, noise, NOISE_STD, self.readings)
+        return (self.readings / SENSOR_SCALE).astype(np.float32)
+
+    def step(self, actions: np.ndarray, ids: np.ndarray) -> np.ndarray:
+        """Step kites `ids` (all flying) with commands (N,); returns the rewards (N,), 0 for the others."""
+        command = np.asarray(actions, dtype=float).reshape(self.n).copy()
+        if not np.all(np.isfinite(command)):
+            raise ValueError(f"actions must be finite steering commands, got {actions!r}")
+        moving = np.zeros(self.n, bool)
+        moving[ids] = True
+        self.motor.apply(command, moving, self.sim.tendon_range)
+        rows = np.arange(self.n)
+        self._wind_now[:] = self.winds[rows, np.minimum(self.step_index, self.n_steps - 1)]
+        self.sim.step(self._wind_now, ids)
+        still = moving.copy()  # _account books the kites stepped and clears those that crashed or diverged
+        _account(self.sim.qpos, self.sim.qvel, self.sim.kernel.slice_force, self.sim.bad_acceleration(),
+                 *self._account_constants, still, self.crashed, self.diverged, self._steps_flown, self._sums,
+                 self._step_force)
+        self.flying[ids] = still[ids]
+        self.step_index[ids] += 1
+        return np.where(moving & ~self.diverged, self._step_force[:, 3], 0.0)
+
+
+class KiteEnv(gymnasium.Env):
+    """One kite (module docstring)."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, wind: str = "gusty", duration: float = 42.0, kite: Kite | None = None):
+        self.sim = KiteBatch(1, wind, duration, kite, nthread=1)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (5,), np.float32)
+        self.action_space = spaces.Box(-COMMAND_LIMIT, COMMAND_LIMIT, (1,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.sim.reset(np.array([0]), [self.np_random])
+        return self.sim.observe()[0], {}
+
+    def step(self, action):
+        if not self.sim.flying[0]:
+            raise RuntimeError("step() after the episode ended: call reset()")
+        reward = float(self.sim.step(np.asarray(action, dtype=float).reshape(1), np.array([0]))[0])
+        terminated = bool(self.sim.crashed[0] or self.sim.diverged[0])
+        truncated = bool(not terminated and self.sim.step_index[0] >= self.sim.n_steps)
+        if truncated:
+            self.sim.flying[0] = False
+        info = {"crashed": bool(self.sim.crashed[0]), "diverged": bool(self.sim.diverged[0]),
+                "time": float(self.sim.step_index[0] * self.sim.kite.timestep)}
+        return self.sim.observe()[0], reward, terminated, truncated, info
+
+
+class KiteVectorEnv(VectorEnv):
+    """N kites in one mujoco.batch.Batch (module docstring); nthread 0: all cores."""
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 16, wind: str = "gusty", duration: float = 42.0, kite: Kite | None = None,
+                 nthread: int = 0):
+        self.sim = KiteBatch(num_envs, wind, duration, kite, nthread)
+        self.num_envs = num_envs
+        self.single_observation_space = spaces.Box(-np.inf, np.inf, (5,), np.float32)
+        self.single_action_space = spaces.Box(-COMMAND_LIMIT, COMMAND_LIMIT, (1,), np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (num_envs, 5), np.float32)
+        self.action_space = spaces.Box(-COMMAND_LIMIT, COMMAND_LIMIT, (num_envs, 1), np.float32)
+        self._rngs = [seeding.np_random(None)[0] for _ in range(num_envs)]
+        self._needs_reset = np.zeros(num_envs, bool)
+
+    def reset(self, *, seed=None, options=None):
+        if seed is not None:
+            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"reset needs one seed or {self.num_envs} seeds, got {len(seeds)}")
+            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+        self.sim.reset(np.arange(self.num_envs), self._rngs)
+        self._needs_reset[:] = False
+        return self.sim.observe(), {}
+
+    def step(self, actions):
+        sim, n = self.sim, self.num_envs
+        starting = np.flatnonzero(self._needs_reset)
+        stepping = np.flatnonzero(~self._needs_reset)
+        reward = sim.step(np.asarray(actions, dtype=float).reshape(n), stepping) if len(stepping) else np.zeros(n)
+        terminated = np.zeros(n, bool)
+        truncated = np.zeros(n, bool)
+        terminated[stepping] = sim.crashed[stepping] | sim.diverged[stepping]
+        truncated[stepping] = ~terminated[stepping] & (sim.step_index[stepping] >= sim.n_steps)
+        info = {"crashed": sim.crashed.copy(), "diverged": sim.diverged.copy()}
+        if len(starting):
+            sim.reset(starting, [self._rngs[i] for i in starting])
+        done = terminated | truncated
+        sim.flying[done] = False
+        self._needs_reset[:] = done
+        reward[starting] = 0.0
+        return sim.observe(), reward, terminated, truncated, info
+
+
+gymnasium.register(id=ENV_ID, entry_point="kite_mj.gym:KiteEnv", vector_entry_point="kite_mj.gym:KiteVectorEnv")
