@@ -15,33 +15,25 @@ DEFAULT_RUN = "runs/evolve"
 
 
 class _Progress:
-    """One self-rewriting line on stderr: done/total, a note, and the ETA."""
+    """A tqdm bar on stderr fed as progress(done, total, note); redrawn at most
+    every 30 s when stderr is not a terminal (logs stay short)."""
 
     def __init__(self, label: str):
         self.label = label
+        self.bar = None
         self.start = time.perf_counter()
-        self.tty = sys.stderr.isatty()
-        self.last = 0.0
 
     def __call__(self, done: int, total: int, note: str = ""):
-        now = time.perf_counter()
-        if now - self.last < (0.2 if self.tty else 5.0) and done < total:
-            return
-        self.last = now
-        elapsed = now - self.start
-        eta = elapsed / done * (total - done) if done else math.nan
-        bar = "#" * int(20 * done / max(total, 1))
-        line = f"{self.label} [{bar:<20}] {done}/{total} {note} eta {_clock(eta)}"
-        print(("\r" if self.tty else "") + line, end="" if self.tty else "\n", file=sys.stderr, flush=True)
-        if done >= total and self.tty:
-            print(file=sys.stderr)
+        from tqdm import tqdm
 
-
-def _clock(seconds: float) -> str:
-    if not math.isfinite(seconds):
-        return "--:--"
-    m, s = divmod(int(seconds), 60)
-    return f"{m}:{s:02d}"
+        if self.bar is None:
+            self.bar = tqdm(total=total, desc=self.label, file=sys.stderr, dynamic_ncols=True,
+                            mininterval=0.2 if sys.stderr.isatty() else 30.0)
+        self.bar.update(done - self.bar.n)
+        if note:
+            self.bar.set_postfix_str(note, refresh=False)
+        if done >= total:
+            self.bar.close()
 
 
 def _policy(args, kite):
@@ -117,11 +109,17 @@ def cmd_fly(args) -> int:
 
 
 def _load_npz(path: str) -> dict:
+    import zipfile
+
+    if not pathlib.Path(path).is_file():
+        raise ValueError(f"no flight file {path}")
+    if not zipfile.is_zipfile(path):  # an .npz is a zip archive; anything else is not a record
+        raise ValueError(f"{path} is not a flight record (an .npz written by kite-mj fly)")
     try:
         with np.load(path, allow_pickle=False) as z:
             record = {k: z[k] for k in z.files}
-    except (OSError, ValueError) as err:
-        raise ValueError(f"cannot read flight file {path}: {err}") from None
+    except (OSError, ValueError, zipfile.BadZipFile) as err:
+        raise ValueError(f"{path} is not a readable flight record ({err})") from None
     missing = {"positions", "flying", "timestep", "aero_force", "line_force"} - set(record)
     if missing:
         raise ValueError(f"{path} is not a kite-mj flight (missing {', '.join(sorted(missing))})")
@@ -170,9 +168,13 @@ def cmd_assess(args) -> int:
 
 
 def cmd_render(args) -> int:
-    from kite_mj.render import render_flight  # first, so that MuJoCo starts with offscreen OpenGL
+    from kite_mj.render import SIZES, render_flight  # first, so that MuJoCo starts with offscreen OpenGL
 
-    out = render_flight(_load_npz(args.flight), pathlib.Path(args.out), camera=args.camera, fps=args.fps)
+    if args.size not in SIZES:
+        raise ValueError(f"--size must be one of {', '.join(SIZES)}, got {args.size!r}")
+    width, height = SIZES[args.size]
+    out = render_flight(_load_npz(args.flight), pathlib.Path(args.out), camera=args.camera, fps=args.fps,
+                        width=width, height=height)
     print(f"wrote {out}")
     return 0
 
@@ -338,11 +340,12 @@ def parser() -> argparse.ArgumentParser:
                    "else default)")
     p.set_defaults(func=cmd_assess)
 
-    p = sub.add_parser("render", help="render a flight NPZ offscreen to an animated GIF")
+    p = sub.add_parser("render", help="render a flight NPZ offscreen to an MP4 video (or a GIF)")
     p.add_argument("flight")
-    p.add_argument("--out", default="flight.gif")
+    p.add_argument("--out", default="flight.mp4", help="an .mp4 (default flight.mp4) or .gif path")
     p.add_argument("--camera", default="bar", help="a camera of models/scene.xml: bar (default) or side")
-    p.add_argument("--fps", type=float, default=20.0)
+    p.add_argument("--fps", type=float, default=25.0)
+    p.add_argument("--size", default="480p", help="480p (640x480, default) or 720p (1280x720)")
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("polar", help="plot the lift and drag polar (the paper's Fig. 3)")

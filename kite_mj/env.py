@@ -7,6 +7,10 @@ reward:      the aero force along the lines ('line') or its magnitude
 episode:     starts at zenith; ends on a crash (discount 0) or the time limit.
 A diverged step raises dm_control's PhysicsError (never a silent reset).
 
+Without a screen (no DISPLAY on Linux) and no MUJOCO_GL set, importing this
+module sets MUJOCO_GL to egl (or osmesa when no EGL library is found), so
+dm_control does not try a windowed GLFW context.
+
 The aero forces come from the passive callback, installed around each
 physics step only. The physics uses plain mj_step (legacy_step off), so an
 action and the wind act in the step they are given for, as in kite_mj.rollout.
@@ -19,6 +23,16 @@ from __future__ import annotations
 
 import collections
 import copy
+import ctypes.util
+import os
+import sys
+
+# dm_control picks MuJoCo's OpenGL backend on import and, with none given,
+# tries GLFW, which needs a screen. Without one, ask for an offscreen
+# backend: EGL if its library is there, else OSMesa (software).
+if (sys.platform.startswith("linux") and "MUJOCO_GL" not in os.environ
+        and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))):
+    os.environ["MUJOCO_GL"] = "egl" if ctypes.util.find_library("EGL") else "osmesa"
 
 import numpy as np
 from dm_control import mujoco as dm_mujoco

@@ -9,7 +9,11 @@ Each variant is timed alternately with its floor, repeat by repeat, so that
 both meet the same machine load; times are medians, ratios the median of the
 per-repeat ratios. Budget: the paper's 4,000 trials of 42 s.
 
-    python scripts/bench.py [--repeats 5] [--controller FILE]
+    python scripts/bench.py [--repeats 5] [--controller FILE] [--envs]
+
+--envs adds the environments: the dm_control env, the Gymnasium KiteEnv and
+KiteVectorEnv at N = 16, 64, 256 (random steering, autoreset), each against
+the batch floor at its N (the single envs against the single floor).
 """
 
 from __future__ import annotations
@@ -29,12 +33,12 @@ from kite_mj.rollout import SineSteering, fly
 from kite_mj.wind import parse_wind
 
 BUDGET_KITE_STEPS = 4000 * 10500  # 4,000 trials of 42 s at dt 0.004
-CHAMPION = pathlib.Path(__file__).resolve().parent.parent / "models" / "controllers" / "dtrnn_seed4.json"
+CHAMPION = pathlib.Path(__file__).resolve().parent.parent / "models" / "controllers" / "dtrnn_seed2.json"
 
 
 def recorded_flight(kite, n_steps):
     """(n_steps, nv) per-dof aero forces of a sine-steered flight, and its steering."""
-    steer = SineSteering(0.2, 8.0)
+    steer = SineSteering(0.08, 4.0)  # open-loop eights the default kite flies for 42 s (9 cycles)
     f = fly(kite, steer, parse_wind("constant").traces(n_steps, kite.timestep, [1]), [1], record=True)
     if f.crashed[0] or f.diverged[0]:
         raise RuntimeError("the benchmark flight crashed")
@@ -71,6 +75,7 @@ def main():
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--steps", type=int, default=2500, help="steps per repeat")
     ap.add_argument("--controller", default=str(CHAMPION), help="the controller the batched rows fly")
+    ap.add_argument("--envs", action="store_true", help="also the dm_control and Gymnasium environments")
     args = ap.parse_args()
     kite = Kite.build()
     spec, genome, _ = load_controller(args.controller)
@@ -125,11 +130,72 @@ def main():
         rows += [(f"batch floor N={n}: Batch.step, recorded aero replayed", f, 1.0),
                  (f"batch N={n}: aero + sensors + DTRNN champion, all cores", v, r)]
 
+    if args.envs:
+        rows += env_rows(kite, model, data, forces, motor, n_steps, args.repeats, single)
+
     print(f"mujoco {mujoco.__version__}, {n_steps} steps x {args.repeats} repeats, medians")
-    print("| path | us/kite-step | x its floor (median of per-repeat ratios) | paper budget (min) |")
-    print("|---|---|---|---|")
+    print("| path | us/kite-step | kite-steps/s | x its floor (median of per-repeat ratios) | paper budget (min) |")
+    print("|---|---|---|---|---|")
     for name, value, ratio in rows:
-        print(f"| {name} | {value * 1e6:.1f} | {ratio:.2f} | {value * BUDGET_KITE_STEPS / 60:.1f} |")
+        print(f"| {name} | {value * 1e6:.1f} | {1 / value:,.0f} | {ratio:.2f} | {value * BUDGET_KITE_STEPS / 60:.1f} |")
+
+
+def env_rows(kite, model, data, forces, motor, n_steps, repeats, single):
+    """Environment rows: (name, seconds per kite-step, ratio to its floor)."""
+    import kite_mj.gym as kite_gym
+    from kite_mj.env import load
+
+    rows = []
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-0.05, 0.05, (n_steps, 1))
+    duration = (n_steps + 1) * kite.timestep  # one episode a repeat unless a kite crashes
+    dm = load(wind="gusty", duration=duration, kite=kite)
+
+    def dm_steps():
+        dm.reset()
+        for t in range(n_steps):
+            if dm.step(actions[t]).last():
+                dm.reset()
+
+    single_env = kite_gym.KiteEnv(duration=duration, kite=kite)
+
+    def gym_steps():
+        single_env.reset(seed=0)
+        for t in range(n_steps):
+            _, _, terminated, truncated, _ = single_env.step(actions[t])
+            if terminated or truncated:
+                single_env.reset()
+
+    for name, variant in (("dm_control env (kite_mj.env), one kite", dm_steps),
+                          ("Gymnasium KiteEnv, one kite", gym_steps)):
+        variant()
+        f, v, r = interleaved(lambda: single(True), variant, repeats, n_steps)
+        rows.append((name + f" (floor {f * 1e6:.1f} us: single mj_step)", v, r))
+    rest, rear = kite.line_rest_lengths, kite.line_tendon_ids[2:]
+    throw = kite.geometry.steer_length_difference
+    for n in (16, 64, 256):
+        batch = mujoco.batch.Batch(model, n)
+        applied, ranges = batch.bind("qfrc_applied"), batch.expand("tendon_range")
+
+        def batch_floor():
+            batch.reset()
+            for t in range(n_steps):
+                ranges[:, rear, 1] = rest[2:] + np.array([1.0, -1.0]) * throw * motor[t]
+                applied[:] = forces[t]
+                batch.step()
+
+        vec = kite_gym.KiteVectorEnv(num_envs=n, duration=duration, kite=kite)
+        vec_actions = rng.uniform(-0.05, 0.05, (n_steps, n, 1))
+
+        def vec_steps():
+            vec.reset(seed=0)
+            for t in range(n_steps):
+                vec.step(vec_actions[t])
+
+        vec_steps()
+        f, v, r = interleaved(batch_floor, vec_steps, repeats, n_steps * n)
+        rows.append((f"Gymnasium KiteVectorEnv N={n} (floor {f * 1e6:.1f} us: Batch.step N={n})", v, r))
+    return rows
 
 
 if __name__ == "__main__":

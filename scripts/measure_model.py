@@ -91,7 +91,9 @@ def main():
     dt, n = kite.timestep, int(42 / kite.timestep)
     constant = parse_wind("constant").traces(n, dt, [1])
     describe("uncontrolled, constant 8 m/s", kite, fly(kite, NoSteering(), constant, [1], record=True))
-    describe("sine 0.2 x 8 s, constant 8 m/s", kite, fly(kite, SineSteering(0.2, 8.0), constant, [1], record=True))
+    for amplitude, period in ((0.08, 4.0), (0.2, 8.0)):
+        describe(f"sine {amplitude:g} x {period:g} s, constant 8 m/s", kite,
+                 fly(kite, SineSteering(amplitude, period), constant, [1], record=True))
     if args.controller:
         spec, genome, _ = load_controller(args.controller)
         gusty = parse_wind("gusty").traces(n, dt, [1])

@@ -44,7 +44,14 @@ def test_evolve_then_resume_then_fly_the_champion(tmp_path, capsys):
     (["fly", "--controller", "missing.json"], "cannot read controller"),
     (["fly", "--start", "10"], "start must be zenith, random or AZIMUTH,ELEVATION"),
     (["fly", "--start", "random"], "--start for one flight must be"),
-    (["analyze", "missing.npz"], "cannot read flight file"),
+    (["analyze", "missing.npz"], "no flight file missing.npz"),
+    (["analyze", "notes.txt"], "notes.txt is not a flight record"),
+    (["render", "notes.txt"], "notes.txt is not a flight record"),
+    (["render", "notes.txt", "--size", "4k"], "--size must be one of 480p, 720p"),
+    (["grid", "missing.toml", "--out", "g"], "cannot read grid missing.toml"),
+    (["report", "nowhere"], "not a grid directory"),
+    (["evolve", "--optimizer", "cmaes", "--mode", "sequential"], "mode must be batch"),
+    (["fly", "--kite", "box"], "unknown kite 'box'"),
     (["evolve", "--population", "5"], "population must be an even number"),
     (["evolve", "--config", "missing.toml"], "cannot read config"),
     (["evolve", "--resume", "nowhere"], "not a run directory"),
@@ -53,6 +60,7 @@ def test_evolve_then_resume_then_fly_the_champion(tmp_path, capsys):
 ])
 def test_bad_input_is_one_clear_line(argv, message, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
+    (tmp_path / "notes.txt").write_text("not a flight\n")
     monkeypatch.delenv("DISPLAY", raising=False)  # so that `view` has no screen here
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert main(argv) == 2
@@ -76,17 +84,25 @@ def test_assess_reports_crash_rate_and_cycles(tmp_path, capsys):
     assert main(["assess", "--controller", str(tmp_path / "c.json"), "--traces", "0"]) == 2
 
 
-def test_render_writes_an_animation(tmp_path):
+def test_render_writes_video_and_gif(tmp_path):
     from kite_mj.render import render_flight
 
     out = tmp_path / "f.npz"
-    assert main(["fly", "--duration", "0.2", "--out", str(out)]) == 0
+    assert main(["fly", "--duration", "0.4", "--out", str(out)]) == 0
     with np.load(out) as z:
         record = {k: z[k] for k in z.files}
-    gif = render_flight(record, tmp_path / "f.gif", width=64, height=48, fps=25, max_frames=3)
+    gif = render_flight(record, tmp_path / "f.gif", width=64, height=48, fps=25, max_frames=3, progress=False)
     from PIL import Image
 
     with Image.open(gif) as im:
         assert im.n_frames == 3 and im.size == (64, 48)
+    import imageio_ffmpeg
+
+    mp4 = render_flight(record, tmp_path / "f.mp4", width=160, height=120, fps=25, max_frames=5, progress=False)
+    frames = imageio_ffmpeg.read_frames(str(mp4))
+    meta = next(frames)
+    assert meta["size"] == (160, 120) and sum(1 for _ in frames) == 5
     with pytest.raises(ValueError, match="unknown camera"):
         render_flight(record, tmp_path / "g.gif", camera="drone")
+    with pytest.raises(ValueError, match=".mp4 or .gif"):
+        render_flight(record, tmp_path / "g.avi")

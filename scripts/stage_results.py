@@ -1,0 +1,43 @@
+"""Stage a grid's finished runs for commit: their compact files only.
+
+For every cell of DIR/GRID.toml whose champion.json exists: run.json,
+log.csv, champion.json and assessment.json (when written) are `git add -f`-ed
+(run directories are ignored otherwise, so that no checkpoint, best-so-far or
+run in progress is committed by accident), and DIR's GRID.toml, REPORT.md and
+figures.
+
+    python scripts/stage_results.py results/paper-claims
+"""
+
+from __future__ import annotations
+
+import pathlib
+import subprocess
+import sys
+
+from kite_mj.grid import GRID_FILE, Grid
+
+COMPACT = ("run.json", "log.csv", "champion.json", "assessment.json")
+
+
+def main() -> int:
+    if len(sys.argv) != 2:
+        print(__doc__, file=sys.stderr)
+        return 2
+    root = pathlib.Path(sys.argv[1])
+    grid = Grid.load(root / GRID_FILE)
+    paths = [root / GRID_FILE] + [root / name for name in ("REPORT.md",) if (root / name).exists()]
+    paths += sorted(root.glob("*.png"))
+    finished = 0
+    for cell in grid.cells():
+        d = cell.directory(root)
+        if (d / "champion.json").exists():
+            finished += 1
+            paths += [d / name for name in COMPACT if (d / name).exists()]
+    subprocess.run(["git", "add", "-f", "--", *map(str, paths)], check=True)
+    print(f"staged {finished} finished runs of {len(grid.cells())} ({len(paths)} files)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
