@@ -127,3 +127,22 @@ def test_run_files_have_a_plain_files_mode(tmp_path):
     run(tmp_path, "a", generations=1)
     for name in ("champion.json", "checkpoint.json", "log.csv"):
         assert stat.S_IMODE(os.stat(tmp_path / "a" / name).st_mode) == 0o666 & ~_umask()
+
+
+def test_cmaes_runs_the_same_loop_and_resumes_exactly(tmp_path):
+    whole, _ = run(tmp_path, "whole", optimizer="cmaes", generations=4)
+    assert whole.log[-1]["trials"] == SMALL["population"]  # one group of candidates a generation
+    part = Evolution(EvolutionConfig(**{**SMALL, "optimizer": "cmaes", "generations": 4}), tmp_path / "part")
+    part.start()
+    for _ in range(2):
+        part.step()
+        part.save()
+    resumed = Evolution.resume(tmp_path / "part")
+    resumed.run()
+    assert [r["best"] for r in resumed.log] == [r["best"] for r in whole.log]
+    np.testing.assert_array_equal(resumed.population, whole.population)
+    assert np.all(np.abs(whole.population) <= 1.0)
+    with pytest.raises(ValueError, match="mode must be batch"):
+        EvolutionConfig(optimizer="cmaes", mode="sequential")
+    with pytest.raises(ValueError, match="optimizer must be ga or cmaes"):
+        EvolutionConfig(optimizer="pso")

@@ -67,3 +67,10 @@ def test_bad_csv_is_a_clear_error(tmp_path):
     path.write_text("time,speed\n0,abc\n")
     with pytest.raises(ValueError, match="every row must be numbers"):
         parse_wind(str(path)).trace(10, DT, 0)
+
+
+def test_light_preset_stays_within_a_metre_per_second():
+    from kite_mj.wind import parse_wind
+
+    speeds = np.linalg.norm(parse_wind("light").traces(42 * 250, 0.004, range(10)), axis=2)
+    assert speeds.min() >= 7.0 and speeds.max() <= 9.0 and speeds.std() > 0.05

@@ -1,0 +1,152 @@
+"""Experiment grids: Ray, in-process and lone runs agree bit for bit; a killed grid
+resumes to the same result; a changed grid is refused; the report holds the claims."""
+
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from kite_mj.cli import main
+from kite_mj.grid import Grid, run_grid
+
+BASE = """
+[base]
+generations = 3
+trial_seconds = 2.0
+population = 4
+champion_traces = 2
+"""
+TINY = f"""seeds = [1, 2]
+test_traces = 1
+{BASE}
+[conditions.dtrnn-line-gusty]
+[conditions.ctrnn-line-gusty]
+controller = "ctrnn"
+"""
+
+
+def genome(path):
+    return json.loads(pathlib.Path(path).read_text())["genome"]
+
+
+@pytest.fixture(scope="module")
+def no_ray_grid(tmp_path_factory):
+    root = tmp_path_factory.mktemp("grid") / "no-ray"
+    toml = root.parent / "tiny.toml"
+    toml.write_text(TINY)
+    assert main(["grid", str(toml), "--out", str(root), "--no-ray"]) == 0
+    return toml, root
+
+
+def test_grid_cells_are_ordinary_run_directories(no_ray_grid, tmp_path):
+    toml, root = no_ray_grid
+    cells = Grid.load(toml).cells()
+    assert [(c.name, c.seed) for c in cells] == [("dtrnn-line-gusty", 1), ("dtrnn-line-gusty", 2),
+                                                 ("ctrnn-line-gusty", 1), ("ctrnn-line-gusty", 2)]
+    for c in cells:
+        d = root / c.name / f"seed{c.seed}"
+        assessment = json.loads((d / "assessment.json").read_text())
+        assert set(assessment) >= {"gusty", "light", "storm", "fig5", "robust_figure_eights"}
+        assert 0 <= assessment["gusty"]["crash_rate"] <= 1 and "return_deg" in assessment["fig5"]
+    # a lone `kite-mj evolve` of a cell's config gives the cell's champion
+    config = tmp_path / "ctrnn.toml"
+    config.write_text(BASE.replace("[base]", "") + 'controller = "ctrnn"\nseed = 2\n')
+    assert main(["evolve", "--config", str(config), "--out", str(tmp_path / "lone")]) == 0
+    assert genome(tmp_path / "lone" / "champion.json") == genome(root / "ctrnn-line-gusty" / "seed2" / "champion.json")
+    # and `kite-mj evolve --resume` accepts a cell (to more generations)
+    assert main(["evolve", "--resume", str(root / "dtrnn-line-gusty" / "seed1"), "--generations", "3"]) == 0
+
+
+def test_ray_grid_matches_the_in_process_grid_on_loopback_only(no_ray_grid, tmp_path):
+    ray = pytest.importorskip("ray")
+    psutil = pytest.importorskip("psutil")
+    toml, root = no_ray_grid
+    before = {(c.laddr.ip, c.laddr.port) for c in psutil.net_connections("inet") if c.status == psutil.CONN_LISTEN}
+    try:
+        results = run_grid(Grid.load(toml), tmp_path / "ray", use_ray=True, echo=lambda line: None)
+        opened = {c.laddr.ip for c in psutil.net_connections("inet")
+                  if c.status == psutil.CONN_LISTEN and (c.laddr.ip, c.laddr.port) not in before}
+    finally:
+        ray.shutdown()
+    assert opened and opened <= {"127.0.0.1", "::ffff:127.0.0.1"}, f"Ray listened beyond loopback: {opened}"
+    assert len(results) == 4
+    for r in results:
+        name, seed = r["name"], r["seed"]
+        for f in ("champion.json", "assessment.json"):
+            a = json.loads((tmp_path / "ray" / name / f"seed{seed}" / f).read_text())
+            b = json.loads((root / name / f"seed{seed}" / f).read_text())
+            assert a == b, f"{name} seed {seed}: {f} differs between Ray and --no-ray"
+
+
+def test_a_changed_grid_is_refused(no_ray_grid, tmp_path, capsys):
+    toml, root = no_ray_grid
+    changed = tmp_path / "changed.toml"
+    changed.write_text(TINY.replace("generations = 3", "generations = 4"))
+    assert main(["grid", str(changed), "--out", str(root), "--no-ray"]) == 2
+    assert "was started with another grid" in capsys.readouterr().err
+    bad = tmp_path / "bad.toml"
+    bad.write_text(TINY.replace('controller = "ctrnn"', 'controller = "lstm"'))
+    assert main(["grid", str(bad), "--out", str(tmp_path / "x"), "--no-ray"]) == 2
+    assert "controller must be dtrnn or ctrnn" in capsys.readouterr().err
+
+
+def test_report_holds_the_claim_table(no_ray_grid):
+    _, root = no_ray_grid
+    assert main(["report", str(root), "--no-figures"]) == 0
+    report = (root / "REPORT.md").read_text()
+    assert "| claim |" in report and "dtrnn-line-gusty vs ctrnn-line-gusty" in report
+    assert "Wilson" in report and (root / "fitness_curves.png").exists()
+
+
+def test_a_killed_grid_resumes_to_the_same_result(tmp_path):
+    slow = TINY.replace("generations = 3", "generations = 12").replace("trial_seconds = 2.0", "trial_seconds = 3.0")
+    slow = slow.replace("seeds = [1, 2]", "seeds = [1]")
+    toml = tmp_path / "slow.toml"
+    toml.write_text(slow)
+    cmd = [sys.executable, "-m", "kite_mj.cli", "grid", str(toml), "--no-ray"]
+    assert subprocess.run(cmd + ["--out", str(tmp_path / "whole")], capture_output=True).returncode == 0
+    proc = subprocess.Popen(cmd + ["--out", str(tmp_path / "killed")], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    cell = tmp_path / "killed" / "dtrnn-line-gusty" / "seed1"
+    deadline = time.time() + 120
+    while time.time() < deadline:  # kill it mid-run: a few generations checkpointed, no champion yet
+        log = cell / "log.csv"
+        if log.exists() and len(log.read_text().splitlines()) > 3:
+            break
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (cell / "champion.json").exists(), "the grid finished before it could be killed"
+    out = subprocess.run(cmd + ["--out", str(tmp_path / "killed")], capture_output=True, text=True)
+    assert out.returncode == 0 and "(resume)" in out.stdout
+    for name in ("dtrnn-line-gusty", "ctrnn-line-gusty"):
+        for f in ("champion.json", "assessment.json"):
+            a = json.loads((tmp_path / "whole" / name / "seed1" / f).read_text())
+            b = json.loads((tmp_path / "killed" / name / "seed1" / f).read_text())
+            assert a == b
+        la = (tmp_path / "whole" / name / "seed1" / "log.csv").read_text().splitlines()
+        lb = (tmp_path / "killed" / name / "seed1" / "log.csv").read_text().splitlines()
+        strip = lambda rows: [r.rsplit(",", 1)[0] for r in rows]  # noqa: E731  (wall seconds differ)
+        assert strip(la) == strip(lb)
+
+
+def test_continuation_carries_a_run_on_without_touching_it(tmp_path):
+    toml = tmp_path / "cont.toml"
+    toml.write_text(TINY.replace("seeds = [1, 2]", "seeds = [1]").replace(
+        '[conditions.ctrnn-line-gusty]\ncontroller = "ctrnn"\n',
+        '[continuations.longer]\nfrom = "dtrnn-line-gusty"\nseeds = [1]\ngenerations = 5\n'))
+    assert main(["grid", str(toml), "--out", str(tmp_path / "g"), "--no-ray"]) == 0
+    src = tmp_path / "g" / "dtrnn-line-gusty" / "seed1"
+    cont = tmp_path / "g" / "longer" / "seed1"
+    assert len((src / "log.csv").read_text().splitlines()) == 1 + 3
+    assert len((cont / "log.csv").read_text().splitlines()) == 1 + 5
+    straight = tmp_path / "straight.toml"
+    straight.write_text(BASE.replace("[base]", "").replace("generations = 3", "generations = 5") + "seed = 1\n")
+    assert main(["evolve", "--config", str(straight), "--out", str(tmp_path / "five")]) == 0
+    assert genome(cont / "champion.json") == genome(tmp_path / "five" / "champion.json")

@@ -1,0 +1,55 @@
+"""The report's statistics and the return-to-trajectory measure, on data with known answers."""
+
+import math
+
+import numpy as np
+import pytest
+
+from kite_mj.assess import return_to_trajectory
+from kite_mj.stats import bootstrap_median_difference, fisher_exact, mann_whitney, wilson_interval
+
+
+def test_wilson_interval_known_values():
+    assert wilson_interval(5, 10) == pytest.approx((0.2366, 0.7634), abs=1e-4)
+    assert wilson_interval(0, 10) == pytest.approx((0.0, 0.2775), abs=1e-4)
+    lo, hi = wilson_interval(10, 10)
+    assert hi == pytest.approx(1.0) and lo == pytest.approx(0.7225, abs=1e-4)
+
+
+def test_fisher_exact_known_values():
+    assert fisher_exact(3, 1, 1, 3) == pytest.approx(0.4857, abs=1e-4)  # Fisher's tea-tasting table
+    assert fisher_exact(8, 2, 1, 5) == pytest.approx(0.03497, abs=1e-5)
+    assert fisher_exact(10, 0, 0, 10) == pytest.approx(2 / math.comb(20, 10))
+    assert fisher_exact(5, 5, 5, 5) == pytest.approx(1.0)
+
+
+def test_mann_whitney_exact_and_approximate():
+    assert mann_whitney([1, 2, 3], [4, 5, 6]) == (0.0, pytest.approx(0.1))  # 2 of C(6, 3) orderings
+    assert mann_whitney(range(1, 6), range(6, 11))[1] == pytest.approx(2 / math.comb(10, 5))
+    assert mann_whitney([4, 5, 6], [1, 2, 3])[0] == 9.0
+    u, p = mann_whitney([1, 1, 2, 3], [2, 3, 4, 4])  # ties: the normal approximation
+    assert u == 2.0 and 0.05 < p < 0.2
+    assert mann_whitney([1, 2, 3], [1, 2, 3])[1] == pytest.approx(1.0)
+
+
+def test_bootstrap_interval_covers_the_shift():
+    rng = np.random.default_rng(0)
+    x, y = rng.normal(10, 1, 30), rng.normal(7, 1, 30)
+    effect, lo, hi = bootstrap_median_difference(x, y, np.random.default_rng(1))
+    assert lo < effect < hi and lo < 3 < hi and lo > 1.5
+
+
+def circle(centre_az, centre_el, radius, phase=0.0, n=400):
+    t = np.linspace(0, 2 * np.pi, n) + phase
+    return np.radians(centre_az + radius * np.cos(t)), np.radians(centre_el + radius * np.sin(t))
+
+
+def test_return_to_trajectory_on_made_up_paths():
+    a = circle(0, 30, 20)
+    assert return_to_trajectory(*a, *a) == pytest.approx(0.0, abs=1e-6)
+    assert return_to_trajectory(*a, *circle(0, 30, 20, phase=1.3)) < 0.2  # same pattern, other phase
+    shifted = circle(0, 40, 20)  # 10 deg higher: the nearest points are up to 10 deg away
+    assert 3 < return_to_trajectory(*a, *shifted) < 10.5
+    moved = circle(60, 30, 5)
+    assert return_to_trajectory(*a, *moved) > 30
+    assert math.isnan(return_to_trajectory([], [], *a))
