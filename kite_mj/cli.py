@@ -276,26 +276,46 @@ def cmd_view(args) -> int:
     wind = parse_wind(args.wind, args.wander)
     n_steps = int(round(args.duration / kite.timestep))
     trace = wind.trace(n_steps, kite.timestep, args.seed)
-    model = kite.model
+    # The scene (ground, sky, light) around the kite: it includes kite.xml and adds no
+    # joint, tendon or sensor, so the kite's ids hold in it.
+    from kite_mj.mjcf import SCENE_XML
+
+    model = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+    if (model.nq, model.ntendon, model.nsensor) != (kite.model.nq, kite.model.ntendon, kite.model.nsensor):
+        model = kite.model  # a kite variant whose layout differs from kite.xml: no scene around it
     data = mujoco.MjData(model)
     policy.reset(1)
     readings, motor, flying = np.zeros((1, 5)), Motor(kite, 1), np.ones(1, bool)
     rng = np.random.default_rng(args.seed)
-    with passive_callback(kite), mujoco.viewer.launch_passive(model, data) as viewer:
-        for step in range(n_steps):
-            if not viewer.is_running():
-                break
-            line_readings(data.qpos[None], data.sensordata[None], kite.reference_positions,
-                          kite.line_tether_particles, kite.line_anchor_positions, kite.tension_sensor_adr,
-                          rng.standard_normal((1, 5)), NOISE_STD, readings)
-            command = np.array(policy(step * kite.timestep, readings), dtype=float)
-            motor.apply(command, flying, model.tendon_range[None])
-            data.userdata[:3] = trace[step]
-            tick = time.perf_counter()
-            mujoco.mj_step(model, data)
-            viewer.sync()
-            time.sleep(max(0.0, kite.timestep - (time.perf_counter() - tick)))
-    return 0
+    viewer = mujoco.viewer.launch_passive(model, data, show_left_ui=False, show_right_ui=False)
+    viewer.cam.lookat[:] = (8.0, 0.0, 14.0)  # from behind the bar, the whole wind window in view
+    viewer.cam.distance, viewer.cam.azimuth, viewer.cam.elevation = 42.0, 0.0, -8.0
+    flown = 0
+    try:
+        with passive_callback(kite):
+            for step in range(n_steps):
+                if not viewer.is_running():
+                    break
+                line_readings(data.qpos[None], data.sensordata[None], kite.reference_positions,
+                              kite.line_tether_particles, kite.line_anchor_positions, kite.tension_sensor_adr,
+                              rng.standard_normal((1, 5)), NOISE_STD, readings)
+                command = np.array(policy(step * kite.timestep, readings), dtype=float)
+                motor.apply(command, flying, model.tendon_range[None])
+                data.userdata[:3] = trace[step]
+                tick = time.perf_counter()
+                mujoco.mj_step(model, data)
+                viewer.sync()
+                flown = step + 1
+                time.sleep(max(0.0, kite.timestep - (time.perf_counter() - tick)))
+    finally:
+        viewer.close()
+    print(f"viewed {flown * kite.timestep:.1f} s of flight")
+    # MuJoCo's viewer thread can crash in interpreter teardown under software OpenGL
+    # (measured under Xvfb with Mesa: 3 of 4 exits segfaulted after a clean close, 0 of 4
+    # with this). The flight is over and nothing is left to write: leave at once.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 def _add_flight_options(p):

@@ -1,3 +1,8 @@
+import os
+import shutil
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -106,3 +111,13 @@ def test_render_writes_video_and_gif(tmp_path):
         render_flight(record, tmp_path / "g.gif", camera="drone")
     with pytest.raises(ValueError, match=".mp4 or .gif"):
         render_flight(record, tmp_path / "g.avi")
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs xvfb-run (Debian: apt-get install xvfb)")
+def test_viewer_runs_under_xvfb(tmp_path):
+    """`kite-mj view` for real, on a virtual screen with Mesa's software OpenGL."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    out = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 800x600x24", sys.executable, "-m", "kite_mj.cli",
+                          "view", "--duration", "0.5"], cwd=tmp_path, env=env, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0 and "viewed 0.5 s of flight" in out.stdout, out.stderr[-2000:]
