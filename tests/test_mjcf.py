@@ -1,3 +1,5 @@
+import pathlib
+
 import mujoco
 import numpy as np
 
@@ -57,3 +59,15 @@ def test_a_variant_geometry_builds_and_flies(kite):
     mujoco.mj_step(variant.model, d, 100)
     assert np.all(np.isfinite(d.qpos))
     assert variant.slice_members.shape == (5, 6)
+
+
+def test_models_readme_is_filled_and_names_files_that_exist():
+    import re
+
+    models = pathlib.Path(__file__).resolve().parent.parent / "models"
+    text = (models / "README.md").read_text()
+    assert "MEASURED_MODEL" not in text
+    measured = text.split("<!-- measured -->")[1].split("<!-- /measured -->")[0]
+    assert "uncontrolled, constant 8 m/s" in measured and "rear_trim (m)" in measured
+    for name in set(re.findall(r"models/[\w/.]+\.(?:json|csv|png|xml)", text)):
+        assert (models.parent / name).exists(), f"models/README.md names {name}, which does not exist"
