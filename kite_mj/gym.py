@@ -69,6 +69,9 @@ class KiteBatch:
         self._sums = np.zeros((n, 2))
         self._step_force = np.zeros((n, 4))
         self._wind_now = np.zeros((n, 3))
+        self._rows = np.arange(n)
+        self._scaled = np.zeros((n, 5))
+        self._moving = np.zeros(n, bool)
         self._sensor_constants = (self.kite.reference_positions, self.kite.line_tether_particles,
                                   self.kite.line_anchor_positions, self.kite.tension_sensor_adr)
         self._account_constants = (self.kite.reference_positions, self.kite.line_tether_particles,
@@ -95,21 +98,22 @@ class KiteBatch:
 
     def observe(self) -> np.ndarray:
         """(N, 5) float32 scaled readings at each kite's current step."""
-        noise = self.noise[np.arange(self.n), self.step_index]
+        noise = self.noise[self._rows, self.step_index]
         line_readings(self.sim.qpos, self.sim.sensordata, *self._sensor_constants, noise, NOISE_STD, self.readings)
-        return (self.readings / SENSOR_SCALE).astype(np.float32)
+        np.divide(self.readings, SENSOR_SCALE, out=self._scaled)
+        return self._scaled.astype(np.float32)
 
     def step(self, actions: np.ndarray, ids: np.ndarray) -> np.ndarray:
         """Step kites `ids` (all flying) with commands (N,); returns the rewards (N,), 0 for the others."""
-        command = np.asarray(actions, dtype=float).reshape(self.n).copy()
-        if not np.all(np.isfinite(command)):
+        command = np.array(actions, dtype=float).reshape(self.n)
+        if not np.isfinite(command).all():
             raise ValueError(f"actions must be finite steering commands, got {actions!r}")
-        moving = np.zeros(self.n, bool)
+        moving = self._moving
+        moving[:] = False
         moving[ids] = True
         self.motor.apply(command, moving, self.sim.tendon_range)
-        rows = np.arange(self.n)
-        self._wind_now[:] = self.winds[rows, np.minimum(self.step_index, self.n_steps - 1)]
-        self.sim.step(self._wind_now, ids)
+        self._wind_now[:] = self.winds[self._rows, np.minimum(self.step_index, self.n_steps - 1)]
+        self.sim.step(self._wind_now, None if len(ids) == self.n else ids)
         still = moving.copy()  # _account books the kites stepped and clears those that crashed or diverged
         _account(self.sim.qpos, self.sim.qvel, self.sim.kernel.slice_force, self.sim.bad_acceleration(),
                  *self._account_constants, still, self.crashed, self.diverged, self._steps_flown, self._sums,
