@@ -49,6 +49,23 @@ def recorded_flight(kite, n_steps):
     return forces, f.record["motor"][:, 0]
 
 
+def batch_replay(kite, n, forces, motor):
+    """The batch floor: N kites replaying the recorded aero forces and steering, one Batch.step a step."""
+    batch = mujoco.batch.Batch(kite.model, n)
+    applied, ranges = batch.bind("qfrc_applied"), batch.expand("tendon_range")
+    rest, rear = kite.line_rest_lengths, kite.line_tendon_ids[2:]
+    throw = kite.geometry.steer_length_difference
+
+    def run():
+        batch.reset()
+        for t in range(len(forces)):
+            ranges[:, rear, 1] = rest[2:] + np.array([1.0, -1.0]) * throw * motor[t]
+            applied[:] = forces[t]
+            batch.step()
+
+    return run
+
+
 def interleaved(floor, variant, repeats, per_floor, per_variant=None):
     """Time floor and variant alternately, so both meet the same machine load.
 
@@ -108,15 +125,7 @@ def main():
     model.tendon_range[rear, 1] = rest[2:]
 
     for n in (20, 100):
-        batch = mujoco.batch.Batch(model, n)
-        applied, ranges = batch.bind("qfrc_applied"), batch.expand("tendon_range")
-
-        def batch_floor():
-            batch.reset()
-            for t in range(n_steps):
-                ranges[:, rear, 1] = rest[2:] + np.array([1.0, -1.0]) * throw * motor[t]
-                applied[:] = forces[t]
-                batch.step()
+        batch_floor = batch_replay(kite, n, forces, motor)
 
         winds = parse_wind("gusty").traces(n_steps, kite.timestep, range(n))
         policy = NetworkPolicy(spec, np.tile(genome, (n, 1)), kite.timestep)
@@ -171,18 +180,8 @@ def env_rows(kite, model, data, forces, motor, n_steps, repeats, single):
         variant()
         f, v, r = interleaved(lambda: single(True), variant, repeats, n_steps)
         rows.append((name + f" (floor {f * 1e6:.1f} us: single mj_step)", v, r))
-    rest, rear = kite.line_rest_lengths, kite.line_tendon_ids[2:]
-    throw = kite.geometry.steer_length_difference
     for n in (16, 64, 256):
-        batch = mujoco.batch.Batch(model, n)
-        applied, ranges = batch.bind("qfrc_applied"), batch.expand("tendon_range")
-
-        def batch_floor():
-            batch.reset()
-            for t in range(n_steps):
-                ranges[:, rear, 1] = rest[2:] + np.array([1.0, -1.0]) * throw * motor[t]
-                applied[:] = forces[t]
-                batch.step()
+        batch_floor = batch_replay(kite, n, forces, motor)
 
         vec = kite_gym.KiteVectorEnv(num_envs=n, duration=duration, kite=kite)
         vec_actions = rng.uniform(-0.05, 0.05, (n_steps, n, 1))
