@@ -1,6 +1,9 @@
-"""Evolve neurocontrollers with the microbial GA on batched trials (section 2.3).
+"""Evolve neurocontrollers on batched trials (section 2.3): ask, fly, tell.
 
-A generation is P/2 tournaments. In `batch` mode the population is split into
+The optimiser (kite_mj.optimizers: the paper's microbial GA, or CMA-ES)
+proposes groups of genomes; each group flies on its own fresh wind traces,
+all groups of an ask at once; the fitnesses go back to it. For the GA a
+generation is P/2 tournaments. In `batch` mode the population is split into
 P/2 disjoint pairs, each pair flies on its own freshly generated wind trace
 (and identical sensor noise), and all P kites fly at once in one
 mujoco.batch.Batch. `sequential` mode is the faithful reference: one
