@@ -224,11 +224,15 @@ def write_report(root: pathlib.Path, figures: bool = True) -> pathlib.Path:
     total = len(grid.cells())
     done = sum(len(v) for v in runs.values())
     wall = sum(row["wall_seconds"] for rs in runs.values() for r in rs for row in r["log"])
+    hashes = sorted({r["run"]["model_hash"] for rs in runs.values() for r in rs})
+    model_line = (f"All runs flew one model (hash {hashes[0][:12]}...)." if len(hashes) == 1 else
+                  f"WARNING: the runs flew {len(hashes)} different models ({', '.join(h[:12] for h in hashes)}); "
+                  "comparisons across them mix models.")
     rng = np.random.default_rng(0)  # the bootstrap's; fixed so the report is reproducible
     lines = [f"# Report: {root.name}", "",
              f"Reproduce: `kite-mj grid {root / GRID_FILE} --out {root} && kite-mj report {root}`", "",
              f"{done} of {total} runs finished and assessed. Generations' wall time, summed over runs: "
-             f"{wall / 3600:.1f} h (each run's own seconds; runs shared the machine's cores).", "",
+             f"{wall / 3600:.1f} h (each run's own seconds; runs shared the machine's cores). {model_line}", "",
              "## Conditions", "", *condition_table(runs), "", "## The paper's claims", "", *claim_table(runs, continuations, rng), "",
              "## Figures", "", "![fitness](fitness_curves.png)", ""]
     plot_curves(runs, root / "fitness_curves.png")
