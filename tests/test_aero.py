@@ -110,3 +110,22 @@ def test_callback_adds_to_passive_forces_and_is_always_removed(kite):
         with passive_callback(kite):
             raise RuntimeError("boom")
     assert mujoco.get_mjcb_passive() is None
+
+
+@pytest.mark.parametrize("centre, leading_share", [(0.25, 0.75), (0.5, 0.5), (0.0, 1.0)])
+def test_force_acts_at_the_centre_of_pressure(centre, leading_share):
+    """The rows share each slice's force by the lever rule, and nothing is lost."""
+    import dataclasses
+
+    from kite_mj.geometry import KiteGeometry
+    from kite_mj.kite import Kite
+
+    kite = Kite.build(dataclasses.replace(KiteGeometry(), pressure_centre=centre))
+    q = np.zeros(kite.model.nq)
+    k = aero(kite, q, q, [8.0 * np.cos(0.2), 0.0, 8.0 * np.sin(0.2)])
+    per_particle = k.force[0].reshape(-1, 3)
+    total = k.slice_force[0].sum(axis=0)
+    np.testing.assert_allclose(per_particle.sum(axis=0), total, rtol=1e-12)
+    g = kite.geometry
+    leading = [g.particle_index(0, c) for c in range(g.n_cols)]
+    np.testing.assert_allclose(per_particle[leading].sum(axis=0), leading_share * total, rtol=1e-12, atol=1e-12)
