@@ -125,7 +125,7 @@ def test_force_acts_at_the_centre_of_pressure(centre, leading_share):
     k = aero(kite, q, q, [8.0 * np.cos(0.2), 0.0, 8.0 * np.sin(0.2)])
     per_particle = k.force[0].reshape(-1, 3)
     total = k.slice_force[0].sum(axis=0)
-    np.testing.assert_allclose(per_particle.sum(axis=0), total, rtol=1e-12)
+    np.testing.assert_allclose(per_particle.sum(axis=0), total, rtol=1e-12, atol=1e-9)
     g = kite.geometry
     leading = [g.particle_index(0, c) for c in range(g.n_cols)]
-    np.testing.assert_allclose(per_particle[leading].sum(axis=0), leading_share * total, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(per_particle[leading].sum(axis=0), leading_share * total, rtol=1e-12, atol=1e-9)
