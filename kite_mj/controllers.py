@@ -178,6 +178,18 @@ def ctrnn_step(x, w_in, w, theta, tau, dt, state, fired, out):
         out[i] = _sigmoid(state[i, 0] - theta[i, 0]) - 0.5
 
 
+@numba.njit(cache=True, nogil=True)
+def network_step(readings, scale, x, ctrnn, w_in, w, theta, tau, dt, state, scratch, out):
+    """NetworkPolicy.__call__ as one compiled function: scale the readings, step the networks."""
+    for i in range(readings.shape[0]):
+        for k in range(readings.shape[1]):
+            x[i, k] = readings[i, k] / scale[k]
+    if ctrnn:
+        ctrnn_step(x, w_in, w, theta, tau, dt, state, scratch, out)
+    else:
+        dtrnn_step(x, w_in, w, theta, state, scratch, out)
+
+
 class NetworkPolicy:
     """A population of networks as a rollout Policy: network i steers kite i."""
 
@@ -196,15 +208,18 @@ class NetworkPolicy:
         self.command = np.zeros(n_kites)
         self.x = np.zeros((n_kites, N_INPUTS))
 
-    def __call__(self, time: float, readings: np.ndarray) -> np.ndarray:
-        np.divide(readings, SENSOR_SCALE, out=self.x)
+    def compiled_step(self) -> tuple:
+        """The arguments of `network_step` for this population (after reset):
+        the rollout calls it inside its own compiled step, the same arithmetic
+        as __call__ without a Python call per step."""
         p = self.params
-        if self.spec.kind == "dtrnn":
-            dtrnn_step(self.x, p["input_weights"], p["weights"], p["thresholds"], self.state, self.scratch,
-                       self.command)
-        else:
-            ctrnn_step(self.x, p["input_weights"], p["weights"], p["thresholds"], p["time_constants"],
-                       self.timestep, self.state, self.scratch, self.command)
+        ctrnn = self.spec.kind == "ctrnn"
+        tau = p["time_constants"] if ctrnn else p["thresholds"]  # unused by the DTRNN; any array of that shape
+        return (SENSOR_SCALE, self.x, ctrnn, p["input_weights"], p["weights"], p["thresholds"], tau,
+                self.timestep, self.state, self.scratch, self.command)
+
+    def __call__(self, time: float, readings: np.ndarray) -> np.ndarray:
+        network_step(readings, *self.compiled_step())
         return self.command
 
 

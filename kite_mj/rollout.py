@@ -33,7 +33,8 @@ import mujoco.batch
 import numba
 import numpy as np
 
-from kite_mj.aero import AeroKernel, passive_callback
+from kite_mj.aero import AeroKernel, aero_forces, passive_callback
+from kite_mj.controllers import network_step
 from kite_mj.kite import REAR_LEFT, REAR_RIGHT, Kite
 from kite_mj.sensors import NOISE_STD, line_readings
 
@@ -101,6 +102,11 @@ class Motor:
         """command (N,) is clipped to [-0.5, 0.5] in place; stopped kites are left alone."""
         _steer(command, flying, self.gain, self.throw, self.rear_ids, self.rear_rest, self.position, tendon_range)
 
+    @property
+    def constants(self) -> tuple:
+        """_steer's arguments after command and flying, but for tendon_range."""
+        return (self.gain, self.throw, self.rear_ids, self.rear_rest, self.position)
+
 
 @dataclasses.dataclass
 class Flight:
@@ -153,6 +159,10 @@ class _BatchStepper:
 
     def step(self, wind: np.ndarray, active: np.ndarray | None):
         self.kernel(self.qpos, self.qvel, wind, force=self.applied)
+        self.batch.step(ids=active)
+
+    def advance(self, active: np.ndarray | None):
+        """Step with the aero forces already in qfrc_applied (the compiled closed loop wrote them)."""
         self.batch.step(ids=active)
 
     def bad_acceleration(self) -> np.ndarray:
@@ -280,14 +290,26 @@ def fly(
     active = None  # all kites
     rec = _Recorder(kite, n, n_steps) if record else None
     policy.reset(n)
+    # Networks on the batch: readings, networks, motor and aero in one compiled call a step
+    # (the same arithmetic as the Python path below; tests/test_rollout.py holds them equal).
+    compiled = stepper == "batch" and hasattr(policy, "compiled_step")
+    if compiled:
+        network = policy.compiled_step()
+        command = network[-1]
+        aero = (*sim.kernel.constants, sim.applied, sim.kernel.alpha, sim.kernel.slice_force)
     for step in range(n_steps):
         time = step * dt
-        line_readings(sim.qpos, sim.sensordata, *sensor_constants, noise[step], NOISE_STD, readings)
-        command = np.asarray(policy(time, readings), dtype=float)
-        if command.shape != (n,) or not np.all(np.isfinite(command)):
-            raise ValueError(f"the steering policy must return ({n},) finite commands, got {command!r}")
-        motor.apply(command, flying, sim.tendon_range)
-        sim.step(winds[step], active)
+        if compiled:
+            _closed_loop_step(sim.qpos, sim.qvel, sim.sensordata, *sensor_constants, noise[step], NOISE_STD,
+                              readings, *network, flying, *motor.constants, sim.tendon_range, winds[step], *aero)
+            sim.advance(active)
+        else:
+            line_readings(sim.qpos, sim.sensordata, *sensor_constants, noise[step], NOISE_STD, readings)
+            command = np.asarray(policy(time, readings), dtype=float)
+            if command.shape != (n,) or not np.all(np.isfinite(command)):
+                raise ValueError(f"the steering policy must return ({n},) finite commands, got {command!r}")
+            motor.apply(command, flying, sim.tendon_range)
+            sim.step(winds[step], active)
         bad = sim.bad_acceleration()
         if rec is not None:
             rec.write(step, time + dt, sim, winds[step], command, motor.position, readings, flying)
@@ -308,6 +330,21 @@ def fly(
     if rec is not None:
         flight.record = rec.finish(int(steps_flown.max()), crashed, diverged, flight.crash_time)
     return flight
+
+
+@numba.njit(cache=True, nogil=True)
+def _closed_loop_step(qpos, qvel, sensordata, reference, tether, anchors, tension_adr, noise, noise_std, readings,
+                      scale, x, ctrnn, w_in, w, theta, tau, dt, state, scratch, command,
+                      flying, gain, throw, rear_ids, rear_rest, motor, tendon_range,
+                      wind, aero_reference, leading, trailing, members, shares, areas, air_density, polar,
+                      alpha_step, force, alpha_out, slice_force):
+    """One step's work before MuJoCo's, for networks steering N kites: the
+    readings, the networks, the motor and rear lines, the aero forces."""
+    line_readings(qpos, sensordata, reference, tether, anchors, tension_adr, noise, noise_std, readings)
+    network_step(readings, scale, x, ctrnn, w_in, w, theta, tau, dt, state, scratch, command)
+    _steer(command, flying, gain, throw, rear_ids, rear_rest, motor, tendon_range)
+    aero_forces(qpos, qvel, wind, aero_reference, leading, trailing, members, shares, areas, air_density, polar,
+                alpha_step, force, alpha_out, slice_force)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -136,3 +136,30 @@ def test_a_policy_returning_garbage_is_refused(kite):
 
     with pytest.raises(ValueError, match="finite commands"):
         fly(kite, Broken(), winds(1, 0.1), [1])
+
+
+@pytest.mark.parametrize("kind", ["dtrnn", "ctrnn"])
+def test_compiled_closed_loop_equals_the_python_loop(kite, kind):
+    """Networks on the batch take one compiled call a step; a policy without it the Python path."""
+    from kite_mj.controllers import NetworkPolicy, NetworkSpec
+
+    spec = NetworkSpec(kind=kind)
+    genomes = spec.random_genomes(np.random.default_rng(3), 12)
+
+    class Opaque:  # the same networks, seen as any policy
+        def __init__(self):
+            self.inner = NetworkPolicy(spec, genomes, kite.timestep)
+
+        def reset(self, n):
+            self.inner.reset(n)
+
+        def __call__(self, time, readings):
+            return self.inner(time, readings)
+
+    w = winds(12, 8.0, "gusty")
+    a = fly(kite, NetworkPolicy(spec, genomes, kite.timestep), w, np.arange(12), record=True)
+    b = fly(kite, Opaque(), w, np.arange(12), record=True)
+    assert a.crashed.any()  # random networks: some crash, so stopping kites is covered too
+    for key in ("positions", "command", "motor", "readings", "slice_force", "tensions", "flying"):
+        np.testing.assert_array_equal(a.record[key], b.record[key], err_msg=key)
+    np.testing.assert_array_equal(a.mean_line_force, b.mean_line_force)
