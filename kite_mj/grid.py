@@ -249,7 +249,10 @@ def run_grid(grid: Grid, root: pathlib.Path, use_ray: bool = True, address: str 
         return [results[(c.name, c.seed)] for c in cells]
 
     ray = _ray(address)
-    remote = ray.remote(num_cpus=1, max_retries=0)(run_cell)
+    # A worker lost to the system (killed, out of memory, a node gone) is retried: a
+    # retried cell resumes from its last checkpoint, so the result is the same.
+    remote = ray.remote(num_cpus=1, max_retries=3)(run_cell)
+    failed = []
     waiting = [c for c in todo if c.source is not None]  # continuations wait for their sources
     pending = {remote.remote(c, str(root)): c for c in todo if c.source is None}
 
@@ -264,10 +267,19 @@ def run_grid(grid: Grid, root: pathlib.Path, use_ray: bool = True, address: str 
     while pending:
         ready, _ = ray.wait(list(pending), num_returns=1)
         c = pending.pop(ready[0])
-        r = results[(c.name, c.seed)] = ray.get(ready[0])
         finished += 1
+        try:
+            r = results[(c.name, c.seed)] = ray.get(ready[0])
+        except ray.exceptions.RayError as err:  # one cell's failure does not stop the others
+            cause = getattr(err, "cause", None) or err
+            failed.append(f"{c.name} seed {c.seed}: {type(cause).__name__}: {str(cause).splitlines()[0][:300]}")
+            echo(f"[{finished}/{len(todo)}] {c.name} seed {c.seed}: FAILED ({failed[-1].split(': ', 1)[1]})")
+            continue
         echo(_line(r, finished, len(todo), started, len(todo) - finished))
         release()
+    if failed:
+        raise CheckpointError(f"{len(failed)} run(s) failed; the others are done. Rerun the same command to retry "
+                              "them (each resumes from its checkpoint): " + "; ".join(failed))
     return [results[(c.name, c.seed)] for c in cells]
 
 

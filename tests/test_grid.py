@@ -150,3 +150,22 @@ def test_continuation_carries_a_run_on_without_touching_it(tmp_path):
     straight.write_text(BASE.replace("[base]", "").replace("generations = 3", "generations = 5") + "seed = 1\n")
     assert main(["evolve", "--config", str(straight), "--out", str(tmp_path / "five")]) == 0
     assert genome(cont / "champion.json") == genome(tmp_path / "five" / "champion.json")
+
+
+def test_a_failing_cell_does_not_stop_the_others(tmp_path):
+    ray = pytest.importorskip("ray")
+    toml = tmp_path / "tiny.toml"
+    toml.write_text(TINY)
+    root = tmp_path / "g"
+    bad = root / "ctrnn-line-gusty" / "seed1"
+    bad.mkdir(parents=True)
+    (bad / "run.json").write_text(json.dumps({"config": {"controller": "dtrnn", "seed": 1}}))  # another run's
+    (bad / "checkpoint.json").write_text("{}")
+    try:
+        with pytest.raises(ValueError, match=r"1 run\(s\) failed.*ctrnn-line-gusty seed 1"):
+            run_grid(Grid.load(toml), root, use_ray=True, echo=lambda line: None)
+    finally:
+        ray.shutdown()
+    for name, seed in (("dtrnn-line-gusty", 1), ("dtrnn-line-gusty", 2), ("ctrnn-line-gusty", 2)):
+        assert (root / name / f"seed{seed}" / "assessment.json").exists()
+    assert not (bad / "champion.json").exists()  # left as it was
