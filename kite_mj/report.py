@@ -200,16 +200,20 @@ def paper_figures(best: dict, root: pathlib.Path) -> list[pathlib.Path]:
 
     kite = Kite.build(kite_geometry(best["run"]["config"].get("kite", "default")))
     spec, genome, _ = load_controller(best["dir"] / "champion.json")
-    out = [plot_polar([kite.polar], root / "fig3_polar.png")]
+    out, notes = [plot_polar([kite.polar], root / "fig3_polar.png")], []
     for wind, seconds, name in (("gusty", 42.0, "fig4_flight.png"), ("fig5", 120.0, "fig5_flight.png")):
         steps = int(round(seconds / kite.timestep))
         record = fly(kite, NetworkPolicy(spec, genome[None], kite.timestep),
                      parse_wind(wind).trace(steps, kite.timestep, 1)[None], [1], record=True).record
+        ended = record["crash_time"][0]
+        notes.append(f"{wind} {seconds:g} s: " + ("flown to the end" if not np.isfinite(ended) else
+                                                   f"{'diverged' if record['diverged'][0] else 'crashed'} "
+                                                   f"at {ended:.1f} s"))
         if wind == "gusty":
             out.append(plot_flight(record, root / name))
         else:
             out.append(plot_phases(record, root / name, 40.0))
-    return out
+    return out, notes
 
 
 def write_report(root: pathlib.Path, figures: bool = True) -> pathlib.Path:
@@ -239,10 +243,11 @@ def write_report(root: pathlib.Path, figures: bool = True) -> pathlib.Path:
     if figures:
         candidates = [r for rs in runs.values() for r in rs]
         best = max(candidates, key=lambda r: (r["assessment"]["robust_figure_eights"], metric(r, "gusty.line_force")))
-        paths = paper_figures(best, root)
+        paths, notes = paper_figures(best, root)
         lines += [f"Figs. 3-5 from the best champion ({best['dir'].relative_to(root)}: robust "
                   f"{'yes' if best['assessment']['robust_figure_eights'] else 'no'}, "
-                  f"{metric(best, 'gusty.line_force'):.0f} N on the gusty test set), flown on wind seed 1:", ""]
+                  f"{metric(best, 'gusty.line_force'):.0f} N on the gusty test set), flown on wind seed 1 "
+                  f"({'; '.join(notes)}):", ""]
         lines += [f"![{p.stem}]({p.name})" for p in paths]
     out = root / "REPORT.md"
     out.write_text("\n".join(lines) + "\n", encoding="utf-8")
