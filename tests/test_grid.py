@@ -98,10 +98,11 @@ def test_a_changed_grid_is_refused(no_ray_grid, tmp_path, capsys):
 
 def test_report_holds_the_claim_table(no_ray_grid):
     _, root = no_ray_grid
-    assert main(["report", str(root), "--no-figures"]) == 0
+    assert main(["report", str(root)]) == 0
     report = (root / "REPORT.md").read_text()
     assert "| claim |" in report and "dtrnn-line-gusty vs ctrnn-line-gusty" in report
     assert "Wilson" in report and (root / "fitness_curves.png").exists()
+    assert all((root / f).exists() for f in ("fig3_polar.png", "fig4_flight.png", "fig5_flight.png"))
 
 
 def test_a_killed_grid_resumes_to_the_same_result(tmp_path):
