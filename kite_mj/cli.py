@@ -276,13 +276,12 @@ def cmd_view(args) -> int:
     wind = parse_wind(args.wind, args.wander)
     n_steps = int(round(args.duration / kite.timestep))
     trace = wind.trace(n_steps, kite.timestep, args.seed)
-    # The scene (ground, sky, light) around the kite: it includes kite.xml and adds no
-    # joint, tendon or sensor, so the kite's ids hold in it.
-    from kite_mj.mjcf import SCENE_XML
+    # The scene (ground, sky, light) around the kite when the kite is that of kite.xml, which
+    # the scene includes (adding no joint, tendon or sensor, so the kite's ids hold in it).
+    from kite_mj.mjcf import KITE_XML, SCENE_XML
 
-    model = mujoco.MjModel.from_xml_path(str(SCENE_XML))
-    if (model.nq, model.ntendon, model.nsensor) != (kite.model.nq, kite.model.ntendon, kite.model.nsensor):
-        model = kite.model  # a kite variant whose layout differs from kite.xml: no scene around it
+    same = kite.xml == KITE_XML.read_text()
+    model = mujoco.MjModel.from_xml_path(str(SCENE_XML)) if same else kite.model
     data = mujoco.MjData(model)
     policy.reset(1)
     readings, motor, flying = np.zeros((1, 5)), Motor(kite, 1), np.ones(1, bool)
