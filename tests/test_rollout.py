@@ -163,3 +163,17 @@ def test_compiled_closed_loop_equals_the_python_loop(kite, kind):
     for key in ("positions", "command", "motor", "readings", "slice_force", "tensions", "flying"):
         np.testing.assert_array_equal(a.record[key], b.record[key], err_msg=key)
     np.testing.assert_array_equal(a.mean_line_force, b.mean_line_force)
+
+
+def test_divergence_is_flagged_on_the_compiled_path(kite):
+    """Networks steering (one compiled call a step): a NaN wind still ends only that trial, flagged."""
+    from kite_mj.controllers import NetworkPolicy, NetworkSpec
+
+    spec = NetworkSpec(kind="dtrnn")
+    genomes = np.zeros((2, spec.genome_size))  # all-zero networks: a constant small command
+    w = winds(2, 1.0, "constant")
+    w[1, 50:] = np.nan
+    f = fly(kite, NetworkPolicy(spec, genomes, kite.timestep), w, [1, 2], record=True)
+    assert not f.diverged[0] and f.steps_flown[0] == f.n_steps
+    assert f.diverged[1] and not f.crashed[1] and f.steps_flown[1] <= 52
+    assert f.fitness("line")[1] == 0.0
