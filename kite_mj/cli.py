@@ -196,9 +196,13 @@ def cmd_polar(args) -> int:
 
 def cmd_grid(args) -> int:
     from kite_mj.checkpoint import CheckpointError
-    from kite_mj.grid import Grid, run_grid
+    from kite_mj.grid import Grid, run_grid, status_lines
 
     grid = Grid.load(pathlib.Path(args.grid))
+    if args.status:
+        for line in status_lines(grid, pathlib.Path(args.out)):
+            print(line)
+        return 0
     start = time.perf_counter()
     try:
         results = run_grid(grid, pathlib.Path(args.out), use_ray=not args.no_ray, address=args.address)
@@ -405,6 +409,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--address", help="an existing Ray cluster (auto, or ray://HOST:PORT); default: a local "
                    "instance on 127.0.0.1 with one run per core")
     p.add_argument("--no-ray", action="store_true", help="run the cells one after another in this process")
+    p.add_argument("--status", action="store_true", help="only say how far each condition is; run nothing")
     p.set_defaults(func=cmd_grid)
 
     p = sub.add_parser("report", help="write a grid's REPORT.md and figures from its run directories")

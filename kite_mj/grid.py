@@ -164,6 +164,25 @@ def cell_status(cell: Cell, root: pathlib.Path) -> str:
     return "new"
 
 
+def status_lines(grid: Grid, root: pathlib.Path) -> list[str]:
+    """Per condition: how many cells are done, need only their assessment, are part-run or new."""
+    root = pathlib.Path(root)
+    recorded = root / GRID_FILE
+    if recorded.exists() and not grid.same_as(Grid.parse(recorded.read_text(encoding="utf-8"), str(recorded))):
+        raise ValueError(f"{root} was started with another grid ({recorded} differs from this one)")
+    names = list(grid.data["conditions"]) + list(grid.data.get("continuations", {}))
+    lines = []
+    for name in names:
+        cells = [c for c in grid.cells() if c.name == name]
+        states = [cell_status(c, root) for c in cells]
+        generations = [len((c.directory(root) / "log.csv").read_text().splitlines()) - 1
+                       for c, st in zip(cells, states) if st == "resume" and (c.directory(root) / "log.csv").exists()]
+        part = f", part-run at generation {', '.join(map(str, generations))}" if generations else ""
+        lines.append(f"{name}: {states.count('done')} done, {states.count('assess')} to assess, "
+                     f"{states.count('resume')} to resume{part}, {states.count('new')} new (of {len(cells)})")
+    return lines
+
+
 def run_cell(cell: Cell, root: str, nthread: int = 1) -> dict:
     """Evolve (or resume) one cell, then assess it; returns its summary line's fields."""
     from kite_mj.assess import battery

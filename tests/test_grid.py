@@ -84,6 +84,16 @@ def test_ray_grid_matches_the_in_process_grid_on_loopback_only(no_ray_grid, tmp_
             assert a == b, f"{name} seed {seed}: {f} differs between Ray and --no-ray"
 
 
+def test_status_says_how_far_each_condition_is(no_ray_grid, tmp_path, capsys):
+    toml, root = no_ray_grid
+    assert main(["grid", str(toml), "--out", str(root), "--status"]) == 0
+    out = capsys.readouterr().out
+    assert "dtrnn-line-gusty: 2 done, 0 to assess, 0 to resume, 0 new (of 2)" in out
+    assert main(["grid", str(toml), "--out", str(tmp_path / "empty"), "--status"]) == 0
+    assert "ctrnn-line-gusty: 0 done, 0 to assess, 0 to resume, 2 new (of 2)" in capsys.readouterr().out
+    assert not (tmp_path / "empty").exists()  # --status runs and writes nothing
+
+
 def test_a_changed_grid_is_refused(no_ray_grid, tmp_path, capsys):
     toml, root = no_ray_grid
     changed = tmp_path / "changed.toml"
