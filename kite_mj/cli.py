@@ -432,6 +432,9 @@ def main(argv=None) -> int:
     except ValueError as err:
         print(f"kite-mj {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into a reader that stopped early (e.g. head)
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":
