@@ -9,6 +9,7 @@ difference of medians.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -41,12 +42,18 @@ def fisher_exact(a: int, b: int, c: int, d: int) -> float:
     return min(1.0, sum(p for p in (prob(x) for x in range(lo, hi + 1)) if p <= observed * (1 + 1e-9)))
 
 
+EXACT_SPLITS = 200_000  # up to this many ways to split the pooled sample, ties get an exact permutation p
+
+
 def mann_whitney(x, y) -> tuple[float, float]:
     """(U of x, two-sided p) of the Mann-Whitney U test.
 
-    Exact (the distribution of U by counting) without ties and with both
-    samples of at most 25; otherwise the normal approximation with tie
-    correction and continuity correction.
+    Exact: without ties, the distribution of U by counting (both samples of
+    at most 25); with ties, the permutation distribution of U over every
+    split of the pooled sample (midranks), while there are at most
+    EXACT_SPLITS of them (n = 10 + 10 has 184,756). Otherwise the normal
+    approximation with tie and continuity corrections, which small tied
+    samples would fool (one run against ten gives p >= 2/11 exactly).
     """
     x, y = np.asarray(x, float), np.asarray(y, float)
     n1, n2 = len(x), len(y)
@@ -62,6 +69,12 @@ def mann_whitney(x, y) -> tuple[float, float]:
         k = int(round(min(u, n1 * n2 - u)))
         return (u, float(min(1.0, 2 * counts[: k + 1].sum() / total)))
     mean = n1 * n2 / 2
+    if math.comb(n1 + n2, n1) <= EXACT_SPLITS:
+        splits = np.fromiter(itertools.chain.from_iterable(itertools.combinations(range(n1 + n2), n1)),
+                             dtype=np.int64).reshape(-1, n1)
+        us = ranks[splits].sum(axis=1) - n1 * (n1 + 1) / 2
+        extreme = np.abs(us - mean) >= abs(u - mean) - 1e-9
+        return (u, float(extreme.mean()))
     _, t = np.unique(both, return_counts=True)
     n = n1 + n2
     var = n1 * n2 / 12 * ((n + 1) - (t**3 - t).sum() / (n * (n - 1)))

@@ -27,7 +27,10 @@ def test_mann_whitney_exact_and_approximate():
     assert mann_whitney([1, 2, 3], [4, 5, 6]) == (0.0, pytest.approx(0.1))  # 2 of C(6, 3) orderings
     assert mann_whitney(range(1, 6), range(6, 11))[1] == pytest.approx(2 / math.comb(10, 5))
     assert mann_whitney([4, 5, 6], [1, 2, 3])[0] == 9.0
-    u, p = mann_whitney([1, 1, 2, 3], [2, 3, 4, 4])  # ties: the normal approximation
+    assert mann_whitney([1, 1, 1], [2, 2, 2])[1] == pytest.approx(0.1)  # ties: the exact permutation p
+    u, p = mann_whitney([0.3], [0.0] * 10)  # one run against ten can never be significant
+    assert u == 10.0 and p == pytest.approx(1 / 11)
+    u, p = mann_whitney([1, 1, 2, 3], [2, 3, 4, 4])
     assert u == 2.0 and 0.05 < p < 0.2
     assert mann_whitney([1, 2, 3], [1, 2, 3])[1] == pytest.approx(1.0)
 
