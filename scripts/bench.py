@@ -140,7 +140,7 @@ def main():
                  (f"batch N={n}: aero + sensors + DTRNN champion, all cores", v, r)]
 
     if args.envs:
-        rows += env_rows(kite, model, data, forces, motor, n_steps, args.repeats, single)
+        rows += env_rows(kite, forces, motor, n_steps, args.repeats, single)
 
     print(f"mujoco {mujoco.__version__}, {n_steps} steps x {args.repeats} repeats, medians")
     print("| path | us/kite-step | kite-steps/s | x its floor (median of per-repeat ratios) | paper budget (min) |")
@@ -149,7 +149,7 @@ def main():
         print(f"| {name} | {value * 1e6:.1f} | {1 / value:,.0f} | {ratio:.2f} | {value * BUDGET_KITE_STEPS / 60:.1f} |")
 
 
-def env_rows(kite, model, data, forces, motor, n_steps, repeats, single):
+def env_rows(kite, forces, motor, n_steps, repeats, single):
     """Environment rows: (name, seconds per kite-step, ratio to its floor)."""
     import kite_mj.gym as kite_gym
     from kite_mj.env import load
