@@ -237,25 +237,28 @@ def cmd_evolve(args) -> int:
             raise ValueError(str(err)) from None
         print(f"resuming {args.resume} at generation {evo.generation} of {evo.config.generations}")
     else:
-        base = EvolutionConfig.from_toml(pathlib.Path(args.config)) if args.config else EvolutionConfig()
-        config = EvolutionConfig.from_dict({**base.to_dict(), **overrides}, source="options")
+        base = EvolutionConfig.from_toml(pathlib.Path(args.config)).to_dict() if args.config else {}
+        if "task" in overrides and overrides["task"] != base.get("task", "figure8"):
+            base = {k: v for k, v in base.items() if k not in ("kite", "fitness", "trial_seconds")}
+        config = EvolutionConfig.from_dict({**base, **overrides}, source="options")
         evo = Evolution(config, pathlib.Path(args.out), nthread=args.threads)
         evo.start()
-        print(f"evolving into {args.out}: {config.controller}, population {config.population}, "
+        print(f"evolving into {args.out}: task {config.task}, {config.controller}, population {config.population}, "
               f"{config.generations} generations of {config.trial_seconds:g} s trials, wind {config.wind}, "
               f"seed {config.seed}")
     bar = _Progress("evolve")
     start_gen = evo.generation
     try:
+        unit = "W" if evo.config.fitness == "power" else "N"
         summary = evo.run(lambda row, total: bar(row["generation"], total,
-                                                 f"best {row['best']:.0f} N mean {row['mean']:.0f} N"))
+                                                 f"best {row['best']:.0f} {unit} mean {row['mean']:.0f} {unit}"))
     except KeyboardInterrupt:
         print(f"\ninterrupted: generation {evo.generation} is checkpointed; "
               f"continue with: kite-mj evolve --resume {evo.dir}", file=sys.stderr)
         return 130
     wall = time.perf_counter() - bar.start
     print(f"{evo.generation - start_gen} generations in {wall:.0f} s; champion: population member "
-          f"{summary['index']}, mean fitness {summary['mean_fitness']:.1f} N, crashed on "
+          f"{summary['index']}, mean fitness {summary['mean_fitness']:.1f} {unit}, crashed on "
           f"{summary['crashes']} of {summary['traces']} fresh traces -> {evo.dir / 'champion.json'}")
     print(f"fly it: kite-mj fly --controller {evo.dir / 'champion.json'} --out flight.npz")
     return 0
@@ -382,8 +385,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--config", help="a TOML file of the settings below (options override it)")
     p.add_argument("--out", default=DEFAULT_RUN, help=f"run directory (default {DEFAULT_RUN})")
     p.add_argument("--resume", metavar="RUNDIR", help="continue a run from its checkpoint")
+    p.add_argument("--task", choices=("figure8", "pumping"),
+                   help="figure8 (default, the paper's) or pumping (winch, depower; 180 s trials, power fitness)")
     p.add_argument("--controller", choices=("dtrnn", "ctrnn"))
-    p.add_argument("--fitness", choices=("line", "total"))
+    p.add_argument("--fitness", choices=("line", "total", "power"),
+                   help="figure8: line (default) or total; pumping: power")
     p.add_argument("--wind")
     p.add_argument("--seed", type=int)
     p.add_argument("--population", type=int)

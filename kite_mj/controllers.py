@@ -4,7 +4,9 @@ Both classes have 5 input neurons fed by the Table 1 readings divided by
 SENSOR_SCALE (so that each is of order 1: unscaled newtons saturate the
 network), and 7 fully connected interneurons (self-connections included,
 weights of either sign). Interneuron OUTPUT_NEURON drives the motor:
-command = sigmoid(its net input) - 0.5, in (-0.5, 0.5).
+command = sigmoid(its net input) - 0.5, in (-0.5, 0.5). A task with more
+inputs or actuators (kite_mj.pumping) sets n_inputs and n_outputs: output k
+is read from interneuron k the same way.
 
 DTRNN (Eq. 6), per step:      a_j <- sigmoid(sum_k Win_jk x_k + sum_i W_ji a_i) - theta_j
 CTRNN (Eq. 7), Euler at dt:   tau_j dy_j/dt = -y_j + sum_i W_ji sigmoid(y_i - theta_i) + sum_k Win_jk x_k
@@ -46,12 +48,17 @@ class NetworkSpec:
     weight_range: float = 5.0
     threshold_range: float | None = None  # default 1 (DTRNN) or 10 (CTRNN)
     tau_range: tuple[float, float] = (0.05, 2.0)  # s; the shortest is 12 physics steps
+    n_inputs: int = N_INPUTS  # the task's readings
+    n_outputs: int = 1  # actuators, read from interneurons 0 .. n_outputs - 1
 
     def __post_init__(self):
         if self.kind not in KINDS:
             raise ValueError(f"controller must be one of {', '.join(KINDS)}, got {self.kind!r}")
         if self.n_neurons < 1:
             raise ValueError(f"n_neurons must be >= 1, got {self.n_neurons}")
+        if self.n_inputs < 1 or not 1 <= self.n_outputs <= self.n_neurons:
+            raise ValueError(f"need n_inputs >= 1 and 1 <= n_outputs <= n_neurons, got {self.n_inputs}, "
+                             f"{self.n_outputs}")
         if not self.weight_range > 0 or (self.threshold_range is not None and not self.threshold_range > 0):
             raise ValueError("weight_range and threshold_range must be > 0")
         lo, hi = self.tau_range
@@ -69,7 +76,7 @@ class NetworkSpec:
     def blocks(self) -> dict[str, int]:
         """Gene block name -> number of genes, in genome order."""
         n = self.n_neurons
-        out = {"input_weights": n * N_INPUTS, "weights": n * n, "thresholds": n}
+        out = {"input_weights": n * self.n_inputs, "weights": n * n, "thresholds": n}
         if self.kind == "ctrnn":
             out["time_constants"] = n
         return out
@@ -91,7 +98,7 @@ class NetworkSpec:
 
     def decode(self, genomes: np.ndarray) -> dict[str, np.ndarray]:
         """Parameters of a population, genomes (N, genome_size) in [-1, 1]:
-        input_weights (N, n, 5), weights (N, n, n) [to, from], thresholds (N, n),
+        input_weights (N, n, n_inputs), weights (N, n, n) [to, from], thresholds (N, n),
         time_constants (N, n) s (ones for the DTRNN)."""
         genomes = np.atleast_2d(np.asarray(genomes, dtype=float))
         if genomes.shape[1] != self.genome_size:
@@ -105,7 +112,7 @@ class NetworkSpec:
         tau = (np.exp(np.log(lo) + (parts["time_constants"] + 1) / 2 * np.log(hi / lo))
                if self.kind == "ctrnn" else np.ones((count, n)))
         return {
-            "input_weights": (parts["input_weights"] * self.weight_range).reshape(count, n, N_INPUTS),
+            "input_weights": (parts["input_weights"] * self.weight_range).reshape(count, n, self.n_inputs),
             "weights": (parts["weights"] * self.weight_range).reshape(count, n, n),
             "thresholds": parts["thresholds"] * self.thresholds,
             "time_constants": tau,
@@ -127,13 +134,17 @@ class NetworkSpec:
         return genomes
 
     def to_dict(self) -> dict:
-        return {"kind": self.kind, "n_neurons": self.n_neurons, "weight_range": self.weight_range,
-                "threshold_range": self.thresholds, "tau_range": list(self.tau_range)}
+        out = {"kind": self.kind, "n_neurons": self.n_neurons, "weight_range": self.weight_range,
+               "threshold_range": self.thresholds, "tau_range": list(self.tau_range)}
+        if (self.n_inputs, self.n_outputs) != (N_INPUTS, 1):  # figure-eight controller files stay as they were
+            out.update(n_inputs=self.n_inputs, n_outputs=self.n_outputs)
+        return out
 
     @classmethod
     def from_dict(cls, d: dict) -> "NetworkSpec":
         return cls(kind=d["kind"], n_neurons=int(d["n_neurons"]), weight_range=float(d["weight_range"]),
-                   threshold_range=float(d["threshold_range"]), tau_range=tuple(d["tau_range"]))
+                   threshold_range=float(d["threshold_range"]), tau_range=tuple(d["tau_range"]),
+                   n_inputs=int(d.get("n_inputs", N_INPUTS)), n_outputs=int(d.get("n_outputs", 1)))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -191,13 +202,21 @@ def network_step(readings, scale, x, ctrnn, w_in, w, theta, tau, dt, state, scra
 
 
 class NetworkPolicy:
-    """A population of networks as a rollout Policy: network i steers kite i."""
+    """A population of networks as a rollout Policy: network i steers kite i.
 
-    def __init__(self, spec: NetworkSpec, genomes: np.ndarray, timestep: float):
+    input_scale: (n_inputs,) what each reading is divided by (default
+    SENSOR_SCALE, the figure-eight task's). Returns (N,) commands for one
+    output, (N, n_outputs) for more.
+    """
+
+    def __init__(self, spec: NetworkSpec, genomes: np.ndarray, timestep: float, input_scale=None):
         self.spec = spec
         self.params = spec.decode(genomes)
         self.timestep = float(timestep)
         self.count = len(self.params["thresholds"])
+        self.scale = SENSOR_SCALE if input_scale is None else np.asarray(input_scale, dtype=float)
+        if self.scale.shape != (spec.n_inputs,):
+            raise ValueError(f"input_scale must have {spec.n_inputs} entries, got shape {self.scale.shape}")
 
     def reset(self, n_kites: int) -> None:
         if n_kites != self.count:
@@ -206,7 +225,7 @@ class NetworkPolicy:
         self.state = np.zeros((n_kites, n))
         self.scratch = np.zeros((n_kites, n))
         self.command = np.zeros(n_kites)
-        self.x = np.zeros((n_kites, N_INPUTS))
+        self.x = np.zeros((n_kites, self.spec.n_inputs))
 
     def compiled_step(self) -> tuple:
         """The arguments of `network_step` for this population (after reset):
@@ -215,12 +234,21 @@ class NetworkPolicy:
         p = self.params
         ctrnn = self.spec.kind == "ctrnn"
         tau = p["time_constants"] if ctrnn else p["thresholds"]  # unused by the DTRNN; any array of that shape
-        return (SENSOR_SCALE, self.x, ctrnn, p["input_weights"], p["weights"], p["thresholds"], tau,
+        return (self.scale, self.x, ctrnn, p["input_weights"], p["weights"], p["thresholds"], tau,
                 self.timestep, self.state, self.scratch, self.command)
 
     def __call__(self, time: float, readings: np.ndarray) -> np.ndarray:
         network_step(readings, *self.compiled_step())
-        return self.command
+        k = self.spec.n_outputs
+        if k == 1:
+            return self.command
+        # Outputs 1.. as output 0 is made: the DTRNN's from the net inputs the
+        # step left in scratch, the CTRNN's from the updated states.
+        p = self.params
+        net = self.scratch[:, :k] if self.spec.kind == "dtrnn" else self.state[:, :k] - p["thresholds"][:, :k]
+        out = 1.0 / (1.0 + np.exp(-np.clip(net, -50.0, 50.0))) - 0.5
+        out[:, 0] = self.command
+        return out
 
 
 def save_controller(path: pathlib.Path, spec: NetworkSpec, genome: np.ndarray, **extra) -> None:

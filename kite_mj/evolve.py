@@ -41,6 +41,7 @@ from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.optimizers import CMA_SIGMA0, CMAES, MicrobialGA
 from kite_mj.rollout import fly, parse_start, start_positions
+from kite_mj.tasks import make_task
 from kite_mj.wind import parse_wind
 
 RANDOM_START_AZIMUTH = (-45.0, 45.0)  # degrees
@@ -55,7 +56,13 @@ class EvolutionConfig:
     """An evolution run. Defaults are the paper's unless marked."""
 
     controller: str = "dtrnn"  # paper: the DTRNN found the best solutions
-    fitness: str = "line"  # 'line': aero force along the lines; 'total': its magnitude
+    # 'figure8' (the paper's) or 'pumping' (kite_mj.tasks); task_options
+    # override the pumping task's PumpingConfig fields.
+    task: str = "figure8"
+    task_options: dict = dataclasses.field(default_factory=dict)
+    # figure8: 'line' (aero force along the lines) or 'total' (its magnitude);
+    # pumping: 'power' (mean net mechanical power). for_task sets it.
+    fitness: str = "line"
     wind: str = "gusty"  # kite_mj.wind.parse_wind form
     seed: int = 1
     population: int = 20
@@ -85,8 +92,14 @@ class EvolutionConfig:
         problems = []
         if self.controller not in ("dtrnn", "ctrnn"):
             problems.append(f"controller must be dtrnn or ctrnn, got {self.controller!r}")
-        if self.fitness not in ("line", "total"):
-            problems.append(f"fitness must be line or total, got {self.fitness!r}")
+        try:
+            task = make_task(self.task, self.task_options)
+        except (ValueError, TypeError) as err:
+            problems.append(str(err))
+        else:
+            if self.fitness not in task.fitness_kinds:
+                problems.append(f"the {self.task} task's fitness must be {' or '.join(task.fitness_kinds)}, "
+                                f"got {self.fitness!r}")
         if self.mode not in ("batch", "sequential"):
             problems.append(f"mode must be batch or sequential, got {self.mode!r}")
         if self.generations < 0:
@@ -110,13 +123,26 @@ class EvolutionConfig:
         parse_wind(self.wind)  # validates the wind
         kite_geometry(self.kite)  # validates the kite
 
+    @classmethod
+    def for_task(cls, name: str, **settings) -> "EvolutionConfig":
+        """The defaults of a task (its kite, fitness and trial length), then `settings`."""
+        task = make_task(name, settings.get("task_options"))
+        base = {"task": name, "kite": task.kite, "fitness": task.fitness_kinds[0],
+                "trial_seconds": task.default_seconds}
+        return cls(**{**base, **settings})
+
+    @property
+    def task_model(self):
+        return make_task(self.task, self.task_options)
+
     @property
     def ga(self) -> GAParams:
         return GAParams(self.population, self.mutation, self.recombination, self.deme)
 
     @property
     def spec(self) -> NetworkSpec:
-        return NetworkSpec(kind=self.controller)
+        task = self.task_model
+        return NetworkSpec(kind=self.controller, n_inputs=len(task.input_names), n_outputs=task.n_outputs)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -127,8 +153,15 @@ class EvolutionConfig:
         unknown = sorted(set(d) - set(fields))
         if unknown:
             raise ValueError(f"{source}: unknown setting(s) {', '.join(unknown)}; allowed: {', '.join(fields)}")
+        task = d.get("task", "figure8")
+        if not isinstance(task, str):
+            raise ValueError(f"{source}: task must be str, got {task!r}")
+        try:  # the task's defaults (kite, fitness, trial length) under what d says
+            defaults = cls.for_task(task).to_dict()
+        except ValueError as err:
+            raise ValueError(f"{source}: {err}") from None
         typed = {}
-        for name, value in d.items():
+        for name, value in {**defaults, **d}.items():
             kind = type(getattr(cls(), name))
             if kind is float and isinstance(value, int) and not isinstance(value, bool):
                 value = float(value)
@@ -159,6 +192,7 @@ class Evolution:
         self.kite = kite or Kite.build(kite_geometry(config.kite))
         self.nthread = nthread
         self.spec = config.spec
+        self.task = config.task_model
         self.wind = parse_wind(config.wind)
         self.n_steps = int(round(config.trial_seconds / self.kite.timestep))
         self.rng = np.random.default_rng(config.seed)
@@ -173,7 +207,10 @@ class Evolution:
 
     # ---- run directory -------------------------------------------------
     def run_info(self) -> dict:
-        return {"config": self.config.to_dict(), "model_hash": self.kite.model_hash, "kite_mj": __version__}
+        info = {"config": self.config.to_dict(), "model_hash": self.kite.model_hash, "kite_mj": __version__}
+        if hasattr(self.task, "config"):  # the task's resolved settings: a changed default must not pass unseen
+            info["task_config"] = self.task.config.to_dict()
+        return info
 
     def start(self) -> None:
         """Create the run directory; refuse one that already holds a run."""
@@ -213,6 +250,9 @@ class Evolution:
         except (KeyError, TypeError, ValueError) as err:
             raise CheckpointError(f"{directory}/checkpoint.json lacks a field or is malformed ({err}); "
                                   "left as it is") from None
+        if info.get("task_config") != evo.run_info().get("task_config"):
+            raise CheckpointError(f"{directory} was evolved under other {config.task} task settings "
+                                  f"({info.get('task_config')}); resuming would mix them")
         if generations is not None:
             if generations < evo.generation:
                 raise ValueError(f"--generations {generations} is below the {evo.generation} already run")
@@ -250,8 +290,8 @@ class Evolution:
     def _fly(self, genomes: np.ndarray, trace_seeds: np.ndarray, noise_seeds: np.ndarray,
              starts: np.ndarray | None = None):
         winds = self.wind.traces(self.n_steps, self.kite.timestep, trace_seeds)
-        policy = NetworkPolicy(self.spec, genomes, self.kite.timestep)
-        return fly(self.kite, policy, winds, noise_seeds, qpos0=starts, nthread=self.nthread)
+        policy = NetworkPolicy(self.spec, genomes, self.kite.timestep, self.task.input_scale)
+        return fly(self.kite, policy, winds, noise_seeds, qpos0=starts, nthread=self.nthread, task=self.task)
 
     def _starts(self, count: int, rng: np.random.Generator) -> np.ndarray | None:
         """(count, nq) start states for `count` trials (None: zenith for all)."""
@@ -288,7 +328,7 @@ class Evolution:
             if starts is not None:
                 starts = np.repeat(starts, members, axis=0)  # a group's members start alike
             flight = self._fly(genomes, trace_seeds, noise_seeds, starts)
-            fit = flight.fitness(cfg.fitness).reshape(n_groups, k, members)
+            fit = self.task.fitness(flight, cfg.fitness).reshape(n_groups, k, members)
             crashes += int(flight.crashed.sum())
             diverged += int(flight.diverged.sum())
             fitness_all.append(fit.reshape(-1))
@@ -330,7 +370,7 @@ class Evolution:
             starts = np.repeat(starts, cfg.population, axis=0)
         flight = self._fly(genomes, np.repeat(seeds[:, 0], cfg.population), np.repeat(seeds[:, 1], cfg.population),
                            starts)
-        fit = flight.fitness(cfg.fitness).reshape(m, cfg.population)
+        fit = self.task.fitness(flight, cfg.fitness).reshape(m, cfg.population)
         failed = (flight.crashed | flight.diverged).reshape(m, cfg.population).sum(axis=0)
         mean = fit.mean(axis=0)
         order = np.lexsort((-mean, failed))

@@ -78,6 +78,15 @@ class KiteGeometry:
     # drift and 15.6 mm line overshoot under ~1 kN with these.
     solref: tuple[float, float] = (0.008, 1.0)
     solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.001, 0.5, 2.0)
+    # Elastic lines: axial stiffness EA (N) of each line, and its damping
+    # coefficient (N s), both per unit length as KiteModels.jl scales them
+    # (spring EA / L, N/m; damper c / L, N s/m, for a line of rest length L).
+    # None: the paper's inextensible one-way lines (MuJoCo tendon limits).
+    # When set, the lines are free tendons and kite_mj.tether applies a
+    # one-way spring-damper (taut only) along each one (MuJoCo's tendon
+    # damper would also act on a slack line). Values: KITES['pumping'].
+    line_stiffness: float | None = None
+    line_damping: float = 0.0
 
     def __post_init__(self):
         problems = []
@@ -102,10 +111,20 @@ class KiteGeometry:
             problems.append(f"rear_trim must be within +-line_length / 2, got {self.rear_trim}")
         if self.steer_length_difference < 0 or self.steer_length_difference / 2 >= self.line_length:
             problems.append("steer_length_difference must be in [0, 2 * line_length)")
+        if self.line_stiffness is not None and not self.line_stiffness > 0:
+            problems.append(f"line_stiffness must be > 0 N (EA) or None (inextensible), got {self.line_stiffness}")
+        if not self.line_damping >= 0:
+            problems.append(f"line_damping must be >= 0 N s, got {self.line_damping}")
+        if self.line_damping and self.line_stiffness is None:
+            problems.append("line_damping needs elastic lines (line_stiffness)")
         if not isinstance(self.polar, str) or not self.polar:
             problems.append(f"polar must name a polar CSV file, got {self.polar!r}")
         if problems:
             raise ValueError("invalid KiteGeometry: " + "; ".join(problems))
+
+    @property
+    def elastic_lines(self) -> bool:
+        return self.line_stiffness is not None
 
     @property
     def n_particles(self) -> int:
@@ -222,6 +241,11 @@ KITES = {
     # The model before the LEI polar: symmetric flat plate, force shared
     # equally by a slice's particles (the paper's simplification).
     "flat-plate": lambda: KiteGeometry(polar="polar_flat_plate.csv", pressure_centre=0.5),
+    # The pumping task's kite: the default kite on elastic 2 mm Dyneema
+    # lines. KiteModels.jl's 4 mm tether has EA = 614,600 N (c_spring) and
+    # damping 473 N s; both scale with the cross-section, (2/4)^2. 2 mm
+    # (about 300 kg breaking strength) is a common line for a 7 m^2 4-line kite.
+    "pumping": lambda: KiteGeometry(line_stiffness=614_600.0 * 0.25, line_damping=473.0 * 0.25),
 }
 
 

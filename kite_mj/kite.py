@@ -62,6 +62,8 @@ class Kite:
         h.update(self.polar.table.tobytes())
         g = self.geometry
         h.update(repr((g.pressure_centre, g.air_density)).encode())
+        if g.elastic_lines:  # outside the MJCF too; absent for inextensible lines (older hashes hold)
+            h.update(repr((g.line_stiffness, g.line_damping)).encode())
         return h.hexdigest()
 
     @property
@@ -149,7 +151,9 @@ class Kite:
 
     @functools.cached_property
     def tension_sensor_adr(self) -> np.ndarray:
-        """(4,) int: sensordata index of each line's tension (N)."""
+        """(4,) int: sensordata index of each line's tension (N); inextensible lines only."""
+        if self.geometry.elastic_lines:
+            raise ValueError("elastic lines have no tension sensor: kite_mj.tether computes their tension")
         return np.array([self.model.sensor_adr[self.model.sensor(f"tension_{name}").id] for name in LINES])
 
     @functools.cached_property

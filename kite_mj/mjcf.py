@@ -96,9 +96,11 @@ def build_spec(geometry: KiteGeometry = KiteGeometry()) -> mujoco.MjSpec:
 
     for line, ((r, c), anchor) in g.lines().items():
         length = g.rear_line_length if line.startswith("rear") else g.line_length
+        # An elastic line is a free tendon (kite_mj.tether pulls along it); its
+        # range still holds the rest length, which the winch and steering set.
         tendon = spec.add_tendon(
             name=line,
-            limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+            limited=mujoco.mjtLimited.mjLIMITED_FALSE if g.elastic_lines else mujoco.mjtLimited.mjLIMITED_TRUE,
             range=[0.0, length],
             solref_limit=list(g.solref),
             solimp_limit=list(g.solimp),
@@ -107,6 +109,8 @@ def build_spec(geometry: KiteGeometry = KiteGeometry()) -> mujoco.MjSpec:
         )
         tendon.wrap_site(anchor)
         tendon.wrap_site(g.particle_name(r, c))
+        if g.elastic_lines:
+            continue  # no limit force to sense: kite_mj.tether computes the tension
         spec.add_sensor(
             name=f"tension_{line}",
             type=mujoco.mjtSensor.mjSENS_TENDONLIMITFRC,

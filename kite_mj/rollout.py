@@ -37,6 +37,7 @@ from kite_mj.aero import AeroKernel, aero_forces, passive_callback
 from kite_mj.controllers import network_step
 from kite_mj.kite import REAR_LEFT, REAR_RIGHT, Kite
 from kite_mj.sensors import NOISE_STD, line_readings
+from kite_mj.tether import elastic_line_forces
 
 COMMAND_LIMIT = 0.5  # paper, section 2.2: sigmoid output minus 0.5
 MOTOR_RATE_PER_MS = 0.01  # paper: "modified by 1% of the difference ... each millisecond"
@@ -125,6 +126,7 @@ class Flight:
     mean_force: np.ndarray  # (N,) N: |total aero force| summed over steps / n_steps
     mean_line_force: np.ndarray  # (N,) N: aero force along the lines, likewise
     record: dict[str, np.ndarray] | None = None
+    task_summary: dict[str, np.ndarray] | None = None  # (N,) arrays a task's run adds (e.g. energy)
 
     @property
     def crash_time(self) -> np.ndarray:
@@ -250,6 +252,7 @@ def fly(
     stepper: str = "batch",
     nthread: int = 0,
     progress: Callable[[int, int], None] | None = None,
+    task=None,
 ) -> Flight:
     """Fly N kites, one trial each, for winds.shape[1] steps.
 
@@ -258,6 +261,9 @@ def fly(
     qpos0: (nq,) or (N, nq) start; default zenith.
     stepper: 'batch' or 'callback'; nthread: batch threads, 0 for all cores.
     progress: called as progress(steps_done, T) every 250 steps.
+    task: None flies the paper's figure-eight task (steering only); else an
+    object whose start(kite, n, tendon_range) returns the flight's task run
+    (kite_mj.tasks): the policy's inputs, the actuators, extra forces.
     """
     winds = np.asarray(winds, dtype=float)
     if winds.ndim != 3 or winds.shape[2] != 3 or winds.shape[1] < 1:
@@ -268,6 +274,9 @@ def fly(
         raise ValueError(f"noise_seeds must be ({n},), got shape {noise_seeds.shape}")
     if stepper not in ("batch", "callback"):
         raise ValueError(f"stepper must be 'batch' or 'callback', got {stepper!r}")
+    elastic = kite.geometry.elastic_lines
+    if stepper == "callback" and (task is not None or elastic):
+        raise ValueError("the callback stepper flies the figure-eight task on inextensible lines only; use batch")
     model = kite.model
     qpos0 = np.broadcast_to(kite.zenith_key if qpos0 is None else np.asarray(qpos0, float), (n, model.nq))
     sim = _BatchStepper(kite, n, nthread) if stepper == "batch" else _CallbackStepper(kite, n)
@@ -276,8 +285,18 @@ def fly(
     motor = Motor(kite, n)
     winds = np.ascontiguousarray(winds.transpose(1, 0, 2))  # (T, N, 3): one contiguous row per step
     noise = np.stack([np.random.default_rng(int(s)).standard_normal((n_steps, 5)) for s in noise_seeds], axis=1)
+    # Line tensions: MuJoCo's limit forces (sensordata), or the elastic lines' own.
+    if elastic:
+        tensions = np.zeros((n, 4))
+        line_force = np.zeros((n, model.nv))
+        tension_source, tension_adr = tensions, np.arange(4)
+        line_constants = (kite.reference_positions, kite.line_tether_particles, kite.line_anchor_positions,
+                          kite.line_tendon_ids)
+        line_coefficients = (float(kite.geometry.line_stiffness), float(kite.geometry.line_damping))
+    else:
+        tension_source, tension_adr = sim.sensordata, kite.tension_sensor_adr
     sensor_constants = (kite.reference_positions, kite.line_tether_particles, kite.line_anchor_positions,
-                        kite.tension_sensor_adr)
+                        tension_adr)
     account_constants = (kite.reference_positions, kite.line_tether_particles,
                          kite.line_anchor_positions.mean(axis=0))
     readings = np.zeros((n, 5))
@@ -290,9 +309,12 @@ def fly(
     active = None  # all kites
     rec = _Recorder(kite, n, n_steps) if record else None
     policy.reset(n)
+    run = None if task is None else task.start(kite, n, sim.tendon_range)
+    if rec is not None and run is not None:
+        rec.data.update(run.record_arrays(n_steps))
     # Networks on the batch: readings, networks, motor and aero in one compiled call a step
     # (the same arithmetic as the Python path below; tests/test_rollout.py holds them equal).
-    compiled = stepper == "batch" and hasattr(policy, "compiled_step")
+    compiled = stepper == "batch" and hasattr(policy, "compiled_step") and run is None and not elastic
     if compiled:
         network = policy.compiled_step()
         command = network[-1]
@@ -303,16 +325,42 @@ def fly(
             _closed_loop_step(sim.qpos, sim.qvel, sim.sensordata, *sensor_constants, noise[step], NOISE_STD,
                               readings, *network, flying, *motor.constants, sim.tendon_range, winds[step], *aero)
             sim.advance(active)
-        else:
+        elif run is None and not elastic:
             line_readings(sim.qpos, sim.sensordata, *sensor_constants, noise[step], NOISE_STD, readings)
             command = np.asarray(policy(time, readings), dtype=float)
             if command.shape != (n,) or not np.all(np.isfinite(command)):
                 raise ValueError(f"the steering policy must return ({n},) finite commands, got {command!r}")
             motor.apply(command, flying, sim.tendon_range)
             sim.step(winds[step], active)
+        else:  # a task's actuators, or elastic lines: the same loop with their hooks
+            if elastic:
+                elastic_line_forces(sim.qpos, sim.qvel, *line_constants, sim.tendon_range, *line_coefficients,
+                                    line_force, tensions)
+            line_readings(sim.qpos, tension_source, *sensor_constants, noise[step], NOISE_STD, readings)
+            inputs = readings if run is None else run.inputs(readings)
+            command = np.asarray(policy(time, inputs), dtype=float)
+            shape = (n,) if run is None else run.command_shape
+            if command.shape != shape or not np.all(np.isfinite(command)):
+                raise ValueError(f"the policy must return {shape} finite commands, got {command!r}")
+            if run is None:
+                motor.apply(command, flying, sim.tendon_range)
+                wind = winds[step]
+            else:
+                line_tensions = tension_source[:, tension_adr]
+                run.actuate(command, flying, winds[step], line_tensions, sim.tendon_range)
+                wind = run.wind(sim.qpos, winds[step])
+            sim.kernel(sim.qpos, sim.qvel, wind, force=sim.applied)
+            if elastic:
+                sim.applied += line_force
+            if run is not None:
+                run.add_forces(sim.qpos, sim.qvel, wind, sim.applied)
+            sim.advance(active)
         bad = sim.bad_acceleration()
         if rec is not None:
-            rec.write(step, time + dt, sim, winds[step], command, motor.position, readings, flying)
+            rec.write(step, time + dt, sim, winds[step], command, motor.position, readings, flying,
+                      tension_source[:, tension_adr])
+            if run is not None:
+                run.write_record(rec.data, step)
         if _account(sim.qpos, sim.qvel, sim.kernel.slice_force, bad, *account_constants, flying, crashed,
                     diverged, steps_flown, sums, step_force):
             if not flying.any():
@@ -327,6 +375,8 @@ def fly(
     if progress is not None:
         progress(n_steps, n_steps)
     flight = Flight(dt, n_steps, steps_flown, crashed, diverged, sums[:, 0] / n_steps, sums[:, 1] / n_steps)
+    if run is not None:
+        flight.task_summary = run.summary()
     if rec is not None:
         flight.record = rec.finish(int(steps_flown.max()), crashed, diverged, flight.crash_time)
     return flight
@@ -433,16 +483,16 @@ class _Recorder:
             "flying": np.zeros((n_steps, n), bool),
         }
 
-    def write(self, step, time, sim, wind, command, motor, readings, flying):
+    def write(self, step, time, sim, wind, command, motor, readings, flying, tensions):
         d, k = self.data, self.kite
         d["time"][step] = time
         d["positions"][step] = k.reference_positions + sim.qpos.reshape(self.n, -1, 3)
         d["velocities"][step] = sim.qvel.reshape(self.n, -1, 3)
         d["alpha"][step] = sim.kernel.alpha
         d["slice_force"][step] = sim.kernel.slice_force
-        d["tensions"][step] = sim.sensordata[:, k.tension_sensor_adr]
+        d["tensions"][step] = tensions
         d["wind"][step] = wind
-        d["command"][step] = command
+        d["command"][step] = command if command.ndim == 1 else command[:, 0]
         d["motor"][step] = motor
         d["readings"][step] = readings
         d["flying"][step] = flying

@@ -1,0 +1,92 @@
+"""What long lines add: elastic one-way tension and the tethers' own air drag.
+
+Both are forces on the lines' tether particles (world frame, SI), computed
+for N kites between MuJoCo steps and added to the aero forces in
+qfrc_applied, like the aero (a Batch takes no callbacks).
+
+Elastic lines (KiteGeometry.line_stiffness set). Line j runs straight from
+its ground anchor a to its tether particle p: r = x_p - a, l = |r|,
+u = r / l, ldot = u . v_p. With rest length L (the line's tendon range, which
+the winch and the steering set every step):
+  T = max(0, EA / L (l - L) + c / L ldot)  if l > L, else 0,
+a one-way spring-damper: a slack line pulls nothing and damps nothing. The
+force on the particle is -T u. EA and c are per unit length (KiteModels.jl's
+scaling: a longer line is softer).
+
+Tether drag, lumped at the kite. A straight line pivoting about its ground
+end sees at distance s the apparent wind of the kite scaled by s / l, so its
+drag per length grows as (s / l)^2; the force at the kite that has the same
+moment about the anchor is the integral of (s / l)^3 over the line: a
+quarter of the drag the whole line would have at the kite's apparent wind
+(Houska & Diehl 2007; Fechner et al. 2015 use the same lumping):
+  D = 1/4 * 0.5 rho CD_t d l |w| w,   w = the apparent wind at the particle
+with its component along the line removed (a cylinder's drag acts on the
+normal flow only). Each of the four lines gets its own.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, nogil=True)
+def elastic_line_forces(qpos, qvel, reference, tether, anchors, line_ids, tendon_range, stiffness, damping,
+                        force, tensions):
+    """One-way spring-damper tension of the four lines of N kites.
+
+    qpos, qvel: (N, 3P); reference (P, 3); tether (4,) particle per line;
+    anchors (4, 3) m; line_ids (4,) tendon ids, whose tendon_range[i, id, 1]
+    is the rest length (m); stiffness EA (N); damping c (N s).
+    Outputs, overwritten: force (N, 3P) N, tensions (N, 4) N.
+    """
+    for i in range(qpos.shape[0]):
+        for j in range(force.shape[1]):
+            force[i, j] = 0.0
+        for j in range(4):
+            p = tether[j]
+            rx = reference[p, 0] + qpos[i, 3 * p] - anchors[j, 0]
+            ry = reference[p, 1] + qpos[i, 3 * p + 1] - anchors[j, 1]
+            rz = reference[p, 2] + qpos[i, 3 * p + 2] - anchors[j, 2]
+            length = math.sqrt(rx * rx + ry * ry + rz * rz)
+            rest = tendon_range[i, line_ids[j], 1]
+            t = 0.0
+            if length > rest:
+                rx, ry, rz = rx / length, ry / length, rz / length
+                rate = rx * qvel[i, 3 * p] + ry * qvel[i, 3 * p + 1] + rz * qvel[i, 3 * p + 2]
+                t = max(0.0, (stiffness * (length - rest) + damping * rate) / rest)
+                force[i, 3 * p] -= t * rx
+                force[i, 3 * p + 1] -= t * ry
+                force[i, 3 * p + 2] -= t * rz
+            tensions[i, j] = t
+
+
+@numba.njit(cache=True, nogil=True)
+def line_drag_forces(qpos, qvel, wind, reference, tether, anchors, air_density, drag_coefficient, diameter,
+                     force):
+    """Add each line's lumped drag (module docstring) to force (N, 3P), N.
+
+    wind: (N, 3) m/s at the kite, world frame.
+    """
+    for i in range(qpos.shape[0]):
+        for j in range(4):
+            p = tether[j]
+            rx = reference[p, 0] + qpos[i, 3 * p] - anchors[j, 0]
+            ry = reference[p, 1] + qpos[i, 3 * p + 1] - anchors[j, 1]
+            rz = reference[p, 2] + qpos[i, 3 * p + 2] - anchors[j, 2]
+            length = math.sqrt(rx * rx + ry * ry + rz * rz)
+            if length <= 0.0:
+                continue
+            rx, ry, rz = rx / length, ry / length, rz / length
+            wx = wind[i, 0] - qvel[i, 3 * p]
+            wy = wind[i, 1] - qvel[i, 3 * p + 1]
+            wz = wind[i, 2] - qvel[i, 3 * p + 2]
+            along = wx * rx + wy * ry + wz * rz
+            wx, wy, wz = wx - along * rx, wy - along * ry, wz - along * rz
+            speed = math.sqrt(wx * wx + wy * wy + wz * wz)
+            k = 0.25 * 0.5 * air_density * drag_coefficient * diameter * length * speed
+            force[i, 3 * p] += k * wx
+            force[i, 3 * p + 1] += k * wy
+            force[i, 3 * p + 2] += k * wz

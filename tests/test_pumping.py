@@ -1,0 +1,242 @@
+"""The pumping task's physics: winch, ground station, depower, elastic lines, tether drag."""
+
+import math
+
+import numpy as np
+import pytest
+
+from kite_mj.controllers import NetworkPolicy, NetworkSpec
+from kite_mj.geometry import KiteGeometry, kite_geometry
+from kite_mj.kite import Kite
+from kite_mj.polar import Polar, polar_path
+from kite_mj.pumping import PumpingConfig, PumpingTask, ground_station, loyd_power
+from kite_mj.rollout import fly
+from kite_mj.tasks import make_task
+from kite_mj.tether import elastic_line_forces, line_drag_forces
+from kite_mj.wind import parse_wind
+
+
+@pytest.fixture(scope="module")
+def pumping_kite():
+    return Kite.build(kite_geometry("pumping"))
+
+
+class Scripted:
+    """Steering and depower as functions of (time, inputs)."""
+
+    def __init__(self, steer=lambda t, x: 0.0, depower=lambda t, x: -0.5):
+        self.steer, self.depower = steer, depower
+
+    def reset(self, n):
+        self.out = np.zeros((n, 2))
+
+    def __call__(self, t, x):
+        self.out[:, 0] = self.steer(t, x)
+        self.out[:, 1] = self.depower(t, x)
+        return self.out
+
+
+def test_default_model_and_its_hash_are_untouched():
+    # The figure-eight study and the shipped champion were evolved on this hash.
+    assert Kite.build().model_hash.startswith("fdb0eb0d")
+    assert not KiteGeometry().elastic_lines
+
+
+def test_tether_drag_matches_a_hand_calculation():
+    # One kite: tether particle of each line 30 m straight above its anchor,
+    # still, in 10 m/s wind along +x: normal flow 10 m/s, drag along +x.
+    reference = np.zeros((1, 3))
+    qpos = np.array([[0.0, 0.0, 30.0]])
+    qvel = np.zeros((1, 3))
+    anchors = np.zeros((4, 3))
+    tether = np.zeros(4, np.int64)
+    force = np.zeros((1, 3))
+    line_drag_forces(qpos, qvel, np.array([[10.0, 0.0, 0.0]]), reference, tether, anchors, 1.225, 1.0, 0.002, force)
+    one_line = 0.25 * 0.5 * 1.225 * 1.0 * 0.002 * 30.0 * 10.0**2  # 0.459 N
+    assert force[0] == pytest.approx([4 * one_line, 0.0, 0.0])
+    # Flow along the line makes no drag; a kite moving downwind as fast as the wind none either.
+    force[:] = 0
+    line_drag_forces(qpos, qvel, np.array([[0.0, 0.0, 10.0]]), reference, tether, anchors, 1.225, 1.0, 0.002, force)
+    assert np.allclose(force, 0)
+    line_drag_forces(qpos, np.array([[10.0, 0.0, 0.0]]), np.array([[10.0, 0.0, 0.0]]), reference, tether, anchors,
+                     1.225, 1.0, 0.002, force)
+    assert np.allclose(force, 0)
+
+
+def test_elastic_lines_pull_only_when_stretched():
+    reference = np.zeros((1, 3))
+    anchors = np.zeros((4, 3))
+    tether = np.zeros(4, np.int64)
+    ids = np.arange(4)
+    rest = np.zeros((1, 4, 2))
+    rest[..., 1] = 25.0
+    force, tensions = np.zeros((1, 3)), np.zeros((1, 4))
+    ea, c = 150_000.0, 100.0
+    # 1 cm stretched, moving outward at 0.1 m/s: EA/L * 0.01 + c/L * 0.1 per line, pulling back.
+    elastic_line_forces(np.array([[0.0, 0.0, 25.01]]), np.array([[0.0, 0.0, 0.1]]), reference, tether, anchors, ids,
+                        rest, ea, c, force, tensions)
+    expected = (ea * 0.01 + c * 0.1) / 25.0
+    assert tensions[0] == pytest.approx(np.full(4, expected))
+    assert force[0] == pytest.approx([0.0, 0.0, -4 * expected])
+    # Slack (shorter than rest), even when moving out fast: no tension, no damping.
+    elastic_line_forces(np.array([[0.0, 0.0, 24.9]]), np.array([[0.0, 0.0, 5.0]]), reference, tether, anchors, ids,
+                        rest, ea, c, force, tensions)
+    assert np.all(tensions == 0) and np.all(force == 0)
+    # Stretched but shortening fast: the damper may not push.
+    elastic_line_forces(np.array([[0.0, 0.0, 25.001]]), np.array([[0.0, 0.0, -50.0]]), reference, tether, anchors,
+                        ids, rest, ea, c, force, tensions)
+    assert np.all(tensions == 0)
+
+
+def _station(config, tension, wind_speed=8.0, steps=20_000, dt=0.004, depower=0.0):
+    """Run the ground station alone with a fixed total tension; returns per-step length, speed, phase, power."""
+    c = config
+    command = np.array([[0.0, depower]])
+    state = [np.zeros(1) for _ in range(6)]  # steer, depower, length, speed, phase, power
+    state[2][:] = c.min_length
+    tendon_range = np.zeros((1, 4, 2))
+    out = np.zeros((steps, 4))
+    for k in range(steps):
+        ground_station(command, np.ones(1, bool), np.array([wind_speed]), np.full((1, 4), tension / 4), dt, 0.04,
+                       1.0, c.depower_max, c.reel_out_factor, c.max_reel_out_factor, 2, c.min_force, c.reel_in_speed,
+                       c.max_reel_out_speed, c.max_reel_in_speed, c.acceleration, c.min_length, c.max_length,
+                       np.array([0, 1]), np.array([2, 3]), 0.0, *state, tendon_range)
+        out[k] = state[2][0], state[3][0], state[4][0], state[5][0]
+    return out, tendon_range
+
+
+def test_ground_station_cycles_within_its_limits():
+    c = PumpingConfig()
+    out, tendon_range = _station(c, tension=1000.0)
+    length, speed, phase, power = out.T
+    dt = 0.004
+    assert length.min() >= c.min_length - 1e-12 and length.max() <= c.max_length + 1e-12
+    assert speed.max() <= c.max_reel_out_speed and -speed.min() <= c.max_reel_in_speed
+    assert np.abs(np.diff(speed)).max() <= c.acceleration * dt + 1e-12
+    # Traction at f * wind (tension above twice min_force), retraction at the set speed.
+    assert np.max(speed) == pytest.approx(8.0 / 3.0)
+    assert np.min(speed) == pytest.approx(-c.reel_in_speed)
+    # The phase switches where the braking distance says, and back: whole cycles.
+    switches = np.flatnonzero(np.diff(phase) != 0)
+    assert len(switches) >= 4
+    assert np.all(length[switches[phase[switches] == 0]] >= c.max_length - 1.0)
+    assert length[np.argmax(length)] == pytest.approx(c.max_length, abs=0.02)
+    assert length[switches[-1]:].min() >= c.min_length - 1e-12
+    # Power is the tension times the reel speed.
+    assert power[speed > 1] == pytest.approx(1000.0 * speed[speed > 1], rel=1e-6)
+    # Front lines follow the winch.
+    assert tendon_range[0, 0, 1] == tendon_range[0, 1, 1] == length[-1]
+
+
+def test_winch_pays_out_nothing_below_the_force_limit():
+    c = PumpingConfig()
+    out, _ = _station(c, tension=c.min_force * 0.9, steps=2000)
+    assert np.all(out[:, 0] == c.min_length) and np.all(out[:, 3] == 0)
+    half, _ = _station(c, tension=c.min_force * 1.5, steps=2000)  # halfway up the ramp: half speed
+    assert half[-1, 1] == pytest.approx(0.5 * 8.0 / 3.0)
+
+
+def test_depower_lengthens_the_rear_lines():
+    c = PumpingConfig()
+    _, full = _station(c, tension=0.0, steps=2000, depower=0.5)
+    _, none = _station(c, tension=0.0, steps=2000, depower=-0.5)
+    assert full[0, 2, 1] - none[0, 2, 1] == pytest.approx(c.depower_max, rel=1e-3)
+    assert full[0, 0, 1] == none[0, 0, 1]
+
+
+def test_energy_equals_the_work_of_the_recorded_tensions(pumping_kite):
+    kite, task = pumping_kite, make_task("pumping")
+    steps = int(40 / kite.timestep)
+    winds = parse_wind("gusty").traces(steps, kite.timestep, [3, 4])
+    policy = Scripted(steer=lambda t, x: 0.2 * math.sin(2 * math.pi * t / 7),
+                      depower=lambda t, x: np.where(x[:, 5] > 0.5, 0.5, -0.5))
+    flight = fly(kite, policy, winds, [1, 2], task=task, record=True)
+    r = flight.record
+    length = np.concatenate([np.full((1, 2), kite.geometry.line_length), r["line_length"]])
+    work = (r["tensions"].sum(axis=2) * np.diff(length, axis=0)).sum(axis=0)
+    assert np.abs(r["line_length"] - kite.geometry.line_length).max() > 1.0  # the winch did move
+    assert flight.task_summary["energy"] == pytest.approx(work, rel=1e-9)
+    s = flight.task_summary
+    assert s["energy"] == pytest.approx(s["traction_energy"] + s["retraction_energy"])
+    seconds = steps * kite.timestep
+    fit = task.fitness(flight)
+    for i in range(2):
+        mean = s["energy"][i] / seconds
+        if flight.crashed[i] and mean > 0:
+            assert fit[i] == pytest.approx(mean * flight.steps_flown[i] / steps)
+        else:
+            assert fit[i] == pytest.approx(mean)
+
+
+def test_depower_lowers_the_angle_of_attack_monotonically(pumping_kite):
+    kite = pumping_kite
+    task = make_task("pumping", {"reel_out_factor": 0.0})  # hold the lines at 25 m
+    levels = np.linspace(0.0, 1.0, 6)
+    steps = int(20 / kite.timestep)
+    winds = parse_wind("constant").traces(steps, kite.timestep, range(len(levels)))
+    policy = Scripted(depower=lambda t, x: levels - 0.5)
+    flight = fly(kite, policy, winds, np.arange(len(levels)), task=task, record=True)
+    assert not (flight.crashed | flight.diverged).any()
+    alpha = np.degrees(flight.record["alpha"][steps // 2:]).mean(axis=(0, 2))
+    assert np.all(np.diff(alpha) < 0), alpha
+    assert alpha[0] - alpha[-1] > 4.0
+
+
+def test_elastic_lines_stretch_a_little_and_do_not_chatter(pumping_kite):
+    kite = pumping_kite
+    task = make_task("pumping", {"reel_out_factor": 0.0})
+    steps = int(20 / kite.timestep)
+    winds = parse_wind("gusty").traces(steps, kite.timestep, [5])
+    flight = fly(kite, Scripted(steer=lambda t, x: 0.3 * math.sin(2 * math.pi * t / 6)), winds, [5], task=task,
+                 record=True)
+    r = flight.record
+    pos = r["positions"][:, 0][:, kite.line_tether_particles]
+    length = np.linalg.norm(pos - kite.line_anchor_positions, axis=2)
+    strain = length.max() / 25.0 - 1
+    assert 0 < strain < 0.02
+    tension = r["tensions"][:, 0]
+    assert tension.max() > 100
+    # no slack/taut bounce: a line's tension rarely jumps by more than half its flight's peak in one step
+    jumps = np.abs(np.diff(tension, axis=0)) > 0.5 * tension.max(axis=0)
+    assert jumps.mean() < 0.001
+
+
+def test_pumping_networks_have_task_inputs_and_two_outputs():
+    spec = NetworkSpec(n_inputs=8, n_outputs=2)
+    assert spec.blocks["input_weights"] == 7 * 8
+    assert NetworkSpec.from_dict(spec.to_dict()) == spec
+    assert "n_inputs" not in NetworkSpec().to_dict()  # figure-eight controller files unchanged
+    rng = np.random.default_rng(0)
+    for kind in ("dtrnn", "ctrnn"):
+        two = NetworkSpec(kind=kind, n_inputs=8, n_outputs=2)
+        genomes = two.random_genomes(rng, 3)
+        policy = NetworkPolicy(two, genomes, 0.004, input_scale=PumpingTask().input_scale)
+        policy.reset(3)
+        x = rng.normal(size=(3, 8))
+        out = policy(0.0, x).copy()
+        assert out.shape == (3, 2) and np.all(np.abs(out) < 0.5)
+        # each output is its own neuron: a network whose neuron 1 differs from neuron 0 gives a different depower
+        assert not np.allclose(out[:, 0], out[:, 1])
+    with pytest.raises(ValueError, match="input_scale"):
+        NetworkPolicy(spec, spec.random_genomes(rng, 1), 0.004)
+
+
+def test_loyd_limit_of_the_default_polar():
+    kite = Kite.build()
+    area = float(kite.slice_areas.sum())
+    loyd = loyd_power(Polar.load(polar_path("polar.csv")), area, 8.0, 1.225)
+    cl, cd = loyd["CL"], loyd["CD"]
+    assert loyd["power_W"] == pytest.approx(4 / 27 * 0.5 * 1.225 * area * 8.0**3 * cl**3 / cd**2)
+    assert 0 < loyd["alpha_deg"] < 20 and loyd["reel_out_factor"] == pytest.approx(1 / 3)
+
+
+@pytest.mark.parametrize("options, message", [
+    ({"min_length": 30.0}, "line_length"),
+    ({"outputs": 4}, "outputs must be 2"),
+    ({"reel_in_speed": 9.0}, "reel_in_speed"),
+    ({"warp": 1}, "unknown pumping option"),
+])
+def test_bad_pumping_settings_are_named(pumping_kite, options, message):
+    with pytest.raises(ValueError, match=message):
+        task = make_task("pumping", options)
+        task.start(pumping_kite, 1, np.zeros((1, 4, 2)))
