@@ -201,6 +201,17 @@ def network_step(readings, scale, x, ctrnn, w_in, w, theta, tau, dt, state, scra
         dtrnn_step(x, w_in, w, theta, state, scratch, out)
 
 
+@numba.njit(cache=True, nogil=True)
+def network_outputs(ctrnn, state, scratch, theta, command, out):
+    """out (N, k): every output after a network_step, read as output 0 is
+    (the DTRNN's from the net inputs left in scratch, the CTRNN's from the
+    updated states); column 0 is the step's command."""
+    for i in range(out.shape[0]):
+        out[i, 0] = command[i]
+        for j in range(1, out.shape[1]):
+            out[i, j] = _sigmoid(state[i, j] - theta[i, j] if ctrnn else scratch[i, j]) - 0.5
+
+
 class NetworkPolicy:
     """A population of networks as a rollout Policy: network i steers kite i.
 
@@ -225,6 +236,7 @@ class NetworkPolicy:
         self.state = np.zeros((n_kites, n))
         self.scratch = np.zeros((n_kites, n))
         self.command = np.zeros(n_kites)
+        self.outputs = np.zeros((n_kites, self.spec.n_outputs))
         self.x = np.zeros((n_kites, self.spec.n_inputs))
 
     def compiled_step(self) -> tuple:
@@ -239,16 +251,11 @@ class NetworkPolicy:
 
     def __call__(self, time: float, readings: np.ndarray) -> np.ndarray:
         network_step(readings, *self.compiled_step())
-        k = self.spec.n_outputs
-        if k == 1:
+        if self.spec.n_outputs == 1:
             return self.command
-        # Outputs 1.. as output 0 is made: the DTRNN's from the net inputs the
-        # step left in scratch, the CTRNN's from the updated states.
-        p = self.params
-        net = self.scratch[:, :k] if self.spec.kind == "dtrnn" else self.state[:, :k] - p["thresholds"][:, :k]
-        out = 1.0 / (1.0 + np.exp(-np.clip(net, -50.0, 50.0))) - 0.5
-        out[:, 0] = self.command
-        return out
+        network_outputs(self.spec.kind == "ctrnn", self.state, self.scratch, self.params["thresholds"], self.command,
+                        self.outputs)
+        return self.outputs
 
 
 def save_controller(path: pathlib.Path, spec: NetworkSpec, genome: np.ndarray, **extra) -> None:

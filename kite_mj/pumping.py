@@ -35,10 +35,11 @@ import math
 import numba
 import numpy as np
 
-from kite_mj.controllers import SENSOR_SCALE
+from kite_mj.aero import aero_forces
+from kite_mj.controllers import SENSOR_SCALE, network_outputs, network_step
 from kite_mj.rollout import COMMAND_LIMIT, motor_gain
-from kite_mj.sensors import SENSOR_NAMES
-from kite_mj.tether import line_drag_forces
+from kite_mj.sensors import NOISE_STD, SENSOR_NAMES, line_readings
+from kite_mj.tether import elastic_line_forces, line_drag_forces
 
 PHASES = ("traction", "retraction")
 
@@ -112,53 +113,79 @@ class PumpingConfig:
         return dataclasses.asdict(self)
 
 
+# Columns of a PumpingRun's state (N, len(STATE)): the ground station's and
+# its bookkeeping, kept in one array so the compiled step takes one argument.
+STATE = ("steer", "depower", "length", "speed", "phase", "power", "tension", "energy", "traction_energy",
+         "retraction_energy", "traction_time", "retraction_time", "cycles")
+(STEER, DEPOWER, LENGTH, SPEED, PHASE, POWER, TENSION, ENERGY, TRACTION_ENERGY, RETRACTION_ENERGY, TRACTION_TIME,
+ RETRACTION_TIME, CYCLES) = range(len(STATE))
+# Order of the ground station's constants (PumpingRun.params).
+PARAMS = ("dt", "gain", "throw", "depower_max", "reel_out_factor", "max_factor", "n_outputs", "min_force",
+          "reel_in_speed", "max_out", "max_in", "acceleration", "min_length", "max_length", "rear_offset")
+
+
 @numba.njit(cache=True, nogil=True)
-def ground_station(command, flying, wind_speed, tensions, dt, gain, throw, depower_max, reel_out_factor,
-                   max_factor, n_outputs, min_force, reel_in_speed, max_out, max_in, acceleration, min_length,
-                   max_length, front_ids, rear_ids, rear_offset, steer, depower, length, speed, phase, power,
-                   tendon_range):
+def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids, state, tendon_range):
     """One step of the module docstring's ground station for N kites.
 
     command (N, n_outputs) network outputs, clipped in place; flying (N,);
-    wind_speed (N,) m/s at the ground station; tensions (N, 4) N.
-    State (N,), updated: steer, depower (0..1 of depower_max), length (m),
-    speed (m/s), phase (0 traction, 1 retraction); power (N,) W, overwritten.
-    tendon_range (N, ntendon, 2): the lines' rest lengths are written.
+    wind (N, 3) m/s at the ground station; tensions (N, 4) N; params as
+    PARAMS; state (N, len(STATE)), updated; tendon_range (N, ntendon, 2):
+    the lines' rest lengths are written.
     """
+    (dt, gain, throw, depower_max, reel_out_factor, max_factor, n_outputs, min_force, reel_in_speed, max_out, max_in,
+     acceleration, min_length, max_length, rear_offset) = (params[0], params[1], params[2], params[3], params[4],
+                                                           params[5], int(params[6]), params[7], params[8],
+                                                           params[9], params[10], params[11], params[12],
+                                                           params[13], params[14])
     for i in range(command.shape[0]):
+        s = state[i]
         if not flying[i]:
-            power[i] = 0.0
+            s[POWER] = 0.0
             continue
         for k in range(n_outputs):
             command[i, k] = min(max(command[i, k], -COMMAND_LIMIT), COMMAND_LIMIT)
-        steer[i] += gain * (command[i, 0] - steer[i])
-        depower[i] += gain * (command[i, 1] + COMMAND_LIMIT - depower[i])
+        s[STEER] += gain * (command[i, 0] - s[STEER])
+        s[DEPOWER] += gain * (command[i, 1] + COMMAND_LIMIT - s[DEPOWER])
         factor = reel_out_factor if n_outputs < 3 else (command[i, 2] + COMMAND_LIMIT) * max_factor
         total = tensions[i, 0] + tensions[i, 1] + tensions[i, 2] + tensions[i, 3]
+        wind_speed = math.sqrt(wind[i, 0] * wind[i, 0] + wind[i, 1] * wind[i, 1])  # the anemometer
+        speed, length, phase = s[SPEED], s[LENGTH], s[PHASE]
         # the discrete stopping distance at acceleration a from speed v, with one step to spare
-        braking = speed[i] * speed[i] / (2.0 * acceleration) + abs(speed[i]) * dt
-        if phase[i] == 0.0 and speed[i] >= 0.0 and max_length - length[i] <= braking + 1e-9:
-            phase[i] = 1.0
-        elif phase[i] == 1.0 and speed[i] <= 0.0 and length[i] - min_length <= braking + 1e-9:
-            phase[i] = 0.0
-        if phase[i] == 0.0:
-            target = factor * wind_speed[i] * min(1.0, max(0.0, total / min_force - 1.0))
+        braking = speed * speed / (2.0 * acceleration) + abs(speed) * dt
+        retracting = phase == 1.0
+        if phase == 0.0 and speed >= 0.0 and max_length - length <= braking + 1e-9:
+            phase = 1.0
+        elif phase == 1.0 and speed <= 0.0 and length - min_length <= braking + 1e-9:
+            phase = 0.0
+        if phase == 0.0:
+            target = factor * wind_speed * min(1.0, max(0.0, total / min_force - 1.0))
         else:
             target = -reel_in_speed
         step = acceleration * dt
-        speed[i] += min(max(target - speed[i], -step), step)
-        speed[i] = min(max(speed[i], -max_in), max_out)
-        before = length[i]
-        length[i] += speed[i] * dt
-        if length[i] > max_length or length[i] < min_length:
-            length[i] = min(max(length[i], min_length), max_length)
-            speed[i] = 0.0
-        power[i] = total * (length[i] - before) / dt
+        speed += min(max(target - speed, -step), step)
+        speed = min(max(speed, -max_in), max_out)
+        before = length
+        length += speed * dt
+        if length > max_length or length < min_length:  # the drum's end stops
+            length = min(max(length, min_length), max_length)
+            speed = 0.0
+        power = total * (length - before) / dt
+        s[SPEED], s[LENGTH], s[PHASE], s[POWER], s[TENSION] = speed, length, phase, power, total
+        s[ENERGY] += power * dt
+        if phase == 0.0:
+            s[TRACTION_ENERGY] += power * dt
+            s[TRACTION_TIME] += dt
+            if retracting:
+                s[CYCLES] += 1.0
+        else:
+            s[RETRACTION_ENERGY] += power * dt
+            s[RETRACTION_TIME] += dt
         for k in range(2):
-            tendon_range[i, front_ids[k], 1] = length[i]
-        rear = length[i] + rear_offset + depower[i] * depower_max
-        tendon_range[i, rear_ids[0], 1] = rear + throw * steer[i]
-        tendon_range[i, rear_ids[1], 1] = rear - throw * steer[i]
+            tendon_range[i, front_ids[k], 1] = length
+        rear = length + rear_offset + s[DEPOWER] * depower_max
+        tendon_range[i, rear_ids[0], 1] = rear + throw * s[STEER]
+        tendon_range[i, rear_ids[1], 1] = rear - throw * s[STEER]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -200,7 +227,10 @@ def loyd_power(polar, area: float, wind_speed: float, air_density: float) -> dic
 INPUT_NAMES = SENSOR_NAMES + ("phase", "reeled_out_length", "reel_speed")
 # phase is 0 or 1; reeled-out length L - L_min is 0-25 m; reel speed a few m/s.
 INPUT_SCALE = np.concatenate([SENSOR_SCALE, [1.0, 25.0, 8.0]])
-RECORD_FIELDS = ("line_length", "reel_speed", "phase", "steer", "depower", "winch_tension", "power")
+# Per-step record fields (T, N) of a pumping flight, from the state columns.
+RECORD_FIELDS = {"line_length": LENGTH, "reel_speed": SPEED, "phase": PHASE, "steer": STEER, "depower": DEPOWER,
+                 "winch_tension": TENSION, "power": POWER}
+SUMMARY_FIELDS = ("energy", "traction_energy", "retraction_energy", "cycles", "traction_time", "retraction_time")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -243,48 +273,31 @@ class PumpingRun:
         if not c.min_length <= g.line_length <= c.max_length:
             raise ValueError(f"the kite's line_length {g.line_length} m must lie in the winch's range "
                              f"[{c.min_length}, {c.max_length}] m")
-        self.config, self.kite, self.dt = c, kite, kite.timestep
+        self.config, self.kite = c, kite
         self.command_shape = (n, c.outputs)
-        ids = kite.line_tendon_ids
-        rest = kite.line_rest_lengths
-        self.constants = (kite.timestep, motor_gain(kite.timestep), float(g.steer_length_difference),
-                          c.depower_max, c.reel_out_factor, c.max_reel_out_factor, c.outputs, c.min_force,
-                          c.reel_in_speed, c.max_reel_out_speed, c.max_reel_in_speed, c.acceleration,
-                          c.min_length, c.max_length, ids[:2].copy(), ids[2:].copy(), float(rest[2] - rest[0]))
-        self.steer, self.depower = np.zeros(n), np.zeros(n)
-        self.length = np.full(n, float(g.line_length))
-        self.speed, self.phase, self.power = np.zeros(n), np.zeros(n), np.zeros(n)
-        self.energy = np.zeros(n)
-        self.traction_energy, self.retraction_energy = np.zeros(n), np.zeros(n)
-        self.traction_time, self.retraction_time = np.zeros(n), np.zeros(n)
-        self.cycles = np.zeros(n, np.int64)
-        self.tension_total = np.zeros(n)
+        ids, rest = kite.line_tendon_ids, kite.line_rest_lengths
+        values = {"dt": kite.timestep, "gain": motor_gain(kite.timestep), "throw": g.steer_length_difference,
+                  "depower_max": c.depower_max, "reel_out_factor": c.reel_out_factor,
+                  "max_factor": c.max_reel_out_factor, "n_outputs": c.outputs, "min_force": c.min_force,
+                  "reel_in_speed": c.reel_in_speed, "max_out": c.max_reel_out_speed, "max_in": c.max_reel_in_speed,
+                  "acceleration": c.acceleration, "min_length": c.min_length, "max_length": c.max_length,
+                  "rear_offset": rest[2] - rest[0]}
+        self.params = np.array([float(values[name]) for name in PARAMS])
+        self.front_ids, self.rear_ids = ids[:2].copy(), ids[2:].copy()
+        self.state = np.zeros((n, len(STATE)))
+        self.state[:, LENGTH] = g.line_length
         self.x = np.zeros((n, len(INPUT_NAMES)))
         self.sheared = np.zeros((n, 3))
         self.drag_constants = (kite.reference_positions, kite.line_tether_particles, kite.line_anchor_positions,
                                float(g.air_density), c.line_drag_coefficient, c.line_diameter)
 
     def inputs(self, readings: np.ndarray) -> np.ndarray:
-        self.x[:, :5] = readings
-        self.x[:, 5] = self.phase
-        self.x[:, 6] = self.length - self.config.min_length
-        self.x[:, 7] = self.speed
+        _inputs(readings, self.state, self.config.min_length, self.x)
         return self.x
 
     def actuate(self, command, flying, wind, tensions, tendon_range) -> None:
-        speed = np.hypot(wind[:, 0], wind[:, 1])  # the ground station's anemometer (uniform wind)
-        was_retracting = self.phase == 1.0
-        ground_station(command, flying, speed, tensions, *self.constants, self.steer, self.depower, self.length,
-                       self.speed, self.phase, self.power, tendon_range)
-        self.tension_total = tensions.sum(axis=1)
-        work = self.power * self.dt
-        self.energy += work
-        traction = self.phase == 0.0
-        self.traction_energy += np.where(traction, work, 0.0)
-        self.retraction_energy += np.where(traction, 0.0, work)
-        self.traction_time += np.where(traction & flying, self.dt, 0.0)
-        self.retraction_time += np.where(~traction & flying, self.dt, 0.0)
-        self.cycles += was_retracting & traction & flying
+        ground_station(command, flying, wind, tensions, self.params, self.front_ids, self.rear_ids, self.state,
+                       tendon_range)
 
     def wind(self, qpos, wind):
         if self.config.shear == 0.0:
@@ -298,17 +311,85 @@ class PumpingRun:
             line_drag_forces(qpos, qvel, wind, *self.drag_constants, applied)
 
     def record_arrays(self, n_steps: int) -> dict:
-        return {name: np.zeros((n_steps, len(self.length))) for name in RECORD_FIELDS}
+        return {name: np.zeros((n_steps, len(self.state))) for name in RECORD_FIELDS}
 
     def write_record(self, data: dict, step: int) -> None:
-        for name, value in zip(RECORD_FIELDS, (self.length, self.speed, self.phase, self.steer, self.depower,
-                                               self.tension_total, self.power)):
-            data[name][step] = value
+        for name, column in RECORD_FIELDS.items():
+            data[name][step] = self.state[:, column]
+
+    def bind(self, network: tuple, outputs: np.ndarray, sim, elastic_lines: tuple | None) -> None:
+        """Prepare closed_loop_step for networks (NetworkPolicy.compiled_step(), its outputs array) on
+        a batch stepper; elastic_lines: rollout's (constants, coefficients, line_force, tensions) or None."""
+        kite, n = self.kite, len(self.state)
+        if elastic_lines is None:
+            lines = (False, kite.reference_positions, kite.line_tether_particles, kite.line_anchor_positions,
+                     kite.line_tendon_ids, 0.0, 0.0, np.zeros((n, kite.model.nv)), np.zeros((n, 4)),
+                     kite.tension_sensor_adr)
+        else:
+            constants, coefficients, line_force, tensions = elastic_lines
+            lines = (True, *constants, *coefficients, line_force, tensions, np.arange(4))
+        c = self.config
+        self.outputs = outputs
+        self.loop = (sim.qpos, sim.qvel, sim.sensordata, sim.tendon_range, *lines, NOISE_STD, c.min_length, self.x,
+                     *network, outputs, self.params, self.front_ids, self.rear_ids, self.state, c.shear,
+                     c.shear_reference_height, self.sheared, *sim.kernel.constants, sim.applied, sim.kernel.alpha,
+                     sim.kernel.slice_force, c.tether_drag, c.line_drag_coefficient, c.line_diameter)
+
+    def closed_loop_step(self, noise: np.ndarray, wind: np.ndarray, readings: np.ndarray, flying: np.ndarray):
+        """The hooks inputs .. add_forces of one step in one compiled call (same arithmetic)."""
+        _closed_loop(noise, wind, readings, flying, *self.loop)
 
     def summary(self) -> dict:
-        return {"energy": self.energy.copy(), "traction_energy": self.traction_energy.copy(),
-                "retraction_energy": self.retraction_energy.copy(), "cycles": self.cycles.copy(),
-                "traction_time": self.traction_time.copy(), "retraction_time": self.retraction_time.copy()}
+        out = {name: self.state[:, STATE.index(name)].copy() for name in SUMMARY_FIELDS}
+        out["cycles"] = out["cycles"].astype(np.int64)
+        return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _inputs(readings, state, min_length, out):
+    """The network's inputs (INPUT_NAMES, SI units) from the readings and the winch state."""
+    for i in range(readings.shape[0]):
+        for k in range(readings.shape[1]):
+            out[i, k] = readings[i, k]
+        out[i, 5] = state[i, PHASE]
+        out[i, 6] = state[i, LENGTH] - min_length
+        out[i, 7] = state[i, SPEED]
+
+
+@numba.njit(cache=True, nogil=True)
+def _closed_loop(noise, wind, readings, flying, qpos, qvel, sensordata, tendon_range, elastic, reference, tether,
+                 anchors, line_ids, stiffness, damping, line_force, tensions, tension_adr, noise_std, min_length, x,
+                 scale, xs, ctrnn, w_in, w, theta, tau, dt, net_state, scratch, command, outputs, params, front_ids,
+                 rear_ids, state, shear, shear_height, sheared, aero_reference, leading, trailing, members, shares,
+                 areas, air_density, polar, alpha_step, applied, alpha_out, slice_force, drag, drag_coefficient,
+                 diameter):
+    """rollout.fly's task loop for networks on the pumping task, as one compiled call."""
+    if elastic:
+        elastic_line_forces(qpos, qvel, reference, tether, anchors, line_ids, tendon_range, stiffness, damping,
+                            line_force, tensions)
+        line_readings(qpos, tensions, reference, tether, anchors, tension_adr, noise, noise_std, readings)
+    else:
+        for i in range(qpos.shape[0]):
+            for j in range(4):
+                tensions[i, j] = sensordata[i, tension_adr[j]]
+        line_readings(qpos, sensordata, reference, tether, anchors, tension_adr, noise, noise_std, readings)
+    _inputs(readings, state, min_length, x)
+    network_step(x, scale, xs, ctrnn, w_in, w, theta, tau, dt, net_state, scratch, command)
+    network_outputs(ctrnn, net_state, scratch, theta, command, outputs)
+    ground_station(outputs, flying, wind, tensions, params, front_ids, rear_ids, state, tendon_range)
+    here = wind
+    if shear != 0.0:
+        sheared_wind(qpos, aero_reference, wind, shear, shear_height, sheared)
+        here = sheared
+    aero_forces(qpos, qvel, here, aero_reference, leading, trailing, members, shares, areas, air_density, polar,
+                alpha_step, applied, alpha_out, slice_force)
+    if elastic:
+        for i in range(applied.shape[0]):
+            for j in range(applied.shape[1]):
+                applied[i, j] += line_force[i, j]
+    if drag:
+        line_drag_forces(qpos, qvel, here, aero_reference, tether, anchors, air_density, drag_coefficient, diameter,
+                         applied)
 
 
 class FigureEightBaseline:

@@ -315,6 +315,13 @@ def fly(
     # Networks on the batch: readings, networks, motor and aero in one compiled call a step
     # (the same arithmetic as the Python path below; tests/test_rollout.py holds them equal).
     compiled = stepper == "batch" and hasattr(policy, "compiled_step") and run is None and not elastic
+    # A task with a compiled loop of its own (kite_mj.pumping) gets the same treatment.
+    compiled_task = (stepper == "batch" and hasattr(policy, "compiled_step") and run is not None
+                     and hasattr(run, "bind"))
+    if compiled_task:
+        run.bind(policy.compiled_step(), policy.outputs, sim,
+                 (line_constants, line_coefficients, line_force, tensions) if elastic else None)
+        command = run.outputs
     if compiled:
         network = policy.compiled_step()
         command = network[-1]
@@ -324,6 +331,9 @@ def fly(
         if compiled:
             _closed_loop_step(sim.qpos, sim.qvel, sim.sensordata, *sensor_constants, noise[step], NOISE_STD,
                               readings, *network, flying, *motor.constants, sim.tendon_range, winds[step], *aero)
+            sim.advance(active)
+        elif compiled_task:
+            run.closed_loop_step(noise[step], winds[step], readings, flying)
             sim.advance(active)
         elif run is None and not elastic:
             line_readings(sim.qpos, sim.sensordata, *sensor_constants, noise[step], NOISE_STD, readings)

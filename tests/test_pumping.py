@@ -9,7 +9,7 @@ from kite_mj.controllers import NetworkPolicy, NetworkSpec
 from kite_mj.geometry import KiteGeometry, kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.polar import Polar, polar_path
-from kite_mj.pumping import PumpingConfig, PumpingTask, ground_station, loyd_power
+from kite_mj.pumping import LENGTH, PHASE, POWER, SPEED, PumpingConfig, PumpingTask, loyd_power
 from kite_mj.rollout import fly
 from kite_mj.tasks import make_task
 from kite_mj.tether import elastic_line_forces, line_drag_forces
@@ -90,19 +90,15 @@ def test_elastic_lines_pull_only_when_stretched():
 
 def _station(config, tension, wind_speed=8.0, steps=20_000, dt=0.004, depower=0.0):
     """Run the ground station alone with a fixed total tension; returns per-step length, speed, phase, power."""
-    c = config
-    command = np.array([[0.0, depower]])
-    state = [np.zeros(1) for _ in range(6)]  # steer, depower, length, speed, phase, power
-    state[2][:] = c.min_length
-    tendon_range = np.zeros((1, 4, 2))
+    kite = Kite.build(kite_geometry("pumping"))
+    run = PumpingTask(config).start(kite, 1, np.zeros((1, 4, 2)))
+    tendon_range = np.zeros((1, kite.model.ntendon, 2))
     out = np.zeros((steps, 4))
     for k in range(steps):
-        ground_station(command, np.ones(1, bool), np.array([wind_speed]), np.full((1, 4), tension / 4), dt, 0.04,
-                       1.0, c.depower_max, c.reel_out_factor, c.max_reel_out_factor, 2, c.min_force, c.reel_in_speed,
-                       c.max_reel_out_speed, c.max_reel_in_speed, c.acceleration, c.min_length, c.max_length,
-                       np.array([0, 1]), np.array([2, 3]), 0.0, *state, tendon_range)
-        out[k] = state[2][0], state[3][0], state[4][0], state[5][0]
-    return out, tendon_range
+        run.actuate(np.array([[0.0, depower]]), np.ones(1, bool), np.array([[wind_speed, 0.0, 0.0]]),
+                    np.full((1, 4), tension / 4), tendon_range)
+        out[k] = run.state[0, [LENGTH, SPEED, PHASE, POWER]]
+    return out, tendon_range[:, kite.line_tendon_ids]
 
 
 def test_ground_station_cycles_within_its_limits():
@@ -240,3 +236,37 @@ def test_bad_pumping_settings_are_named(pumping_kite, options, message):
     with pytest.raises(ValueError, match=message):
         task = make_task("pumping", options)
         task.start(pumping_kite, 1, np.zeros((1, 4, 2)))
+
+
+class _Uncompiled:
+    """A policy without compiled_step: rollout takes the task's hook-by-hook loop."""
+
+    def __init__(self, policy):
+        self.policy = policy
+
+    def reset(self, n):
+        self.policy.reset(n)
+
+    def __call__(self, t, x):
+        return self.policy(t, x)
+
+
+@pytest.mark.parametrize("kind, options, kite_name", [
+    ("dtrnn", {}, "pumping"),
+    ("ctrnn", {"shear": 0.143, "outputs": 3}, "pumping"),
+    ("dtrnn", {"tether_drag": False}, "default"),  # inextensible lines: MuJoCo's limit forces
+])
+def test_compiled_pumping_loop_equals_the_hook_loop(kind, options, kite_name):
+    kite = Kite.build(kite_geometry(kite_name))
+    task = make_task("pumping", options)
+    spec = NetworkSpec(kind=kind, n_inputs=8, n_outputs=task.n_outputs)
+    genomes = spec.random_genomes(np.random.default_rng(4), 6)
+    steps = 3000
+    winds = parse_wind("gusty").traces(steps, kite.timestep, range(6))
+    flights = [fly(kite, wrap(NetworkPolicy(spec, genomes, kite.timestep, task.input_scale)), winds, np.arange(6),
+                   task=task, record=True) for wrap in (lambda p: p, _Uncompiled)]
+    a, b = (f.record for f in flights)
+    for key in ("positions", "tensions", "line_length", "power", "depower", "readings"):
+        assert np.array_equal(a[key], b[key]), key
+    assert np.array_equal(flights[0].task_summary["energy"], flights[1].task_summary["energy"])
+    assert np.array_equal(flights[0].crashed, flights[1].crashed)
