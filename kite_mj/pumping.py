@@ -14,7 +14,9 @@ Per step, for each kite still flying (kernel `ground_station`):
                  scaled by the tension from 0 at min_force to 1 at 2 * min_force
                  (the lower force limit of WinchControllers.jl: the winch does
                  not pay out line the kite cannot keep taut), until L_max;
-      retraction (phase 1): reel in at reel_in_speed until L_min.
+      retraction (phase 1): reel in at reel_in_speed, scaled by the same
+                 tension ramp (reeling in slack line would let the depowered
+                 kite overfly the zenith and fall), until L_min.
     The switch comes when the remaining length is the braking distance
     v^2 / (2 a) + |v| dt, so the length stays in [L_min, L_max] without
     reaching the drum's end stops (no transition phase:
@@ -63,8 +65,13 @@ class PumpingConfig:
     reel_out_factor: float = 1.0 / 3.0
     max_reel_out_factor: float = 0.6  # the network's range with outputs = 3
     # Below this total line tension the winch pays out nothing (N); full
-    # speed from twice it. The uncontrolled kite at zenith pulls ~250 N.
-    min_force: float = 300.0
+    # speed from twice it. Below what the kite pulls hovering at zenith
+    # (~180 N on these lines), so that even a hovering kite is reeled out.
+    min_force: float = 100.0
+    # Fitness cost of a crash or divergence, W for the rest of the trial
+    # (about a good flight's traction power): hovering safely at 0 W must
+    # beat diving for a moment's tension and crashing.
+    crash_penalty: float = 1000.0
     # Retraction: reel-in speed, m/s (half the 8 m/s wind).
     reel_in_speed: float = 4.0
     # Depower: the most the rear lines lengthen relative to the front (m);
@@ -91,6 +98,8 @@ class PumpingConfig:
         problems = []
         if not 0 < self.min_length < self.max_length:
             problems.append(f"need 0 < min_length < max_length, got {self.min_length}, {self.max_length}")
+        if not self.crash_penalty >= 0:
+            problems.append(f"crash_penalty must be >= 0 W, got {self.crash_penalty}")
         for name in ("max_reel_out_speed", "max_reel_in_speed", "acceleration", "min_force",
                      "reel_in_speed", "max_reel_out_factor", "shear_reference_height", "line_diameter",
                      "line_drag_coefficient"):
@@ -158,10 +167,8 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
             phase = 1.0
         elif phase == 1.0 and speed <= 0.0 and length - min_length <= braking + 1e-9:
             phase = 0.0
-        if phase == 0.0:
-            target = factor * wind_speed * min(1.0, max(0.0, total / min_force - 1.0))
-        else:
-            target = -reel_in_speed
+        taut = min(1.0, max(0.0, total / min_force - 1.0))  # the lower force limit, both phases
+        target = factor * wind_speed * taut if phase == 0.0 else -reel_in_speed * taut
         step = acceleration * dt
         speed += min(max(target - speed, -step), step)
         speed = min(max(speed, -max_in), max_out)
@@ -253,16 +260,16 @@ class PumpingTask:
         return PumpingRun(self.config, kite, n, tendon_range)
 
     def fitness(self, flight, kind: str = "power") -> np.ndarray:
-        """(N,) W: mean net mechanical power over the whole trial. A trial that
-        crashed or diverged keeps a loss whole but a gain only in proportion
-        to the time it flew, so surviving always pays."""
+        """(N,) W: mean net mechanical power over the whole trial (the energy
+        made until a crash, over the full trial time), minus crash_penalty
+        times the share of the trial a crashed or diverged kite did not fly."""
         if kind != "power":
             raise ValueError(f"the pumping task's fitness is 'power', got {kind!r}")
         seconds = flight.n_steps * flight.timestep
         power = flight.task_summary["energy"] / seconds
         failed = flight.crashed | flight.diverged
-        flown = flight.steps_flown / flight.n_steps
-        return np.where(failed & (power > 0), power * flown, power)
+        lost = 1.0 - flight.steps_flown / flight.n_steps
+        return power - np.where(failed, self.config.crash_penalty * lost, 0.0)
 
 
 class PumpingRun:

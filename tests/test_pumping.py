@@ -157,11 +157,8 @@ def test_energy_equals_the_work_of_the_recorded_tensions(pumping_kite):
     seconds = steps * kite.timestep
     fit = task.fitness(flight)
     for i in range(2):
-        mean = s["energy"][i] / seconds
-        if flight.crashed[i] and mean > 0:
-            assert fit[i] == pytest.approx(mean * flight.steps_flown[i] / steps)
-        else:
-            assert fit[i] == pytest.approx(mean)
+        lost = 1 - flight.steps_flown[i] / steps if flight.crashed[i] else 0.0
+        assert fit[i] == pytest.approx(s["energy"][i] / seconds - task.config.crash_penalty * lost)
 
 
 def test_depower_lowers_the_angle_of_attack_monotonically(pumping_kite):

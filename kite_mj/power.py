@@ -1,0 +1,101 @@
+"""Pumping-cycle power from flight records: cycles, energy, duty cycle, Loyd fraction.
+
+A cycle runs from the start of one traction phase to the start of the next
+(traction, then retraction); the first traction phase starts at launch with
+the kite at zenith and is not counted as a whole cycle. Powers are ground
+mechanical powers (W, kite_mj.pumping): positive while reeling out.
+
+  net power       energy over the whole trial / trial time (the fitness basis)
+  traction power  mean power while reeling out in traction phases
+  reel-out factor mean reel-out speed / wind speed in traction, time-weighted
+  Loyd fraction   traction power / Loyd's limit at the wind of those phases
+                  (P_Loyd scales with v^3: the mean of v^3 there is used)
+  duty cycle      traction time / cycle time, over whole cycles
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from kite_mj.pumping import loyd_power
+
+PUMPING_KEYS = ("line_length", "reel_speed", "phase", "power", "winch_tension")
+
+
+def is_pumping_record(record: dict) -> bool:
+    return all(key in record for key in PUMPING_KEYS)
+
+
+@dataclasses.dataclass(frozen=True)
+class PowerAnalysis:
+    seconds: float  # trial length asked for
+    seconds_flown: float
+    crashed: bool
+    diverged: bool
+    net_power: float  # W over the whole trial
+    traction_power: float  # W
+    retraction_power: float  # W (negative: the winch drives)
+    cycles: int  # whole cycles
+    cycle_time: float  # s, mean over whole cycles (NaN if none)
+    energy_per_cycle: float  # J, mean over whole cycles (NaN if none)
+    duty_cycle: float
+    reel_out_factor: float
+    loyd_power: float  # W, at this flight's traction wind
+    loyd_fraction: float
+    peak_tension: float  # N, total of the four lines
+
+    def lines(self) -> list[str]:
+        end = ("crashed" if self.crashed else "diverged" if self.diverged else "flew to the end")
+        return [
+            f"flight              {self.seconds_flown:.1f} of {self.seconds:.0f} s, {end}",
+            f"net power           {self.net_power:.0f} W (mean over the trial)",
+            f"traction power      {self.traction_power:.0f} W = {100 * self.loyd_fraction:.0f} % of Loyd's limit "
+            f"({self.loyd_power:.0f} W)",
+            f"retraction power    {self.retraction_power:.0f} W",
+            f"cycles              {self.cycles} whole, {self.cycle_time:.1f} s each, "
+            f"{self.energy_per_cycle / 1e3:.2f} kJ each",
+            f"duty cycle          {self.duty_cycle:.2f} (traction time / cycle time)",
+            f"reel-out factor     {self.reel_out_factor:.2f} (Loyd's optimum 1/3)",
+            f"peak line tension   {self.peak_tension:.0f} N (four lines)",
+        ]
+
+
+def analyze_power(record: dict, kite_index: int, polar, area: float, air_density: float) -> PowerAnalysis:
+    """The module docstring's numbers for kite `kite_index` of a pumping record."""
+    if not is_pumping_record(record):
+        raise ValueError("not a pumping flight record (no winch fields): fly it with the pumping task")
+    dt = float(record["timestep"])
+    i = kite_index
+    flying = record["flying"][:, i]
+    steps = int(flying.sum())
+    power = record["power"][:steps, i]
+    phase = record["phase"][:steps, i]
+    speed = record["reel_speed"][:steps, i]
+    wind = np.linalg.norm(record["wind"][:steps, i, :2], axis=1)
+    n_steps = len(record["time"])
+    traction = phase == 0.0
+    reeling = traction & (speed > 0)
+    starts = np.flatnonzero(np.diff(phase) < 0) + 1  # retraction -> traction
+    cycle_energy = [power[a:b].sum() * dt for a, b in zip(starts[:-1], starts[1:])]
+    cycle_time = [(b - a) * dt for a, b in zip(starts[:-1], starts[1:])]
+    duty = [np.mean(traction[a:b]) for a, b in zip(starts[:-1], starts[1:])]
+    v3 = float(np.mean(wind[reeling] ** 3)) if reeling.any() else float("nan")
+    loyd = loyd_power(polar, area, 1.0, air_density)["power_W"] * v3
+    traction_power = float(power[reeling].mean()) if reeling.any() else 0.0
+    return PowerAnalysis(
+        seconds=n_steps * dt, seconds_flown=steps * dt,
+        crashed=bool(record["crashed"][i]), diverged=bool(record["diverged"][i]),
+        net_power=float(power.sum() * dt / (n_steps * dt)),
+        traction_power=traction_power,
+        retraction_power=float(power[~traction].mean()) if (~traction).any() else 0.0,
+        cycles=len(cycle_energy),
+        cycle_time=float(np.mean(cycle_time)) if cycle_time else math.nan,
+        energy_per_cycle=float(np.mean(cycle_energy)) if cycle_energy else math.nan,
+        duty_cycle=float(np.mean(duty)) if duty else math.nan,
+        reel_out_factor=float(speed[reeling].mean() / wind[reeling].mean()) if reeling.any() else 0.0,
+        loyd_power=loyd, loyd_fraction=traction_power / loyd if loyd > 0 else math.nan,
+        peak_tension=float(record["winch_tension"][:steps, i].max()) if steps else 0.0,
+    )
