@@ -36,7 +36,32 @@ class _Progress:
             self.bar.close()
 
 
-def _policy(args, kite):
+def _task(args):
+    """The task of a flight: --task, else the controller's own, else figure8."""
+    from kite_mj.controllers import load_controller
+    from kite_mj.tasks import make_task
+
+    name, options = getattr(args, "task", None), {}
+    if getattr(args, "controller", None):
+        under = load_controller(args.controller)[2].get("evolved_under", {})
+        if name is None or name == under.get("task", "figure8"):
+            name, options = under.get("task", "figure8"), under.get("task_options", {})
+    return make_task(name or "figure8", options)
+
+
+def _policy(args, kite, task=None):
+    """The policy of a flight and what it is; on the pumping task a figure-eight
+    steering (5 inputs) flies as the hand-made baseline (kite_mj.pumping)."""
+    from kite_mj.pumping import FigureEightBaseline
+
+    policy, what = _steering(args, kite, task)
+    spec = getattr(policy, "spec", None)
+    if task is not None and task.name == "pumping" and (spec is None or spec.n_inputs == 5):
+        return FigureEightBaseline(policy), f"{what} with full depower in retraction (the pumping baseline)"
+    return policy, what
+
+
+def _steering(args, kite, task=None):
     from kite_mj.controllers import NetworkPolicy, load_controller
     from kite_mj.rollout import NoSteering, SineSteering
 
@@ -44,7 +69,11 @@ def _policy(args, kite):
         if args.steer != "none":
             raise ValueError("give --controller or --steer, not both")
         spec, genome, _ = load_controller(args.controller)
-        return NetworkPolicy(spec, genome[None, :], kite.timestep), f"controller {args.controller}"
+        if task is not None and spec.n_inputs != 5 and spec.n_inputs != len(task.input_names):
+            raise ValueError(f"{args.controller} has {spec.n_inputs} inputs: it was evolved for another task "
+                             f"than {task.name} ({len(task.input_names)} inputs)")
+        scale = None if spec.n_inputs == 5 else task.input_scale
+        return NetworkPolicy(spec, genome[None, :], kite.timestep, scale), f"controller {args.controller}"
     if args.steer == "none":
         return NoSteering(), "no steering"
     kind, _, rest = args.steer.partition(":")
@@ -71,15 +100,20 @@ def _start(text: str | None, kite):
     return start_positions(kite, math.radians(start[0]), math.radians(start[1]))
 
 
-def _kite(args):
-    """The kite to fly: --kite, else the controller's own, else the default."""
+def _kite(args, task=None):
+    """The kite to fly: --kite, else the controller's own if evolved for this
+    task, else the task's (figure8: default; pumping: elastic lines)."""
     from kite_mj.controllers import load_controller
     from kite_mj.geometry import kite_geometry
     from kite_mj.kite import Kite
 
     name = args.kite
     if name is None and getattr(args, "controller", None):
-        name = load_controller(args.controller)[2].get("evolved_under", {}).get("kite")
+        under = load_controller(args.controller)[2].get("evolved_under", {})
+        if task is None or under.get("task", "figure8") == task.name:
+            name = under.get("kite")
+    if name is None and task is not None:
+        name = task.kite
     return Kite.build(kite_geometry(name or "default"))
 
 
@@ -88,24 +122,42 @@ def cmd_fly(args) -> int:
     from kite_mj.rollout import fly
     from kite_mj.wind import parse_wind
 
-    if not args.duration > 0:
-        raise ValueError(f"--duration must be > 0 s, got {args.duration}")
+    task = _task(args)
+    duration = task.default_seconds if args.duration is None else args.duration
+    if not duration > 0:
+        raise ValueError(f"--duration must be > 0 s, got {duration}")
     wind = parse_wind(args.wind, args.wander)
-    kite = _kite(args)
-    policy, what = _policy(args, kite)
+    kite = _kite(args, task)
+    policy, what = _policy(args, kite, task)
     qpos0 = _start(args.start, kite)
-    n_steps = int(round(args.duration / kite.timestep))
+    n_steps = int(round(duration / kite.timestep))
     winds = wind.trace(n_steps, kite.timestep, args.seed)[None]
-    progress = _Progress(f"fly {args.duration:g} s")
-    flight = fly(kite, policy, winds, [args.seed], qpos0=qpos0, record=True, progress=progress)
+    progress = _Progress(f"fly {duration:g} s")
+    flight = fly(kite, policy, winds, [args.seed], qpos0=qpos0, record=True, progress=progress,
+                 task=None if task.name == "figure8" else task)
     out = pathlib.Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    record = dict(flight.record, wind_name=np.array(wind.name), steering=np.array(what), seed=np.array(args.seed))
+    record = dict(flight.record, wind_name=np.array(wind.name), steering=np.array(what), seed=np.array(args.seed),
+                  task=np.array(task.name))
     np.savez_compressed(out, **record)
-    print(f"{what}, wind {wind.name}, seed {args.seed}: wrote {out}")
-    for line in analyze_record(record).lines():
+    print(f"{what}, task {task.name}, wind {wind.name}, seed {args.seed}: wrote {out}")
+    for line in _analysis_lines(record):
         print("  " + line)
     return 0
+
+
+def _analysis_lines(record: dict) -> list[str]:
+    """The figure-eight analysis, and for a pumping record its power too."""
+    from kite_mj.analysis import analyze_record
+    from kite_mj.power import analyze_power, is_pumping_record, kite_area
+
+    lines = analyze_record(record).lines()
+    if is_pumping_record(record):
+        from kite_mj.kite import Kite
+
+        kite = Kite.build()  # the Loyd reference: the canopy's polar and area (every variant shares them)
+        lines += analyze_power(record, 0, kite.polar, kite_area(kite), kite.geometry.air_density).lines()
+    return lines
 
 
 def _load_npz(path: str) -> dict:
@@ -137,6 +189,13 @@ def cmd_plot(args) -> int:
         out = pathlib.Path(args.out or target.with_suffix(".png"))
         record = _load_npz(args.target)
         plot_flight(record, out)
+        from kite_mj.power import is_pumping_record
+
+        if is_pumping_record(record):
+            from kite_mj.plots import plot_pumping
+
+            cycle = plot_pumping(record, out.with_name(out.stem + "_pumping.png"))
+            print(f"wrote {cycle}")
         if args.phases:
             phases = plot_phases(record, out.with_name(out.stem + "_phases.png"), args.phases)
             print(f"wrote {phases}")
@@ -147,7 +206,7 @@ def cmd_plot(args) -> int:
 def cmd_analyze(args) -> int:
     from kite_mj.analysis import analyze_record
 
-    for line in analyze_record(_load_npz(args.flight)).lines():
+    for line in _analysis_lines(_load_npz(args.flight)):
         print(line)
     return 0
 
@@ -159,10 +218,23 @@ def cmd_assess(args) -> int:
 
     wind = parse_wind(args.wind, args.wander)
     spec, genome, _ = load_controller(args.controller)
-    result = assess(_kite(args), spec, genome, wind, traces=args.traces, seconds=args.duration,
-                    progress=_Progress(f"assess {args.traces} flights"))
-    print(f"{args.controller} on {args.traces} fresh {wind.name} traces of {args.duration:g} s:")
-    for line in result.lines():
+    task = _task(args)
+    duration = task.default_seconds if args.duration is None else args.duration
+    kite = _kite(args, task)
+    if task.name == "pumping":
+        from kite_mj.power import assess_pumping, assessment_lines
+
+        if spec.n_inputs != len(task.input_names):
+            raise ValueError(f"{args.controller} is not a pumping controller ({spec.n_inputs} inputs); "
+                             "fly it with kite-mj fly --task pumping for the baseline")
+        result = assess_pumping(kite, spec, genome, task, wind, args.traces, duration,
+                                progress=_Progress(f"assess {args.traces} flights"))
+        lines = assessment_lines(result)
+    else:
+        lines = assess(kite, spec, genome, wind, traces=args.traces, seconds=duration,
+                       progress=_Progress(f"assess {args.traces} flights")).lines()
+    print(f"{args.controller} ({task.name}) on {args.traces} fresh {wind.name} traces of {duration:g} s:")
+    for line in lines:
         print("  " + line)
     return 0
 
@@ -183,12 +255,22 @@ def cmd_polar(args) -> int:
     from kite_mj.plots import plot_polar
     from kite_mj.polar import Polar, polar_path
 
+    from kite_mj.kite import Kite
+    from kite_mj.power import kite_area
+    from kite_mj.pumping import loyd_power
+
+    kite = Kite.build()
+    area = kite_area(kite)
     names = args.polar or ["polar.csv", "polar_flat_plate.csv"]
     polars = [Polar.load(polar_path(name)) for name in names]
     for polar in polars:
         s = polar.summary()
         print(f"{pathlib.Path(polar.source).name}: CL(0) {s['cl_0']:.3f}; CL_max {s['cl_max']:.2f} at "
               f"{s['cl_max_deg']:.0f} deg (stall); best L/D {s['ld_max']:.1f} at {s['ld_max_deg']:.0f} deg")
+        loyd = loyd_power(polar, area, 8.0, kite.geometry.air_density)
+        print(f"  Loyd's crosswind limit at 8 m/s for the {area:.2f} m^2 canopy: {loyd['power_W'] / 1e3:.1f} kW "
+              f"(P = 4/27 * 0.5 rho A v^3 CL^3 / CD^2 at {loyd['alpha_deg']:.0f} deg: CL {loyd['CL']:.2f}, "
+              f"CD {loyd['CD']:.3f}), reel-out factor 1/3, traction {loyd['traction_force_N']:.0f} N")
     out = plot_polar(polars, pathlib.Path(args.out))
     print(f"wrote {out}")
     return 0
@@ -278,8 +360,12 @@ def cmd_view(args) -> int:
     from kite_mj.sensors import NOISE_STD, line_readings
     from kite_mj.wind import parse_wind
 
+    if _task(args).name != "figure8":
+        raise ValueError("the viewer flies the figure8 task only; fly the pumping task with kite-mj fly and "
+                         "watch it with kite-mj render")
     kite = _kite(args)
     policy, _ = _policy(args, kite)
+    args.duration = 42.0 if args.duration is None else args.duration
     wind = parse_wind(args.wind, args.wander)
     n_steps = int(round(args.duration / kite.timestep))
     trace = wind.trace(n_steps, kite.timestep, args.seed)
@@ -331,9 +417,11 @@ def _add_flight_options(p):
                    "constant:40,storm:40,constant, or a CSV of time,speed[,direction_deg]")
     p.add_argument("--wander", type=float, default=0.0, help="lateral wind direction wander, std in degrees")
     p.add_argument("--seed", type=int, default=1, help="seed of the wind trace and the sensor noise")
-    p.add_argument("--duration", type=float, default=42.0, help="seconds (paper: 42)")
-    p.add_argument("--kite", help="a kite variant: default or flat-plate (default: the controller's own, "
-                   "else default)")
+    p.add_argument("--duration", type=float, help="seconds (default: the task's, figure8 42 as the paper, "
+                   "pumping 180)")
+    p.add_argument("--kite", help="a kite variant: default, flat-plate or pumping (default: the controller's own, "
+                   "else the task's)")
+    p.add_argument("--task", choices=("figure8", "pumping"), help="default: the controller's own, else figure8")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -361,9 +449,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--wind", default="gusty", help="as for fly")
     p.add_argument("--wander", type=float, default=0.0, help="lateral wind direction wander, std in degrees")
     p.add_argument("--traces", type=int, default=20)
-    p.add_argument("--duration", type=float, default=42.0, help="seconds per flight")
-    p.add_argument("--kite", help="a kite variant: default or flat-plate (default: the controller's own, "
-                   "else default)")
+    p.add_argument("--duration", type=float, help="seconds per flight (default: the task's, 42 or 180)")
+    p.add_argument("--kite", help="a kite variant: default, flat-plate or pumping (default: the controller's own, "
+                   "else the task's)")
     p.set_defaults(func=cmd_assess)
 
     p = sub.add_parser("render", help="render a flight NPZ offscreen to an MP4 video (or a GIF)")

@@ -1,10 +1,17 @@
 """The kite as a dm_control `control.Environment` (viewer-less RL-style use).
 
-observation: the five Table 1 readings (kite_mj.sensors), noisy, SI units
-action:      the steering command, one value in [-0.5, 0.5]
-reward:      the aero force along the lines ('line') or its magnitude
-             ('total'), N, applied during the step just taken
-episode:     starts at zenith; ends on a crash (discount 0) or the time limit.
+Two tasks (kite_mj.tasks), chosen by load(task=...):
+figure8 (the paper's)
+  observation: the five Table 1 readings (kite_mj.sensors), noisy, SI units
+  action:      the steering command, one value in [-0.5, 0.5]
+  reward:      the aero force along the lines ('line') or its magnitude
+               ('total'), N, applied during the step just taken
+pumping (kite_mj.pumping; the pumping kite's elastic lines)
+  observation: the readings plus phase, reeled-out length (m), reel speed (m/s)
+  action:      'controls', (2,) steering and depower (or 3 with the reel-out
+               factor), each in [-0.5, 0.5]
+  reward:      the ground mechanical power of the step, W
+Episodes start at zenith; they end on a crash (discount 0) or the time limit.
 A diverged step raises dm_control's PhysicsError (never a silent reset).
 
 Without a screen (no DISPLAY on Linux) and no MUJOCO_GL set, importing this
@@ -70,7 +77,7 @@ class KitePhysics(dm_mujoco.Physics):
         return self.kite.reference_positions + self.data.qpos.reshape(-1, 3)
 
     def line_tensions(self) -> np.ndarray:
-        """(4,) N in kite_mj.kite.LINES order."""
+        """(4,) N in kite_mj.kite.LINES order (inextensible lines; PumpingTask keeps the elastic ones')."""
         return self.data.sensordata[self.kite.tension_sensor_adr].copy()
 
     def set_wind(self, wind: np.ndarray) -> None:
@@ -149,10 +156,91 @@ class KiteTask(control.Task):
         return 0.0 if physics.lowest_height() <= 0.0 else None
 
 
-def load(wind: str = "gusty", reward: str = "line", duration: float = 42.0, seed: int = 0,
-         kite: Kite | None = None) -> control.Environment:
-    """A viewer-less dm_control environment of the kite."""
-    kite = kite or Kite.build()
-    physics = KitePhysics.from_kite(kite)
-    task = KiteTask(wind=wind, reward=reward, duration=duration, seed=seed)
-    return control.Environment(physics, task, time_limit=duration, legacy_step=False)
+class PumpingTask(KiteTask):
+    """The pumping cycle (kite_mj.pumping) as a dm_control task: the same
+    ground station, elastic lines and tether drag as kite_mj.rollout, their
+    forces written to qfrc_applied before each step."""
+
+    def __init__(self, wind: str = "gusty", duration: float = 180.0, seed: int = 0, options: dict | None = None):
+        from kite_mj.tasks import make_task
+
+        super().__init__(wind=wind, duration=duration, seed=seed)
+        self.task = make_task("pumping", options)
+
+    def initialize_episode(self, physics: KitePhysics) -> None:
+        super().initialize_episode(physics)
+        kite = physics.kite
+        self.tendon_range = physics.model.tendon_range[None]
+        self.run = self.task.start(kite, 1, self.tendon_range)
+        self.tensions = np.zeros((1, 4))
+        self.line_force = np.zeros((1, kite.model.nv))
+        self.readings = np.zeros((1, 5))
+
+    def action_spec(self, physics):
+        n = self.task.n_outputs
+        return specs.BoundedArray((n,), np.float64, -COMMAND_LIMIT, COMMAND_LIMIT,
+                                  name="steering_depower" + ("_reel_out_factor" if n == 3 else ""))
+
+    def observation_spec(self, physics):
+        return collections.OrderedDict((name, specs.Array((1,), np.float64, name=name))
+                                       for name in self.task.input_names)
+
+    def _line_forces(self, physics: KitePhysics) -> None:
+        from kite_mj.tether import elastic_line_forces
+
+        kite, g = physics.kite, physics.kite.geometry
+        if g.elastic_lines:
+            elastic_line_forces(physics.data.qpos[None], physics.data.qvel[None], kite.reference_positions,
+                                kite.line_tether_particles, kite.line_anchor_positions, kite.line_tendon_ids,
+                                self.tendon_range, float(g.line_stiffness), float(g.line_damping), self.line_force,
+                                self.tensions)
+        else:
+            self.line_force[:] = 0.0
+            self.tensions[0] = physics.line_tensions()
+
+    def before_step(self, action, physics: KitePhysics) -> None:
+        data = physics.data
+        self._line_forces(physics)
+        command = np.array(action, dtype=float).reshape(1, -1)
+        wind = self.trace[min(self.step_index, len(self.trace) - 1)][None]
+        self.run.actuate(command, np.ones(1, bool), wind, self.tensions, self.tendon_range)
+        here = self.run.wind(data.qpos[None], wind)
+        physics.set_wind(here[0])
+        applied = self.line_force.copy()
+        self.run.add_forces(data.qpos[None], data.qvel[None], here, applied)
+        data.qfrc_applied[:] = applied[0]
+        self.step_index += 1
+
+    def get_observation(self, physics: KitePhysics):
+        kite = physics.kite
+        self._line_forces(physics)
+        line_readings(physics.data.qpos[None], self.tensions, kite.reference_positions, kite.line_tether_particles,
+                      kite.line_anchor_positions, np.arange(4), self.noise_rng.standard_normal((1, 5)), NOISE_STD,
+                      self.readings)
+        inputs = self.run.inputs(self.readings)[0]
+        return collections.OrderedDict((name, np.array([v])) for name, v in zip(self.task.input_names, inputs))
+
+    def get_reward(self, physics: KitePhysics) -> float:
+        from kite_mj.pumping import POWER
+
+        return float(self.run.state[0, POWER])
+
+
+def load(wind: str = "gusty", reward: str = "line", duration: float | None = None, seed: int = 0,
+         kite: Kite | None = None, task: str = "figure8", options: dict | None = None) -> control.Environment:
+    """A viewer-less dm_control environment of the kite: task 'figure8' (the
+    paper's; reward 'line' or 'total', 42 s) or 'pumping' (kite_mj.pumping;
+    options override PumpingConfig, 180 s, the pumping kite by default)."""
+    from kite_mj.geometry import kite_geometry
+
+    if task == "figure8":
+        duration = 42.0 if duration is None else duration
+        kite = kite or Kite.build()
+        control_task = KiteTask(wind=wind, reward=reward, duration=duration, seed=seed)
+    elif task == "pumping":
+        duration = 180.0 if duration is None else duration
+        kite = kite or Kite.build(kite_geometry("pumping"))
+        control_task = PumpingTask(wind=wind, duration=duration, seed=seed, options=options)
+    else:
+        raise ValueError(f"task must be 'figure8' or 'pumping', got {task!r}")
+    return control.Environment(KitePhysics.from_kite(kite), control_task, time_limit=duration, legacy_step=False)

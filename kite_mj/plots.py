@@ -142,3 +142,63 @@ def plot_log(run_dir: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return pathlib.Path(out)
+
+
+PHASE_COLOURS = ("tab:green", "tab:red")  # traction, retraction
+
+
+def plot_pumping(record: dict, out: pathlib.Path, kite_index: int = 0) -> pathlib.Path:
+    """One pumping flight: power and line length against time, tension against
+    reel speed, the path in the wind window, depower and steering; every panel
+    coloured by phase (green traction, red retraction)."""
+    i = kite_index
+    steps = int(np.asarray(record["flying"])[:, i].sum())
+    t = np.asarray(record["time"])[:steps]
+    phase = np.asarray(record["phase"])[:steps, i].astype(int)
+    colours = np.array(PHASE_COLOURS)[phase]
+    fig, axes = plt.subplots(2, 2, figsize=(13, 9))
+    ax = axes[0, 0]
+    ax.scatter(t, np.asarray(record["power"])[:steps, i] / 1e3, c=colours, s=0.5)
+    ax.set(xlabel="time (s)", ylabel="ground power (kW)", title="Power (green traction, red retraction)")
+    ax.axhline(0, color="k", lw=0.5)
+    twin = ax.twinx()
+    twin.plot(t, np.asarray(record["line_length"])[:steps, i], color="k", lw=0.8)
+    twin.set_ylabel("line length (m)")
+    ax = axes[0, 1]
+    ax.scatter(np.asarray(record["reel_speed"])[:steps, i], np.asarray(record["winch_tension"])[:steps, i],
+               c=colours, s=0.5)
+    ax.set(xlabel="reel speed (m/s, + out)", ylabel="tension, four lines (N)", title="Tension against reel speed")
+    ax = axes[1, 0]
+    az, el = path_angles(np.asarray(record["positions"])[:steps, i])
+    ax.scatter(np.degrees(az), np.degrees(el), c=colours, s=0.5)
+    ax.set(xlabel="azimuth (deg, + left)", ylabel="elevation (deg)", title="Wind window seen from the ground station",
+           xlim=(-90, 90), ylim=(0, 90))
+    ax.invert_xaxis()
+    ax = axes[1, 1]
+    ax.plot(t, np.asarray(record["depower"])[:steps, i], lw=0.7, label="depower (0..1)")
+    ax.plot(t, np.asarray(record["steer"])[:steps, i], lw=0.7, label="steering motor")
+    ax.set(xlabel="time (s)", title="Actuators")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    out = pathlib.Path(out)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def plot_power_curve(curve: list[dict], out: pathlib.Path, baseline: list[dict] | None = None) -> pathlib.Path:
+    """Net and traction power against wind speed (and a baseline's net power)."""
+    fig, ax = plt.subplots(figsize=(7, 5))
+    v = [c["wind_speed"] for c in curve]
+    ax.plot(v, [c["net_power"] for c in curve], "o-", label="net (evolved)")
+    ax.plot(v, [c["traction_power"] for c in curve], "s--", label="traction (evolved)")
+    if baseline:
+        ax.plot([c["wind_speed"] for c in baseline], [c["net_power"] for c in baseline], "x:", label="net (baseline)")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set(xlabel="base wind speed (m/s), gusty", ylabel="mean power over 180 s (W)", title="Power curve")
+    ax.legend()
+    fig.tight_layout()
+    out = pathlib.Path(out)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

@@ -75,7 +75,7 @@ def analyze_power(record: dict, kite_index: int, polar, area: float, air_density
     phase = record["phase"][:steps, i]
     speed = record["reel_speed"][:steps, i]
     wind = np.linalg.norm(record["wind"][:steps, i, :2], axis=1)
-    n_steps = len(record["time"])
+    n_steps = int(record.get("steps_asked", len(record["time"])))  # older records: as long as flown
     traction = phase == 0.0
     reeling = traction & (speed > 0)
     starts = np.flatnonzero(np.diff(phase) < 0) + 1  # retraction -> traction
@@ -99,3 +99,92 @@ def analyze_power(record: dict, kite_index: int, polar, area: float, air_density
         loyd_power=loyd, loyd_fraction=traction_power / loyd if loyd > 0 else math.nan,
         peak_tension=float(record["winch_tension"][:steps, i].max()) if steps else 0.0,
     )
+
+
+def kite_area(kite) -> float:
+    """m^2: the canopy's area at the build pose (the slices' sum)."""
+    return float(kite.slice_areas.sum())
+
+
+def fly_pumping(kite, spec, genome, task, winds: np.ndarray, noise_seeds, progress=None):
+    """One pumping controller on N wind traces (N, T, 3) at once, recorded."""
+    from kite_mj.controllers import NetworkPolicy
+    from kite_mj.rollout import fly
+
+    n = len(winds)
+    policy = NetworkPolicy(spec, np.tile(genome, (n, 1)), kite.timestep, task.input_scale)
+    return fly(kite, policy, winds, noise_seeds, record=True, task=task, progress=progress)
+
+
+def assess_pumping(kite, spec, genome, task, wind, traces: int = 20, seconds: float = 180.0,
+                   first_seed: int = 10**9, progress=None) -> dict:
+    """A pumping controller on `traces` fresh traces: per-flight PowerAnalysis
+    fields and their summary (JSON-able). 'positive_without_crash' is the
+    issue's bar: net power > 0 and no crash or divergence on every trace."""
+    if traces < 1 or not seconds > 0:
+        raise ValueError(f"need traces >= 1 and seconds > 0, got {traces}, {seconds}")
+    seeds = first_seed + np.arange(traces)
+    steps = int(round(seconds / kite.timestep))
+    flight = fly_pumping(kite, spec, genome, task, wind.traces(steps, kite.timestep, seeds), seeds, progress)
+    area, rho = kite_area(kite), kite.geometry.air_density
+    flights = [analyze_power(flight.record, i, kite.polar, area, rho) for i in range(traces)]
+    failed = [f.crashed or f.diverged for f in flights]
+
+    def median(field):
+        values = [getattr(f, field) for f in flights if math.isfinite(getattr(f, field))]
+        return float(np.median(values)) if values else math.nan
+
+    return {
+        "wind": wind.name, "traces": traces, "seconds": seconds, "first_seed": first_seed,
+        "model_hash": kite.model_hash, "task_config": task.config.to_dict(),
+        "crash_rate": float(np.mean(failed)),
+        "positive_without_crash": bool(all(f.net_power > 0 for f in flights) and not any(failed)),
+        "net_power_mean": float(np.mean([f.net_power for f in flights])),
+        "net_power_min": float(np.min([f.net_power for f in flights])),
+        "traction_power": median("traction_power"), "loyd_fraction": median("loyd_fraction"),
+        "cycle_time": median("cycle_time"), "energy_per_cycle": median("energy_per_cycle"),
+        "duty_cycle": median("duty_cycle"), "reel_out_factor": median("reel_out_factor"),
+        "cycles": float(np.mean([f.cycles for f in flights])),
+        "flights": [dataclasses.asdict(f) for f in flights],
+    }
+
+
+def assessment_lines(result: dict) -> list[str]:
+    return [
+        f"flights             {result['traces']} x {result['seconds']:g} s, wind {result['wind']}",
+        f"crash rate          {result['crash_rate']:.2f}",
+        f"net power           {result['net_power_mean']:.0f} W mean, {result['net_power_min']:.0f} W worst flight",
+        f"positive, no crash  {'yes' if result['positive_without_crash'] else 'no'} (every flight)",
+        f"traction power      {result['traction_power']:.0f} W = {100 * result['loyd_fraction']:.0f} % of Loyd "
+        "(medians)",
+        f"cycles              {result['cycles']:.1f} per flight, {result['cycle_time']:.1f} s, "
+        f"{result['energy_per_cycle'] / 1e3:.2f} kJ each (medians)",
+        f"duty cycle          {result['duty_cycle']:.2f}; reel-out factor {result['reel_out_factor']:.2f}",
+    ]
+
+
+def power_curve(kite, spec, genome, task, speeds=(6, 7, 8, 9, 10, 11, 12), traces: int = 5,
+                seconds: float = 180.0, first_seed: int = 3 * 10**9) -> list[dict]:
+    """Net power against base wind speed: the gusty preset's gusts around each
+    speed, `traces` fresh traces each, all flown in one batch."""
+    from kite_mj.wind import PRESETS, Wind
+
+    gusty = PRESETS["gusty"]
+    steps = int(round(seconds / kite.timestep))
+    winds, seeds = [], []
+    for k, v in enumerate(speeds):
+        model = dataclasses.replace(gusty, base_speed=float(v), max_speed=max(gusty.max_speed, float(v)))
+        wind = Wind(phases=((model, math.inf),), name=f"gusty around {v} m/s")
+        s = first_seed + 1000 * k + np.arange(traces)
+        winds.append(wind.traces(steps, kite.timestep, s))
+        seeds.append(s)
+    flight = fly_pumping(kite, spec, genome, task, np.concatenate(winds), np.concatenate(seeds))
+    area, rho = kite_area(kite), kite.geometry.air_density
+    out = []
+    for k, v in enumerate(speeds):
+        flights = [analyze_power(flight.record, k * traces + j, kite.polar, area, rho) for j in range(traces)]
+        out.append({"wind_speed": float(v), "net_power": float(np.mean([f.net_power for f in flights])),
+                    "traction_power": float(np.mean([f.traction_power for f in flights])),
+                    "crash_rate": float(np.mean([f.crashed or f.diverged for f in flights])),
+                    "loyd_power": loyd_power(kite.polar, area, float(v), rho)["power_W"]})
+    return out

@@ -400,9 +400,10 @@ def _closed_loop(noise, wind, readings, flying, qpos, qvel, sensordata, tendon_r
 
 
 class FigureEightBaseline:
-    """The hand-made pumping controller to beat: a figure-eight controller's
-    steering (from the five Table 1 readings) and fixed depower, none in
-    traction and `retraction_depower` (0..1 of depower_max) in retraction."""
+    """The hand-made pumping controller to beat: in traction a figure-eight
+    controller's steering (from the five Table 1 readings) and no depower; in
+    retraction neutral steering (the kite drifts up to the zenith) and a fixed
+    depower `retraction_depower` (0..1 of depower_max)."""
 
     def __init__(self, steering, retraction_depower: float = 1.0):
         if not 0 <= retraction_depower <= 1:
@@ -415,6 +416,8 @@ class FigureEightBaseline:
         self.out = np.zeros((n_kites, 2))
 
     def __call__(self, time: float, inputs: np.ndarray) -> np.ndarray:
-        self.out[:, 0] = self.steering(time, np.ascontiguousarray(inputs[:, :5]))
-        self.out[:, 1] = np.where(inputs[:, 5] > 0.5, self.retraction_depower, 0.0) - COMMAND_LIMIT
+        retracting = inputs[:, 5] > 0.5
+        steer = self.steering(time, np.ascontiguousarray(inputs[:, :5]))
+        self.out[:, 0] = np.where(retracting, 0.0, steer)
+        self.out[:, 1] = np.where(retracting, self.retraction_depower, 0.0) - COMMAND_LIMIT
         return self.out

@@ -389,6 +389,7 @@ def fly(
         flight.task_summary = run.summary()
     if rec is not None:
         flight.record = rec.finish(int(steps_flown.max()), crashed, diverged, flight.crash_time)
+        flight.record["steps_asked"] = np.array(n_steps)
     return flight
 
 

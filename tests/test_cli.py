@@ -1,4 +1,5 @@
 import os
+import pathlib
 import shutil
 import subprocess
 import sys
@@ -10,7 +11,8 @@ from kite_mj.cli import main
 
 FLIGHT_KEYS = {"time", "positions", "velocities", "alpha", "slice_force", "aero_force", "line_force", "tensions",
                "wind", "command", "motor", "readings", "flying", "crashed", "diverged", "crash_time", "timestep",
-               "model_hash", "wind_name", "steering", "seed"}
+               "model_hash", "wind_name", "steering", "seed", "steps_asked", "task"}
+PUMPING_KEYS = {"line_length", "reel_speed", "phase", "steer", "depower", "winch_tension", "power"}
 
 
 def test_fly_writes_the_documented_record_then_plot_and_analyze_read_it(tmp_path, capsys):
@@ -24,6 +26,35 @@ def test_fly_writes_the_documented_record_then_plot_and_analyze_read_it(tmp_path
     assert main(["plot", str(out), "--phases", "1"]) == 0
     assert (tmp_path / "f.png").stat().st_size > 10_000
     assert (tmp_path / "f_phases.png").stat().st_size > 10_000
+
+
+def test_pumping_evolve_fly_analyze_plot_assess(tmp_path, capsys):
+    run = tmp_path / "pump"
+    assert main(["evolve", "--task", "pumping", "--out", str(run), "--population", "4", "--generations", "1",
+                 "--trial-seconds", "2", "--champion-traces", "1"]) == 0
+    import json
+
+    info = json.loads((run / "run.json").read_text())
+    assert info["config"]["task"] == "pumping" and info["config"]["kite"] == "pumping"
+    assert info["config"]["fitness"] == "power" and info["task_config"]["outputs"] == 2
+    out = tmp_path / "p.npz"
+    assert main(["fly", "--controller", str(run / "champion.json"), "--duration", "3", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "task pumping" in text and "net power" in text and "Loyd" in text
+    with np.load(out) as z:
+        assert set(z.files) == FLIGHT_KEYS | PUMPING_KEYS and str(z["task"]) == "pumping"
+    assert main(["plot", str(out)]) == 0 and (tmp_path / "p_pumping.png").stat().st_size > 10_000
+    assert main(["assess", "--controller", str(run / "champion.json"), "--traces", "2", "--duration", "2"]) == 0
+    assert "positive, no crash" in capsys.readouterr().out
+    # the shipped figure-eight champion on the pumping task is the baseline
+    assert main(["fly", "--task", "pumping", "--controller", "models/controllers/dtrnn_seed2.json".replace(
+        "models", str(pathlib.Path(__file__).resolve().parent.parent / "models")), "--duration", "2",
+                 "--out", str(tmp_path / "b.npz")]) == 0
+    assert "pumping baseline" in capsys.readouterr().out
+    # a pumping controller cannot fly the figure-eight task
+    assert main(["fly", "--task", "figure8", "--controller", str(run / "champion.json"), "--duration", "1",
+                 "--out", str(tmp_path / "x.npz")]) == 2
+    assert "another task" in capsys.readouterr().err
 
 
 def test_evolve_then_resume_then_fly_the_champion(tmp_path, capsys):

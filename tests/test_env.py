@@ -68,3 +68,47 @@ def test_action_moves_the_rear_lines(kite):
         env.step(np.array([0.5]))
     limits = env.physics.model.tendon_range[kite.line_tendon_ids, 1]
     assert limits[2] > 25.3 and limits[3] < 24.7 and np.all(limits[:2] == 25.0)
+
+
+def test_pumping_env_flies_the_rollout_physics():
+    """The pumping env and kite_mj.rollout share the ground station, elastic lines and tether drag:
+    a fixed action sequence gives the same states and power (W) step by step, to round-off. (The env
+    adds aero in qfrc_passive, the rollout in qfrc_applied: sums in another order, so after the first
+    slack/taut event the two part as chaotic flights do; compared up to there.)"""
+    from kite_mj.geometry import kite_geometry
+    from kite_mj.kite import Kite
+    from kite_mj.pumping import INPUT_NAMES
+    from kite_mj.rollout import fly
+    from kite_mj.tasks import make_task
+
+    kite = Kite.build(kite_geometry("pumping"))
+    options = {"min_force": 20.0}  # reel out from the first second
+    env = load(task="pumping", wind="gusty", duration=4.0, seed=3, kite=kite, options=options)
+    assert list(env.observation_spec()) == list(INPUT_NAMES)
+    spec = env.action_spec()
+    assert spec.shape == (2,) and spec.name == "steering_depower"
+    actions = [np.array([0.15 * np.sin(i / 200), -0.5 + 0.3 * (i > 300)]) for i in range(1000)]
+    env.reset()
+    qpos, rewards = [], []
+    for a in actions:
+        ts = env.step(a)
+        qpos.append(env.physics.data.qpos.copy())
+        rewards.append(ts.reward)
+        assert all(np.isfinite(v).all() for v in ts.observation.values())
+
+    class Replay:
+        def reset(self, n):
+            self.i = 0
+
+        def __call__(self, t, x):
+            self.i += 1
+            return actions[self.i - 1][None].copy()
+
+    f = fly(kite, Replay(), env.task.trace[None, :len(actions)], [0], task=make_task("pumping", options), record=True)
+    rollout_qpos = f.record["positions"][:, 0].reshape(len(actions), -1) - kite.reference_positions.ravel()
+    same = np.abs(np.array(qpos) - rollout_qpos).max(axis=1) < 1e-9
+    agree = int(np.argmin(same)) if not same.all() else len(same)
+    assert agree >= 300
+    power = f.record["power"][:agree, 0]
+    assert np.abs(power).max() > 1  # the winch moved under tension in the compared stretch
+    np.testing.assert_allclose(rewards[:agree], power, rtol=1e-6, atol=1e-6)
