@@ -1,0 +1,150 @@
+"""Assess the pumping evolutions and write results/pumping/REPORT.md.
+
+For each finished seed (results/pumping/seed<S>/champion.json): the champion
+on 20 unseen gusty traces of 180 s (assessment.json beside it). The issue's
+bar: positive net power with no crash on each of the first 10. Then the
+hand-made baseline (the shipped figure-eight champion's steering in traction,
+neutral steering and full depower in retraction) on the same 20 traces, and
+the power curve (gusty around 6-12 m/s, 5 traces each) of the best champion
+and of the baseline. Resumable: seeds already assessed are read back.
+
+    .venv/bin/python scripts/pumping_report.py [--dir results/pumping]
+"""
+
+import argparse
+import json
+import pathlib
+
+import numpy as np
+
+from kite_mj.checkpoint import atomic_write_text
+from kite_mj.controllers import NetworkPolicy, load_controller
+from kite_mj.geometry import kite_geometry
+from kite_mj.kite import Kite
+from kite_mj.plots import plot_power_curve, plot_pumping
+from kite_mj.power import analyze_power, assess_pumping, kite_area, power_curve
+from kite_mj.pumping import FigureEightBaseline
+from kite_mj.rollout import fly
+from kite_mj.tasks import make_task
+from kite_mj.wind import parse_wind
+
+TEST_SEED = 4 * 10**9  # apart from evolution's 62-bit draws, assess's 10^9 and the battery's 2 * 10^9
+TRACES = 20
+BAR_TRACES = 10
+BASELINE = "models/controllers/dtrnn_seed2.json"
+
+
+
+def baseline_flights(kite, task, winds, seeds):
+    spec, genome, _ = load_controller(BASELINE)
+    policy = FigureEightBaseline(NetworkPolicy(spec, np.tile(genome, (len(winds), 1)), kite.timestep), 1.0)
+    return fly(kite, policy, winds, seeds, record=True, task=task)
+
+
+def summarise(flights, bar: int) -> dict:
+    failed = [f["crashed"] or f["diverged"] for f in flights]
+    first = flights[:bar]
+    return {"crash_rate": float(np.mean(failed)),
+            "meets_bar": bool(all(f["net_power"] > 0 and not (f["crashed"] or f["diverged"]) for f in first)),
+            "net_power_mean": float(np.mean([f["net_power"] for f in flights])),
+            "net_power_min": float(np.min([f["net_power"] for f in flights]))}
+
+
+def median(flights, key):
+    values = [f[key] for f in flights if np.isfinite(f[key])]
+    return float(np.median(values)) if values else float("nan")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dir", default="results/pumping")
+    parser.add_argument("--no-curves", action="store_true", help="skip the power curves (about 2 min each)")
+    args = parser.parse_args()
+    root = pathlib.Path(args.dir)
+    task = make_task("pumping")
+    kite = Kite.build(kite_geometry(task.kite))
+    wind = parse_wind("gusty")
+    rows = []
+    for seed_dir in sorted(root.glob("seed*"), key=lambda p: int(p.name[4:])):
+        champion = seed_dir / "champion.json"
+        if not champion.exists():
+            print(f"{seed_dir}: not finished")
+            continue
+        path = seed_dir / "assessment.json"
+        if path.exists():
+            result = json.loads(path.read_text())
+        else:
+            spec, genome, doc = load_controller(champion)
+            if doc.get("model_hash") != kite.model_hash:
+                raise SystemExit(f"{champion} was evolved on another model (hash differs)")
+            result = assess_pumping(kite, spec, genome, task, wind, TRACES, 180.0, TEST_SEED)
+            atomic_write_text(path, json.dumps(result, indent=1) + "\n")
+        result.update(summarise(result["flights"], BAR_TRACES))
+        rows.append((seed_dir.name, result))
+        print(f"{seed_dir.name}: net {result['net_power_mean']:.0f} W, crash {result['crash_rate']:.2f}, "
+              f"bar {'met' if result['meets_bar'] else 'not met'}")
+    # the baseline on the same traces
+    steps = int(round(180.0 / kite.timestep))
+    seeds = TEST_SEED + np.arange(TRACES)
+    flight = baseline_flights(kite, task, wind.traces(steps, kite.timestep, seeds), seeds)
+    area = kite_area(kite)
+    base = [vars(analyze_power(flight.record, i, kite.polar, area, kite.geometry.air_density))
+            for i in range(TRACES)]
+    plot_pumping(flight.record, root / "baseline_cycle.png")
+    baseline = {"flights": base, **summarise(base, BAR_TRACES)}
+    lines = ["# Pumping-cycle power: 5 evolutions from random (seeds 1-5, defaults)", "",
+             "Written by `.venv/bin/python scripts/pumping_report.py` from the run directories made by",
+             "`bash scripts/pumping_seeds.sh` (each `kite-mj evolve --task pumping --seed S --out "
+             "results/pumping/seedS`).",
+             f"Every champion flies the same {TRACES} unseen gusty traces of 180 s from zenith (seeds "
+             f"{TEST_SEED}..{TEST_SEED + TRACES - 1}); the bar: positive net power and no crash on each of the "
+             f"first {BAR_TRACES}. Powers are ground mechanical powers; medians over the flights except where said.",
+             "", "| run | net power mean (W) | worst flight (W) | crash rate | traction power (W) | Loyd fraction | "
+             "cycle time (s) | energy/cycle (kJ) | duty cycle | reel-out factor | bar |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+
+    def row(name, r, flights):
+        return (f"| {name} | {r['net_power_mean']:.0f} | {r['net_power_min']:.0f} | {r['crash_rate']:.2f} | "
+                f"{median(flights, 'traction_power'):.0f} | {median(flights, 'loyd_fraction'):.3f} | "
+                f"{median(flights, 'cycle_time'):.1f} | {median(flights, 'energy_per_cycle') / 1e3:.2f} | "
+                f"{median(flights, 'duty_cycle'):.2f} | {median(flights, 'reel_out_factor'):.2f} | "
+                f"{'met' if r['meets_bar'] else 'not met'} |")
+
+    for name, r in rows:
+        lines.append(row(name, r, r["flights"]))
+    lines.append(row("baseline (figure-eight steering, full depower in retraction)", baseline, base))
+    met = sum(r["meets_bar"] for _, r in rows)
+    lines += ["", f"{met} of {len(rows)} finished seeds meet the bar."]
+    if rows and not args.no_curves:
+        best_name, best = max(rows, key=lambda nr: nr[1]["net_power_mean"])
+        spec, genome, _ = load_controller(root / best_name / "champion.json")
+        curve = power_curve(kite, spec, genome, task)
+        b_spec, b_genome, _ = load_controller(BASELINE)
+        # the baseline's curve: the same traces, flown through FigureEightBaseline
+        from kite_mj.wind import PRESETS, Wind
+        import dataclasses
+        import math
+
+        base_curve = []
+        for k, v in enumerate(c["wind_speed"] for c in curve):
+            model = dataclasses.replace(PRESETS["gusty"], base_speed=v, max_speed=max(100.0, v))
+            s = 3 * 10**9 + 1000 * k + np.arange(5)
+            f = baseline_flights(kite, task, Wind(phases=((model, math.inf),)).traces(steps, kite.timestep, s), s)
+            p = [analyze_power(f.record, i, kite.polar, area, kite.geometry.air_density).net_power for i in range(5)]
+            base_curve.append({"wind_speed": v, "net_power": float(np.mean(p))})
+        plot_power_curve(curve, root / "power_curve.png", base_curve)
+        atomic_write_text(root / "power_curve.json", json.dumps({"champion": best_name, "curve": curve,
+                                                                  "baseline": base_curve}, indent=1) + "\n")
+        lines += ["", f"Power curve of the best champion ({best_name}) and the baseline: gusty wind around each "
+                  "base speed, 5 fresh traces of 180 s each (`power_curve.png`).", "",
+                  "| wind (m/s) | net (W) | traction (W) | crash rate | baseline net (W) | Loyd limit (W) |",
+                  "|---|---|---|---|---|---|"]
+        for c, b in zip(curve, base_curve):
+            lines.append(f"| {c['wind_speed']:.0f} | {c['net_power']:.0f} | {c['traction_power']:.0f} | "
+                         f"{c['crash_rate']:.2f} | {b['net_power']:.0f} | {c['loyd_power']:.0f} |")
+    atomic_write_text(root / "REPORT.md", "\n".join(lines) + "\n")
+    print(f"wrote {root / 'REPORT.md'}")
+
+
+if __name__ == "__main__":
+    main()
