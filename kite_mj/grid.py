@@ -227,12 +227,21 @@ def run_cell(cell: Cell, root: str, nthread: int = 1) -> dict:
     if status != "done":
         spec, genome, _ = load_controller(d / "champion.json")
         kite = Kite.build(kite_geometry(config.kite))
-        atomic_write_text(d / "assessment.json", json.dumps(battery(kite, spec, genome, cell.test_traces), indent=1) + "\n")
+        if config.task == "pumping":  # net power on unseen gusty traces of the task's length
+            from kite_mj.power import assess_pumping
+            from kite_mj.wind import parse_wind
+
+            result = assess_pumping(kite, spec, genome, config.task_model, parse_wind("gusty"), cell.test_traces,
+                                    config.trial_seconds, first_seed=4 * 10**9)
+        else:
+            result = battery(kite, spec, genome, cell.test_traces)
+        atomic_write_text(d / "assessment.json", json.dumps(result, indent=1) + "\n")
     doc = json.loads((d / "champion.json").read_text(encoding="utf-8"))
     assessment = json.loads((d / "assessment.json").read_text(encoding="utf-8"))
+    robust = assessment.get("robust_figure_eights", assessment.get("positive_without_crash"))
     return {"name": cell.name, "seed": cell.seed, "fitness": doc["champion"]["mean_fitness"],
-            "robust": assessment["robust_figure_eights"], "seconds": time.perf_counter() - start,
-            "was": status}
+            "robust": robust, "seconds": time.perf_counter() - start, "was": status,
+            "bar": "positive power, no crash" if config.task == "pumping" else "robust figure-eights"}
 
 
 def _line(result: dict, done: int, total: int, started: float, remaining_work: int) -> str:
@@ -240,7 +249,7 @@ def _line(result: dict, done: int, total: int, started: float, remaining_work: i
     eta = elapsed / done * remaining_work if done else float("nan")
     eta_text = "--" if eta != eta else f"{eta / 60:.0f} min"
     return (f"[{done}/{total}] {result['name']} seed {result['seed']}: champion {result['fitness']:.0f} N, "
-            f"robust figure-eights {'yes' if result['robust'] else 'no'}, {result['seconds']:.0f} s "
+            f"{result['bar']} {'yes' if result['robust'] else 'no'}, {result['seconds']:.0f} s "
             f"({result['was']}); grid eta {eta_text}")
 
 

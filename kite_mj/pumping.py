@@ -43,8 +43,6 @@ from kite_mj.rollout import COMMAND_LIMIT, motor_gain
 from kite_mj.sensors import NOISE_STD, SENSOR_NAMES, line_readings
 from kite_mj.tether import elastic_line_forces, line_drag_forces
 
-PHASES = ("traction", "retraction")
-
 
 @dataclasses.dataclass(frozen=True)
 class PumpingConfig:
@@ -68,10 +66,15 @@ class PumpingConfig:
     # speed from twice it. Below what the kite pulls hovering at zenith
     # (~180 N on these lines), so that even a hovering kite is reeled out.
     min_force: float = 100.0
-    # Fitness cost of a crash or divergence, W for the rest of the trial
-    # (about a good flight's traction power): hovering safely at 0 W must
-    # beat diving for a moment's tension and crashing.
-    crash_penalty: float = 1000.0
+    # Fitness cost of a crash or divergence, W for the unflown rest of the
+    # trial; 0 would be the paper's rule (a crashed trial keeps what it made).
+    # Measured, five seeds each: with 0 all converged in 200 generations on
+    # diving into the ground at full power (champions: 100 W, crashing on 10
+    # of 10 fresh traces: a dive pays more than hovering, ~10 W); with 1000 W
+    # none made more than 18-36 W in 23-54 generations (they hovered: no dive
+    # that might crash ever paid). 150 W puts that dive (100 W) below
+    # hovering while a flight that survives longer always gains.
+    crash_penalty: float = 150.0
     # Retraction: reel-in speed, m/s (half the 8 m/s wind).
     reel_in_speed: float = 4.0
     # Depower: the most the rear lines lengthen relative to the front (m);

@@ -56,6 +56,9 @@ def load_runs(root: pathlib.Path) -> dict[str, list[dict]]:
             "assessment": json.loads((d / "assessment.json").read_text(encoding="utf-8")),
             "run": json.loads((d / "run.json").read_text(encoding="utf-8")),
         })
+        if runs[cell.name][-1]["run"]["config"].get("task", "figure8") != "figure8":
+            raise ValueError(f"{d} is a {runs[cell.name][-1]['run']['config']['task']} run: kite-mj report "
+                             "covers figure-eight grids (for pumping runs: scripts/pumping_report.py)")
     return runs
 
 

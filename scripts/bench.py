@@ -9,7 +9,7 @@ Each variant is timed alternately with its floor, repeat by repeat, so that
 both meet the same machine load; times are medians, ratios the median of the
 per-repeat ratios. Budget: the paper's 4,000 trials of 42 s.
 
-    python scripts/bench.py [--repeats 5] [--controller FILE] [--envs]
+    python scripts/bench.py [--repeats 5] [--controller FILE] [--envs] [--pumping]
 
 --envs adds the environments: the dm_control env, the Gymnasium KiteEnv and
 KiteVectorEnv at N = 16, 64, 256 (random steering, autoreset), each against
@@ -93,6 +93,8 @@ def main():
     ap.add_argument("--steps", type=int, default=2500, help="steps per repeat")
     ap.add_argument("--controller", default=str(CHAMPION), help="the controller the batched rows fly")
     ap.add_argument("--envs", action="store_true", help="also the dm_control and Gymnasium environments")
+    ap.add_argument("--pumping", action="store_true", help="also the pumping task: its compiled step against "
+                    "the hook-by-hook loop")
     args = ap.parse_args()
     kite = Kite.build()
     spec, genome, _ = load_controller(args.controller)
@@ -141,12 +143,49 @@ def main():
 
     if args.envs:
         rows += env_rows(kite, forces, motor, n_steps, args.repeats, single)
+    if args.pumping:
+        rows += pumping_rows(n_steps, args.repeats)
 
     print(f"mujoco {mujoco.__version__}, {n_steps} steps x {args.repeats} repeats, medians")
     print("| path | us/kite-step | kite-steps/s | x its floor (median of per-repeat ratios) | paper budget (min) |")
     print("|---|---|---|---|---|")
     for name, value, ratio in rows:
         print(f"| {name} | {value * 1e6:.1f} | {1 / value:,.0f} | {ratio:.2f} | {value * BUDGET_KITE_STEPS / 60:.1f} |")
+
+
+def pumping_rows(n_steps, repeats, n=20):
+    """The pumping task (elastic lines, winch, tether drag) on N kites: its one
+    compiled call a step (the floor of this pair) against the same loop taken
+    hook by hook in Python. Zero-weight networks: no steering, half depower,
+    a kite that hovers and is reeled out (no crash, so both fly every step)."""
+    from kite_mj.controllers import NetworkSpec
+    from kite_mj.geometry import kite_geometry
+    from kite_mj.tasks import make_task
+
+    task = make_task("pumping")
+    kite = Kite.build(kite_geometry(task.kite))
+    spec = NetworkSpec(n_inputs=len(task.input_names), n_outputs=task.n_outputs)
+    policy = NetworkPolicy(spec, np.zeros((n, spec.genome_size)), kite.timestep, task.input_scale)
+    winds = parse_wind("gusty").traces(n_steps, kite.timestep, range(n))
+
+    class Hooks:  # no compiled_step: rollout calls the task's hooks one by one
+        def reset(self, count):
+            policy.reset(count)
+
+        def __call__(self, t, x):
+            return policy(t, x)
+
+    def compiled():
+        fly(kite, policy, winds, np.arange(n), task=task)
+
+    def hooks():
+        fly(kite, Hooks(), winds, np.arange(n), task=task)
+
+    compiled()
+    hooks()  # compile both
+    f, v, r = interleaved(compiled, hooks, repeats, n_steps * n)
+    return [(f"pumping N={n}: winch, elastic lines, tether drag, DTRNN, one compiled call a step", f, 1.0),
+            (f"pumping N={n}: the same, hook by hook in Python (x: against the compiled row)", v, r)]
 
 
 def env_rows(kite, forces, motor, n_steps, repeats, single):

@@ -180,3 +180,18 @@ def test_a_failing_cell_does_not_stop_the_others(tmp_path):
     for name, seed in (("dtrnn-line-gusty", 1), ("dtrnn-line-gusty", 2), ("ctrnn-line-gusty", 2)):
         assert (root / name / f"seed{seed}" / "assessment.json").exists()
     assert not (bad / "champion.json").exists()  # left as it was
+
+
+def test_a_pumping_grid_runs_and_is_judged_on_power(tmp_path, capsys):
+    toml = tmp_path / "pump.toml"
+    toml.write_text('seeds = [1]\ntest_traces = 2\n[base]\ntask = "pumping"\ngenerations = 1\ntrial_seconds = 2.0\n'
+                    'population = 4\nchampion_traces = 1\n[conditions.pumping]\n')
+    root = tmp_path / "grid"
+    assert main(["grid", str(toml), "--out", str(root), "--no-ray"]) == 0
+    assert "positive power, no crash" in capsys.readouterr().out
+    cell = root / "pumping" / "seed1"
+    assert json.loads((cell / "run.json").read_text())["config"]["kite"] == "pumping"  # the task's defaults
+    assessment = json.loads((cell / "assessment.json").read_text())
+    assert assessment["traces"] == 2 and assessment["seconds"] == 2.0 and "positive_without_crash" in assessment
+    assert main(["report", str(root), "--no-figures"]) == 2
+    assert "pumping_report.py" in capsys.readouterr().err
