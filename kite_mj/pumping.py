@@ -75,7 +75,12 @@ class PumpingConfig:
     # that might crash ever paid). 150 W puts that dive (100 W) below
     # hovering while a flight that survives longer always gains.
     crash_penalty: float = 150.0
-    # Retraction: reel-in speed, m/s (half the 8 m/s wind).
+    # Retraction: reel-in speed, m/s (half the 8 m/s wind), under the same
+    # lower force limit. Measured: so a fully depowered kite parks (at 42 m,
+    # 60 N) until the network lets it pull; reeling in regardless (4 m/s, or
+    # full speed below 150 N slowing to 0 at 300 N) pulled every scripted
+    # kite (no steering, or open-loop eights; full or half depower) over the
+    # zenith on slack lines after one cycle, and it crashed.
     reel_in_speed: float = 4.0
     # Depower: the most the rear lines lengthen relative to the front (m);
     # models/README.md has the measured mean angle of attack against it.
