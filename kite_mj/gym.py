@@ -21,6 +21,13 @@ trace and the sensor noise, later resets draw from that seed's generator.
     env = gymnasium.make("kite_mj/Kite-v0", wind="gusty")
     envs = gymnasium.make_vec("kite_mj/Kite-v0", num_envs=64, vectorization_mode="vector_entry_point")
 
+The pumping task (kite_mj.pumping): `kite_mj/KitePumping-v0`, or task="pumping"
+in either class. Observation Box(8): the readings, phase, reeled-out length
+and reel speed divided by kite_mj.pumping.INPUT_SCALE; action Box(2) (or 3
+with the reel-out factor) in [-0.5, 0.5]: steering, depower; reward the
+ground mechanical power of the step (W); 180 s episodes on the pumping kite
+(elastic lines), the same arithmetic as kite_mj.rollout (tested).
+
 The vector env follows Gymnasium 1.x's next-step autoreset: the step after
 an episode ends resets that kite (its action is ignored) and returns the new
 episode's first observation with reward 0.
@@ -35,24 +42,33 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from kite_mj.controllers import SENSOR_SCALE
+from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
+from kite_mj.pumping import LENGTH, POWER
 from kite_mj.rollout import COMMAND_LIMIT, Motor, _account, _BatchStepper
 from kite_mj.sensors import NOISE_STD, line_readings
+from kite_mj.tasks import make_task
+from kite_mj.tether import elastic_line_forces
 from kite_mj.wind import parse_wind
 
 ENV_ID = "kite_mj/Kite-v0"
+PUMPING_ENV_ID = "kite_mj/KitePumping-v0"
 
 
 class KiteBatch:
     """N kites stepped together; each with its own episode, trace and noise."""
 
-    def __init__(self, n: int, wind: str = "gusty", duration: float = 42.0, kite: Kite | None = None,
-                 nthread: int = 0):
+    def __init__(self, n: int, wind: str = "gusty", duration: float | None = None, kite: Kite | None = None,
+                 nthread: int = 0, task: str = "figure8", options: dict | None = None):
         if n < 1:
             raise ValueError(f"the number of kites must be >= 1, got {n}")
+        self.task = make_task(task, options)
+        duration = self.task.default_seconds if duration is None else duration
         if not duration > 0:
             raise ValueError(f"duration must be > 0 s, got {duration}")
-        self.kite = kite or Kite.build()
+        self.kite = kite or Kite.build(kite_geometry(self.task.kite))
+        self.pumping = self.task.name == "pumping"
+        self.n_inputs, self.n_outputs = len(self.task.input_names), self.task.n_outputs
         self.wind = parse_wind(wind)
         self.n = n
         self.n_steps = int(round(duration / self.kite.timestep))
@@ -70,10 +86,23 @@ class KiteBatch:
         self._step_force = np.zeros((n, 4))
         self._wind_now = np.zeros((n, 3))
         self._rows = np.arange(n)
-        self._scaled = np.zeros((n, 5))
+        self._scaled = np.zeros((n, self.n_inputs))
         self._moving = np.zeros(n, bool)
-        self._sensor_constants = (self.kite.reference_positions, self.kite.line_tether_particles,
-                                  self.kite.line_anchor_positions, self.kite.tension_sensor_adr)
+        k = self.kite
+        self.elastic = k.geometry.elastic_lines
+        self.tensions = np.zeros((n, 4))
+        self._line_force = np.zeros((n, k.model.nv))
+        self._tension_source = (self.tensions, np.arange(4)) if self.elastic else (self.sim.sensordata,
+                                                                                   k.tension_sensor_adr)
+        self._sensor_constants = (k.reference_positions, k.line_tether_particles, k.line_anchor_positions,
+                                  self._tension_source[1])
+        self._line_constants = (k.reference_positions, k.line_tether_particles, k.line_anchor_positions,
+                                k.line_tendon_ids)
+        self._line_coefficients = ((float(k.geometry.line_stiffness), float(k.geometry.line_damping))
+                                   if self.elastic else None)
+        if self.elastic and not self.pumping:
+            raise ValueError("the figure8 environment flies inextensible lines only; elastic ones: task='pumping'")
+        self.run = self.task.start(k, n, self.sim.tendon_range) if self.pumping else None
         self._account_constants = (self.kite.reference_positions, self.kite.line_tether_particles,
                                    self.kite.line_anchor_positions.mean(axis=0))
 
@@ -91,36 +120,62 @@ class KiteBatch:
         self.sim.tendon_range[ids[:, None], k.line_tendon_ids[None, :], 1] = k.line_rest_lengths
         self.sim.batch.forward(ids=ids)
         self.motor.position[ids] = 0.0
+        if self.run is not None:
+            self.run.state[ids] = 0.0
+            self.run.state[ids, LENGTH] = k.geometry.line_length
         self.step_index[ids] = 0
         self.flying[ids] = True
         self.crashed[ids] = False
         self.diverged[ids] = False
 
+    def _lines(self) -> None:
+        """The elastic lines' tensions and forces in the current state (inextensible: MuJoCo's)."""
+        if self.elastic:
+            elastic_line_forces(self.sim.qpos, self.sim.qvel, *self._line_constants, self.sim.tendon_range,
+                                *self._line_coefficients, self._line_force, self.tensions)
+
     def observe(self) -> np.ndarray:
-        """(N, 5) float32 scaled readings at each kite's current step."""
+        """(N, n_inputs) float32 scaled readings (and winch inputs) at each kite's current step."""
         noise = self.noise[self._rows, self.step_index]
-        line_readings(self.sim.qpos, self.sim.sensordata, *self._sensor_constants, noise, NOISE_STD, self.readings)
-        np.divide(self.readings, SENSOR_SCALE, out=self._scaled)
+        self._lines()
+        line_readings(self.sim.qpos, self._tension_source[0], *self._sensor_constants, noise, NOISE_STD,
+                      self.readings)
+        inputs = self.readings if self.run is None else self.run.inputs(self.readings)
+        np.divide(inputs, self.task.input_scale, out=self._scaled)
         return self._scaled.astype(np.float32)
 
     def step(self, actions: np.ndarray, ids: np.ndarray) -> np.ndarray:
-        """Step kites `ids` (all flying) with commands (N,); returns the rewards (N,), 0 for the others."""
-        command = np.array(actions, dtype=float).reshape(self.n)
+        """Step kites `ids` (all flying) with commands (N,) or (N, n_outputs); returns the rewards (N,),
+        0 for the others."""
+        command = np.array(actions, dtype=float).reshape((self.n,) if self.run is None else (self.n, self.n_outputs))
         if not np.isfinite(command).all():
-            raise ValueError(f"actions must be finite steering commands, got {actions!r}")
+            raise ValueError(f"actions must be finite commands in [-0.5, 0.5], got {actions!r}")
         moving = self._moving
         moving[:] = False
         moving[ids] = True
-        self.motor.apply(command, moving, self.sim.tendon_range)
         self._wind_now[:] = self.winds[self._rows, np.minimum(self.step_index, self.n_steps - 1)]
-        self.sim.step(self._wind_now, None if len(ids) == self.n else ids)
+        active = None if len(ids) == self.n else ids
+        if self.run is None:
+            self.motor.apply(command, moving, self.sim.tendon_range)
+            self.sim.step(self._wind_now, active)
+        else:  # as kite_mj.rollout's task loop: lines, ground station, aero, line forces, tether drag
+            self._lines()
+            line_tensions = self._tension_source[0][:, self._tension_source[1]]
+            self.run.actuate(command, moving, self._wind_now, line_tensions, self.sim.tendon_range)
+            wind = self.run.wind(self.sim.qpos, self._wind_now)
+            self.sim.kernel(self.sim.qpos, self.sim.qvel, wind, force=self.sim.applied)
+            if self.elastic:
+                self.sim.applied += self._line_force
+            self.run.add_forces(self.sim.qpos, self.sim.qvel, wind, self.sim.applied)
+            self.sim.advance(active)
         still = moving.copy()  # _account books the kites stepped and clears those that crashed or diverged
         _account(self.sim.qpos, self.sim.qvel, self.sim.kernel.slice_force, self.sim.bad_acceleration(),
                  *self._account_constants, still, self.crashed, self.diverged, self._steps_flown, self._sums,
                  self._step_force)
         self.flying[ids] = still[ids]
         self.step_index[ids] += 1
-        return np.where(moving & ~self.diverged, self._step_force[:, 3], 0.0)
+        reward = self._step_force[:, 3] if self.run is None else self.run.state[:, POWER]
+        return np.where(moving & ~self.diverged, reward, 0.0)
 
 
 class KiteEnv(gymnasium.Env):
@@ -128,10 +183,11 @@ class KiteEnv(gymnasium.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, wind: str = "gusty", duration: float = 42.0, kite: Kite | None = None):
-        self.sim = KiteBatch(1, wind, duration, kite, nthread=1)
-        self.observation_space = spaces.Box(-np.inf, np.inf, (5,), np.float32)
-        self.action_space = spaces.Box(-COMMAND_LIMIT, COMMAND_LIMIT, (1,), np.float32)
+    def __init__(self, wind: str = "gusty", duration: float | None = None, kite: Kite | None = None,
+                 task: str = "figure8", options: dict | None = None):
+        self.sim = KiteBatch(1, wind, duration, kite, nthread=1, task=task, options=options)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (self.sim.n_inputs,), np.float32)
+        self.action_space = spaces.Box(-COMMAND_LIMIT, COMMAND_LIMIT, (self.sim.n_outputs,), np.float32)
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
@@ -141,7 +197,7 @@ class KiteEnv(gymnasium.Env):
     def step(self, action):
         if not self.sim.flying[0]:
             raise RuntimeError("step() after the episode ended: call reset()")
-        reward = float(self.sim.step(np.asarray(action, dtype=float).reshape(1), np.array([0]))[0])
+        reward = float(self.sim.step(np.asarray(action, dtype=float).reshape(1, -1), np.array([0]))[0])
         terminated = bool(self.sim.crashed[0] or self.sim.diverged[0])
         truncated = bool(not terminated and self.sim.step_index[0] >= self.sim.n_steps)
         if truncated:
@@ -156,14 +212,15 @@ class KiteVectorEnv(VectorEnv):
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 16, wind: str = "gusty", duration: float = 42.0, kite: Kite | None = None,
-                 nthread: int = 0):
-        self.sim = KiteBatch(num_envs, wind, duration, kite, nthread)
+    def __init__(self, num_envs: int = 16, wind: str = "gusty", duration: float | None = None,
+                 kite: Kite | None = None, nthread: int = 0, task: str = "figure8", options: dict | None = None):
+        self.sim = KiteBatch(num_envs, wind, duration, kite, nthread, task=task, options=options)
         self.num_envs = num_envs
-        self.single_observation_space = spaces.Box(-np.inf, np.inf, (5,), np.float32)
-        self.single_action_space = spaces.Box(-COMMAND_LIMIT, COMMAND_LIMIT, (1,), np.float32)
-        self.observation_space = spaces.Box(-np.inf, np.inf, (num_envs, 5), np.float32)
-        self.action_space = spaces.Box(-COMMAND_LIMIT, COMMAND_LIMIT, (num_envs, 1), np.float32)
+        k, m = self.sim.n_inputs, self.sim.n_outputs
+        self.single_observation_space = spaces.Box(-np.inf, np.inf, (k,), np.float32)
+        self.single_action_space = spaces.Box(-COMMAND_LIMIT, COMMAND_LIMIT, (m,), np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (num_envs, k), np.float32)
+        self.action_space = spaces.Box(-COMMAND_LIMIT, COMMAND_LIMIT, (num_envs, m), np.float32)
         self._rngs = [seeding.np_random(None)[0] for _ in range(num_envs)]
         self._needs_reset = np.zeros(num_envs, bool)
 
@@ -181,7 +238,8 @@ class KiteVectorEnv(VectorEnv):
         sim, n = self.sim, self.num_envs
         starting = np.flatnonzero(self._needs_reset)
         stepping = np.flatnonzero(~self._needs_reset)
-        reward = sim.step(np.asarray(actions, dtype=float).reshape(n), stepping) if len(stepping) else np.zeros(n)
+        reward = (sim.step(np.asarray(actions, dtype=float).reshape(n, -1), stepping) if len(stepping)
+                  else np.zeros(n))
         terminated = np.zeros(n, bool)
         truncated = np.zeros(n, bool)
         terminated[stepping] = sim.crashed[stepping] | sim.diverged[stepping]
@@ -197,3 +255,5 @@ class KiteVectorEnv(VectorEnv):
 
 
 gymnasium.register(id=ENV_ID, entry_point="kite_mj.gym:KiteEnv", vector_entry_point="kite_mj.gym:KiteVectorEnv")
+gymnasium.register(id=PUMPING_ENV_ID, entry_point="kite_mj.gym:KiteEnv",
+                   vector_entry_point="kite_mj.gym:KiteVectorEnv", kwargs={"task": "pumping"})

@@ -72,3 +72,51 @@ def test_vector_env_is_n_single_envs_with_autoreset():
             np.testing.assert_array_equal(so, o[i])
             assert (sr, ste, strc) == (r[i], te[i], tr[i])
     assert ends >= 2 * n
+
+
+def test_pumping_env_flies_as_the_rollout_does():
+    """kite_mj/KitePumping-v0 is the rollout's pumping loop: replayed actions give the same power, bit for bit."""
+    from kite_mj.pumping import INPUT_SCALE
+    from kite_mj.tasks import make_task
+
+    env = gymnasium.make(kite_gym.PUMPING_ENV_ID, wind="gusty", duration=6.0, options={"min_force": 20.0})
+    assert env.observation_space.shape == (8,) and env.action_space.shape == (2,)
+    obs, _ = env.reset(seed=3)
+    base = env.unwrapped
+    actions = [np.array([0.15 * np.sin(i / 200), -0.5 + 0.3 * (i > 400)], np.float32) for i in range(1500)]
+    rewards = []
+    for a in actions:
+        obs, reward, terminated, truncated, info = env.step(a)
+        rewards.append(reward)
+        if terminated or truncated:
+            break
+    sim = base.sim
+
+    class Replay:
+        def reset(self, n):
+            self.i = 0
+
+        def __call__(self, t, x):
+            self.i += 1
+            return actions[self.i - 1][None].astype(float)
+
+    f = fly(sim.kite, Replay(), sim.winds[:, :len(rewards)], [0], task=make_task("pumping", {"min_force": 20.0}),
+            record=True)
+    assert np.array_equal(np.array(rewards), f.record["power"][:len(rewards), 0])
+    assert np.abs(rewards).max() > 50
+    # the winch inputs carry no noise: the last observation holds the recorded phase, length and speed
+    winch = np.array([f.record["phase"][-1, 0], f.record["line_length"][-1, 0] - 25.0, f.record["reel_speed"][-1, 0]])
+    np.testing.assert_allclose(obs[5:] * INPUT_SCALE[5:], winch, rtol=1e-6, atol=1e-6)
+    check_env(gymnasium.make(kite_gym.PUMPING_ENV_ID, duration=1.0).unwrapped, skip_render_check=True)
+
+
+def test_pumping_vector_env_steps_many_kites():
+    envs = kite_gym.KiteVectorEnv(num_envs=4, duration=0.5, task="pumping")
+    obs, _ = envs.reset(seed=1)
+    assert obs.shape == (4, 8) and envs.action_space.shape == (4, 2)
+    ended = np.zeros(4, bool)
+    for _ in range(130):  # 125 steps to the time limit, then the autoreset
+        obs, reward, terminated, truncated, info = envs.step(np.tile([0.0, -0.5], (4, 1)))
+        ended |= terminated | truncated
+        assert reward.shape == (4,) and np.isfinite(obs).all()
+    assert ended.all()
