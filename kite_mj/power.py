@@ -5,7 +5,10 @@ A cycle runs from the start of one traction phase to the start of the next
 the kite at zenith and is not counted as a whole cycle. Powers are ground
 mechanical powers (W, kite_mj.pumping): positive while reeling out.
 
-  net power       energy over the whole trial / trial time (the fitness basis)
+  net power       energy over the whole trial / trial time
+  cycle power     energy at the end of the last whole cycle (the last return
+                  to L_min, the launch cycle included) / trial time: the
+                  fitness's basis; line paid out and not reeled back is owed
   traction power  mean power while reeling out in traction phases
   reel-out factor mean reel-out speed / wind speed in traction, time-weighted
   Loyd fraction   traction power / Loyd's limit at the wind of those phases
@@ -36,6 +39,7 @@ class PowerAnalysis:
     crashed: bool
     diverged: bool
     net_power: float  # W over the whole trial
+    cycle_power: float  # W: the energy of the whole cycles over the trial time
     traction_power: float  # W
     retraction_power: float  # W (negative: the winch drives)
     cycles: int  # whole cycles
@@ -51,7 +55,8 @@ class PowerAnalysis:
         end = ("crashed" if self.crashed else "diverged" if self.diverged else "flew to the end")
         return [
             f"flight              {self.seconds_flown:.1f} of {self.seconds:.0f} s, {end}",
-            f"net power           {self.net_power:.0f} W (mean over the trial)",
+            f"net power           {self.net_power:.0f} W (mean over the trial); {self.cycle_power:.0f} W of whole "
+            "cycles",
             f"traction power      {self.traction_power:.0f} W = {100 * self.loyd_fraction:.0f} % of Loyd's limit "
             f"({self.loyd_power:.0f} W)",
             f"retraction power    {self.retraction_power:.0f} W",
@@ -79,6 +84,7 @@ def analyze_power(record: dict, kite_index: int, polar, area: float, air_density
     traction = phase == 0.0
     reeling = traction & (speed > 0)
     starts = np.flatnonzero(np.diff(phase) < 0) + 1  # retraction -> traction
+    banked = float(power[:starts[-1] + 1].sum() * dt) if len(starts) else 0.0
     cycle_energy = [power[a:b].sum() * dt for a, b in zip(starts[:-1], starts[1:])]
     cycle_time = [(b - a) * dt for a, b in zip(starts[:-1], starts[1:])]
     duty = [np.mean(traction[a:b]) for a, b in zip(starts[:-1], starts[1:])]
@@ -89,6 +95,7 @@ def analyze_power(record: dict, kite_index: int, polar, area: float, air_density
         seconds=n_steps * dt, seconds_flown=steps * dt,
         crashed=bool(record["crashed"][i]), diverged=bool(record["diverged"][i]),
         net_power=float(power.sum() * dt / (n_steps * dt)),
+        cycle_power=banked / (n_steps * dt),
         traction_power=traction_power,
         retraction_power=float(power[~traction].mean()) if (~traction).any() else 0.0,
         cycles=len(cycle_energy),
@@ -120,7 +127,8 @@ def assess_pumping(kite, spec, genome, task, wind, traces: int = 20, seconds: fl
                    first_seed: int = 10**9, progress=None) -> dict:
     """A pumping controller on `traces` fresh traces: per-flight PowerAnalysis
     fields and their summary (JSON-able). 'positive_without_crash' is the
-    issue's bar: net power > 0 and no crash or divergence on every trace."""
+    issue's bar, strictly read: power of whole cycles > 0 (so also at least
+    one cycle) and no crash or divergence, on every trace."""
     if traces < 1 or not seconds > 0:
         raise ValueError(f"need traces >= 1 and seconds > 0, got {traces}, {seconds}")
     seeds = first_seed + np.arange(traces)
@@ -138,9 +146,11 @@ def assess_pumping(kite, spec, genome, task, wind, traces: int = 20, seconds: fl
         "wind": wind.name, "traces": traces, "seconds": seconds, "first_seed": first_seed,
         "model_hash": kite.model_hash, "task_config": task.config.to_dict(),
         "crash_rate": float(np.mean(failed)),
-        "positive_without_crash": bool(all(f.net_power > 0 for f in flights) and not any(failed)),
+        "positive_without_crash": bool(all(f.cycle_power > 0 for f in flights) and not any(failed)),
         "net_power_mean": float(np.mean([f.net_power for f in flights])),
         "net_power_min": float(np.min([f.net_power for f in flights])),
+        "cycle_power_mean": float(np.mean([f.cycle_power for f in flights])),
+        "cycle_power_min": float(np.min([f.cycle_power for f in flights])),
         "traction_power": median("traction_power"), "loyd_fraction": median("loyd_fraction"),
         "cycle_time": median("cycle_time"), "energy_per_cycle": median("energy_per_cycle"),
         "duty_cycle": median("duty_cycle"), "reel_out_factor": median("reel_out_factor"),
@@ -154,6 +164,7 @@ def assessment_lines(result: dict) -> list[str]:
         f"flights             {result['traces']} x {result['seconds']:g} s, wind {result['wind']}",
         f"crash rate          {result['crash_rate']:.2f}",
         f"net power           {result['net_power_mean']:.0f} W mean, {result['net_power_min']:.0f} W worst flight",
+        f"whole cycles' power {result['cycle_power_mean']:.0f} W mean, {result['cycle_power_min']:.0f} W worst",
         f"positive, no crash  {'yes' if result['positive_without_crash'] else 'no'} (every flight)",
         f"traction power      {result['traction_power']:.0f} W = {100 * result['loyd_fraction']:.0f} % of Loyd "
         "(medians)",
@@ -184,6 +195,7 @@ def power_curve(kite, spec, genome, task, speeds=(6, 7, 8, 9, 10, 11, 12), trace
     for k, v in enumerate(speeds):
         flights = [analyze_power(flight.record, k * traces + j, kite.polar, area, rho) for j in range(traces)]
         out.append({"wind_speed": float(v), "net_power": float(np.mean([f.net_power for f in flights])),
+                    "cycle_power": float(np.mean([f.cycle_power for f in flights])),
                     "traction_power": float(np.mean([f.traction_power for f in flights])),
                     "crash_rate": float(np.mean([f.crashed or f.diverged for f in flights])),
                     "loyd_power": loyd_power(kite.polar, area, float(v), rho)["power_W"]})

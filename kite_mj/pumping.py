@@ -68,12 +68,13 @@ class PumpingConfig:
     min_force: float = 100.0
     # Fitness cost of a crash or divergence, W for the unflown rest of the
     # trial; 0 would be the paper's rule (a crashed trial keeps what it made).
-    # Measured, five seeds each: with 0 all converged in 200 generations on
-    # diving into the ground at full power (champions: 100 W, crashing on 10
-    # of 10 fresh traces: a dive pays more than hovering, ~10 W); with 1000 W
-    # none made more than 18-36 W in 23-54 generations (they hovered: no dive
-    # that might crash ever paid). 150 W puts that dive (100 W) below
-    # hovering while a flight that survives longer always gains.
+    # Measured before fitness counted whole cycles only: with 0 both seeds
+    # tried converged in 200 generations on diving into the ground at full
+    # power (100 W champions crashing on 10 of 10 fresh traces); with 1000 W
+    # no trial of five seeds made more than 18-36 W in 23-54 generations (they
+    # hovered: no dive that might crash ever paid). 150 W keeps a gradient
+    # towards surviving longer for a population that has not yet closed a
+    # cycle, while crashing is never free.
     crash_penalty: float = 150.0
     # Retraction: reel-in speed, m/s (half the 8 m/s wind), under the same
     # lower force limit. Measured: so a fully depowered kite parks (at 42 m,
@@ -132,10 +133,12 @@ class PumpingConfig:
 
 # Columns of a PumpingRun's state (N, len(STATE)): the ground station's and
 # its bookkeeping, kept in one array so the compiled step takes one argument.
+# banked_energy is the energy at the end of the last whole cycle (the last
+# return to L_min): line paid out and not yet reeled back is energy owed.
 STATE = ("steer", "depower", "length", "speed", "phase", "power", "tension", "energy", "traction_energy",
-         "retraction_energy", "traction_time", "retraction_time", "cycles")
+         "retraction_energy", "traction_time", "retraction_time", "cycles", "banked_energy")
 (STEER, DEPOWER, LENGTH, SPEED, PHASE, POWER, TENSION, ENERGY, TRACTION_ENERGY, RETRACTION_ENERGY, TRACTION_TIME,
- RETRACTION_TIME, CYCLES) = range(len(STATE))
+ RETRACTION_TIME, CYCLES, BANKED_ENERGY) = range(len(STATE))
 # Order of the ground station's constants (PumpingRun.params).
 PARAMS = ("dt", "gain", "throw", "depower_max", "reel_out_factor", "max_factor", "n_outputs", "min_force",
           "reel_in_speed", "max_out", "max_in", "acceleration", "min_length", "max_length", "rear_offset")
@@ -191,8 +194,9 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
         if phase == 0.0:
             s[TRACTION_ENERGY] += power * dt
             s[TRACTION_TIME] += dt
-            if retracting:
+            if retracting:  # back at L_min: a whole cycle
                 s[CYCLES] += 1.0
+                s[BANKED_ENERGY] = s[ENERGY]
         else:
             s[RETRACTION_ENERGY] += power * dt
             s[RETRACTION_TIME] += dt
@@ -245,7 +249,8 @@ INPUT_SCALE = np.concatenate([SENSOR_SCALE, [1.0, 25.0, 8.0]])
 # Per-step record fields (T, N) of a pumping flight, from the state columns.
 RECORD_FIELDS = {"line_length": LENGTH, "reel_speed": SPEED, "phase": PHASE, "steer": STEER, "depower": DEPOWER,
                  "winch_tension": TENSION, "power": POWER}
-SUMMARY_FIELDS = ("energy", "traction_energy", "retraction_energy", "cycles", "traction_time", "retraction_time")
+SUMMARY_FIELDS = ("energy", "traction_energy", "retraction_energy", "cycles", "traction_time", "retraction_time",
+                  "banked_energy")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -268,13 +273,17 @@ class PumpingTask:
         return PumpingRun(self.config, kite, n, tendon_range)
 
     def fitness(self, flight, kind: str = "power") -> np.ndarray:
-        """(N,) W: mean net mechanical power over the whole trial (the energy
-        made until a crash, over the full trial time), minus crash_penalty
-        times the share of the trial a crashed or diverged kite did not fly."""
+        """(N,) W: mean net mechanical power of the whole cycles flown: the
+        energy at the end of the last whole cycle (banked_energy; 0 if none)
+        over the full trial time, minus crash_penalty times the share of the
+        trial a crashed or diverged kite did not fly. Energy of a cycle left
+        unfinished does not count: line paid out and not reeled back in is
+        owed (measured: counting it, evolution found kites that reel out
+        slowly for 180 s at 90 N and never retract, 12 W)."""
         if kind != "power":
             raise ValueError(f"the pumping task's fitness is 'power', got {kind!r}")
         seconds = flight.n_steps * flight.timestep
-        power = flight.task_summary["energy"] / seconds
+        power = flight.task_summary["banked_energy"] / seconds
         failed = flight.crashed | flight.diverged
         lost = 1.0 - flight.steps_flown / flight.n_steps
         return power - np.where(failed, self.config.crash_penalty * lost, 0.0)

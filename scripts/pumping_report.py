@@ -2,7 +2,8 @@
 
 For each finished seed (results/pumping/seed<S>/champion.json): the champion
 on 20 unseen gusty traces of 180 s (assessment.json beside it). The issue's
-bar: positive net power with no crash on each of the first 10. Then the
+bar, strictly read: positive power of whole cycles (line paid out and not
+reeled back is owed) with no crash, on each of the first 10. Then the
 hand-made baseline (the shipped figure-eight champion's steering in traction,
 neutral steering and full depower in retraction) on the same 20 traces, and
 the power curve (gusty around 6-12 m/s, 5 traces each) of the best champion
@@ -45,9 +46,10 @@ def summarise(flights, bar: int) -> dict:
     failed = [f["crashed"] or f["diverged"] for f in flights]
     first = flights[:bar]
     return {"crash_rate": float(np.mean(failed)),
-            "meets_bar": bool(all(f["net_power"] > 0 and not (f["crashed"] or f["diverged"]) for f in first)),
+            "meets_bar": bool(all(f["cycle_power"] > 0 and not (f["crashed"] or f["diverged"]) for f in first)),
             "net_power_mean": float(np.mean([f["net_power"] for f in flights])),
-            "net_power_min": float(np.min([f["net_power"] for f in flights]))}
+            "cycle_power_mean": float(np.mean([f["cycle_power"] for f in flights])),
+            "cycle_power_min": float(np.min([f["cycle_power"] for f in flights]))}
 
 
 def median(flights, key):
@@ -81,7 +83,7 @@ def main():
             atomic_write_text(path, json.dumps(result, indent=1) + "\n")
         result.update(summarise(result["flights"], BAR_TRACES))
         rows.append((seed_dir.name, result))
-        print(f"{seed_dir.name}: net {result['net_power_mean']:.0f} W, crash {result['crash_rate']:.2f}, "
+        print(f"{seed_dir.name}: whole cycles {result['cycle_power_mean']:.0f} W, crash {result['crash_rate']:.2f}, "
               f"bar {'met' if result['meets_bar'] else 'not met'}")
     # the baseline on the same traces
     steps = int(round(180.0 / kite.timestep))
@@ -98,13 +100,16 @@ def main():
              "results/pumping/seedS`).",
              f"Every champion flies the same {TRACES} unseen gusty traces of 180 s from zenith (seeds "
              f"{TEST_SEED}..{TEST_SEED + TRACES - 1}); the bar: positive net power and no crash on each of the "
-             f"first {BAR_TRACES}. Powers are ground mechanical powers; medians over the flights except where said.",
-             "", "| run | net power mean (W) | worst flight (W) | crash rate | traction power (W) | Loyd fraction | "
-             "cycle time (s) | energy/cycle (kJ) | duty cycle | reel-out factor | bar |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             f"first {BAR_TRACES}. Powers are ground mechanical powers over the 180 s: 'whole cycles' counts the energy "
+             "to the last return to 25 m (what the fitness counts), 'net' all of it (line paid out and not reeled back "
+             "counted as made); medians over the flights except where said.",
+             "", "| run | whole cycles, mean (W) | worst flight (W) | net, mean (W) | crash rate | traction power (W) | "
+             "Loyd fraction | cycle time (s) | energy/cycle (kJ) | duty cycle | reel-out factor | bar |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
     def row(name, r, flights):
-        return (f"| {name} | {r['net_power_mean']:.0f} | {r['net_power_min']:.0f} | {r['crash_rate']:.2f} | "
+        return (f"| {name} | {r['cycle_power_mean']:.0f} | {r['cycle_power_min']:.0f} | {r['net_power_mean']:.0f} | "
+                f"{r['crash_rate']:.2f} | "
                 f"{median(flights, 'traction_power'):.0f} | {median(flights, 'loyd_fraction'):.3f} | "
                 f"{median(flights, 'cycle_time'):.1f} | {median(flights, 'energy_per_cycle') / 1e3:.2f} | "
                 f"{median(flights, 'duty_cycle'):.2f} | {median(flights, 'reel_out_factor'):.2f} | "
@@ -130,18 +135,18 @@ def main():
             model = dataclasses.replace(PRESETS["gusty"], base_speed=v, max_speed=max(100.0, v))
             s = 3 * 10**9 + 1000 * k + np.arange(5)
             f = baseline_flights(kite, task, Wind(phases=((model, math.inf),)).traces(steps, kite.timestep, s), s)
-            p = [analyze_power(f.record, i, kite.polar, area, kite.geometry.air_density).net_power for i in range(5)]
-            base_curve.append({"wind_speed": v, "net_power": float(np.mean(p))})
+            p = [analyze_power(f.record, i, kite.polar, area, kite.geometry.air_density).cycle_power for i in range(5)]
+            base_curve.append({"wind_speed": v, "cycle_power": float(np.mean(p))})
         plot_power_curve(curve, root / "power_curve.png", base_curve)
         atomic_write_text(root / "power_curve.json", json.dumps({"champion": best_name, "curve": curve,
                                                                   "baseline": base_curve}, indent=1) + "\n")
         lines += ["", f"Power curve of the best champion ({best_name}) and the baseline: gusty wind around each "
                   "base speed, 5 fresh traces of 180 s each (`power_curve.png`).", "",
-                  "| wind (m/s) | net (W) | traction (W) | crash rate | baseline net (W) | Loyd limit (W) |",
+                  "| wind (m/s) | whole cycles (W) | traction (W) | crash rate | baseline whole cycles (W) | Loyd limit (W) |",
                   "|---|---|---|---|---|---|"]
         for c, b in zip(curve, base_curve):
-            lines.append(f"| {c['wind_speed']:.0f} | {c['net_power']:.0f} | {c['traction_power']:.0f} | "
-                         f"{c['crash_rate']:.2f} | {b['net_power']:.0f} | {c['loyd_power']:.0f} |")
+            lines.append(f"| {c['wind_speed']:.0f} | {c['cycle_power']:.0f} | {c['traction_power']:.0f} | "
+                         f"{c['crash_rate']:.2f} | {b['cycle_power']:.0f} | {c['loyd_power']:.0f} |")
     atomic_write_text(root / "REPORT.md", "\n".join(lines) + "\n")
     print(f"wrote {root / 'REPORT.md'}")
 

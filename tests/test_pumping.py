@@ -141,7 +141,7 @@ def test_depower_lengthens_the_rear_lines():
 
 
 def test_energy_equals_the_work_of_the_recorded_tensions(pumping_kite):
-    kite, task = pumping_kite, make_task("pumping")
+    kite, task = pumping_kite, make_task("pumping", {"max_length": 28.0})  # short strokes: whole cycles in 40 s
     steps = int(40 / kite.timestep)
     winds = parse_wind("gusty").traces(steps, kite.timestep, [3, 4])
     policy = Scripted(steer=lambda t, x: 0.2 * math.sin(2 * math.pi * t / 7),
@@ -157,8 +157,15 @@ def test_energy_equals_the_work_of_the_recorded_tensions(pumping_kite):
     seconds = steps * kite.timestep
     fit = task.fitness(flight)
     for i in range(2):
+        # banked energy: the energy at the last return to L_min (the end of the last whole cycle)
+        phase = r["phase"][:, i]
+        ends = np.flatnonzero((phase[1:] == 0) & (phase[:-1] == 1)) + 1
+        banked = (r["power"][:ends[-1] + 1, i].sum() * kite.timestep) if len(ends) else 0.0
+        assert s["banked_energy"][i] == pytest.approx(banked, rel=1e-9, abs=1e-9)
+        assert s["cycles"][i] == len(ends)
         lost = 1 - flight.steps_flown[i] / steps if flight.crashed[i] else 0.0
-        assert fit[i] == pytest.approx(s["energy"][i] / seconds - task.config.crash_penalty * lost)
+        assert fit[i] == pytest.approx(banked / seconds - task.config.crash_penalty * lost)
+    assert (s["cycles"] > 0).any()  # the test exercises a whole cycle
 
 
 def test_depower_lowers_the_angle_of_attack_monotonically(pumping_kite):
