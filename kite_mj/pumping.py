@@ -76,6 +76,14 @@ class PumpingConfig:
     # towards surviving longer for a population that has not yet closed a
     # cycle, while crashing is never free.
     crash_penalty: float = 150.0
+    # Line out at the end of a trial is owed: the fitness charges it at this
+    # total tension (N), the lower force limit's full-speed reel-in (2 *
+    # min_force), so a kite gains in traction only above it and retracting
+    # below it repays. At whole-cycle ends nothing is owed. Measured: counting
+    # the unfinished cycle free, evolution reeled out slowly at 90 N and never
+    # retracted (12 W); counting whole cycles only, no trial of three seeds
+    # closed a cycle in 16-24 generations: fitness 0 everywhere, no gradient.
+    owed_force: float = 200.0
     # Retraction: reel-in speed, m/s (half the 8 m/s wind), under the same
     # lower force limit. Measured: so a fully depowered kite parks (at 42 m,
     # 60 N) until the network lets it pull; reeling in regardless (4 m/s, or
@@ -107,6 +115,8 @@ class PumpingConfig:
         problems = []
         if not 0 < self.min_length < self.max_length:
             problems.append(f"need 0 < min_length < max_length, got {self.min_length}, {self.max_length}")
+        if not self.owed_force >= 0:
+            problems.append(f"owed_force must be >= 0 N, got {self.owed_force}")
         if not self.crash_penalty >= 0:
             problems.append(f"crash_penalty must be >= 0 W, got {self.crash_penalty}")
         for name in ("max_reel_out_speed", "max_reel_in_speed", "acceleration", "min_force",
@@ -250,7 +260,7 @@ INPUT_SCALE = np.concatenate([SENSOR_SCALE, [1.0, 25.0, 8.0]])
 RECORD_FIELDS = {"line_length": LENGTH, "reel_speed": SPEED, "phase": PHASE, "steer": STEER, "depower": DEPOWER,
                  "winch_tension": TENSION, "power": POWER}
 SUMMARY_FIELDS = ("energy", "traction_energy", "retraction_energy", "cycles", "traction_time", "retraction_time",
-                  "banked_energy")
+                  "banked_energy", "length")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -273,17 +283,16 @@ class PumpingTask:
         return PumpingRun(self.config, kite, n, tendon_range)
 
     def fitness(self, flight, kind: str = "power") -> np.ndarray:
-        """(N,) W: mean net mechanical power of the whole cycles flown: the
-        energy at the end of the last whole cycle (banked_energy; 0 if none)
-        over the full trial time, minus crash_penalty times the share of the
-        trial a crashed or diverged kite did not fly. Energy of a cycle left
-        unfinished does not count: line paid out and not reeled back in is
-        owed (measured: counting it, evolution found kites that reel out
-        slowly for 180 s at 90 N and never retract, 12 W)."""
+        """(N,) W: mean net mechanical power over the trial with the line
+        still out owed: (energy - owed_force * (L_end - L_min)) over the full
+        trial time (at a whole cycle's end, the cycles' energy), minus
+        crash_penalty times the share of the trial a crashed or diverged kite
+        did not fly (L_end: where it crashed)."""
         if kind != "power":
             raise ValueError(f"the pumping task's fitness is 'power', got {kind!r}")
         seconds = flight.n_steps * flight.timestep
-        power = flight.task_summary["banked_energy"] / seconds
+        s, c = flight.task_summary, self.config
+        power = (s["energy"] - c.owed_force * (s["length"] - c.min_length)) / seconds
         failed = flight.crashed | flight.diverged
         lost = 1.0 - flight.steps_flown / flight.n_steps
         return power - np.where(failed, self.config.crash_penalty * lost, 0.0)

@@ -164,7 +164,8 @@ def test_energy_equals_the_work_of_the_recorded_tensions(pumping_kite):
         assert s["banked_energy"][i] == pytest.approx(banked, rel=1e-9, abs=1e-9)
         assert s["cycles"][i] == len(ends)
         lost = 1 - flight.steps_flown[i] / steps if flight.crashed[i] else 0.0
-        assert fit[i] == pytest.approx(banked / seconds - task.config.crash_penalty * lost)
+        owed = task.config.owed_force * (r["line_length"][flight.steps_flown[i] - 1, i] - 25.0)
+        assert fit[i] == pytest.approx((s["energy"][i] - owed) / seconds - task.config.crash_penalty * lost)
     assert (s["cycles"] > 0).any()  # the test exercises a whole cycle
 
 
