@@ -11,12 +11,13 @@ Per step, for each kite still flying (kernel `ground_station`):
   - the ground station, a two-phase state machine on the measured line length:
       traction   (phase 0): reel out at f * (wind speed at the ground station),
                  f = reel_out_factor (Loyd's optimum 1/3) or the network's,
-                 scaled by the tension from 0 at min_force to 1 at 2 * min_force
-                 (the lower force limit of WinchControllers.jl: the winch does
-                 not pay out line the kite cannot keep taut), until L_max;
-      retraction (phase 1): reel in at reel_in_speed, scaled by the same
-                 tension ramp (reeling in slack line would let the depowered
-                 kite overfly the zenith and fall), until L_min.
+                 scaled by the tension from 0 at traction_force to 1 at twice
+                 it (a force limit as in WinchControllers.jl: the winch pays
+                 out no line the kite does not pull hard for), until L_max;
+      retraction (phase 1): reel in at reel_in_speed, scaled by the tension
+                 from 0 at min_force to 1 at twice it (the lower force limit:
+                 reeling in slack line would let the depowered kite overfly
+                 the zenith and fall), until L_min.
     The switch comes when the remaining length is the braking distance
     v^2 / (2 a) + |v| dt, so the length stays in [L_min, L_max] without
     reaching the drum's end stops (no transition phase:
@@ -62,9 +63,15 @@ class PumpingConfig:
     # Traction: Loyd's optimal reel-out factor (reel speed / wind speed) is 1/3.
     reel_out_factor: float = 1.0 / 3.0
     max_reel_out_factor: float = 0.6  # the network's range with outputs = 3
-    # Below this total line tension the winch pays out nothing (N); full
-    # speed from twice it. Below what the kite pulls hovering at zenith
-    # (~180 N on these lines), so that even a hovering kite is reeled out.
+    # Force limits (total line tension, N), each with a ramp to full speed at
+    # twice it: in traction the winch pays out no line below traction_force,
+    # in retraction it reels in none below min_force (slack line). With
+    # owed_force = traction_force every winch movement is a gain or a loss
+    # of the kite's own making: reeling out pays (T - 200 N) dL, reeling in
+    # repays (200 N - T) dL. Measured: with one 100 N limit in both phases
+    # the fitness had no slope from hovering (every seed sat at 0 W: reeling
+    # out a hovering kite at 180 N lost against the 200 N owed).
+    traction_force: float = 200.0
     min_force: float = 100.0
     # Fitness cost of a crash or divergence, W for the unflown rest of the
     # trial; 0 would be the paper's rule (a crashed trial keeps what it made).
@@ -77,9 +84,9 @@ class PumpingConfig:
     # cycle, while crashing is never free.
     crash_penalty: float = 150.0
     # Line out at the end of a trial is owed: the fitness charges it at this
-    # total tension (N), the lower force limit's full-speed reel-in (2 *
-    # min_force), so a kite gains in traction only above it and retracting
-    # below it repays. At whole-cycle ends nothing is owed. Measured: counting
+    # total tension (N), the traction force limit, so a kite gains in
+    # traction only above it and retracting below it repays. At whole-cycle
+    # ends nothing is owed. Measured: counting
     # the unfinished cycle free, evolution reeled out slowly at 90 N and never
     # retracted (12 W); counting whole cycles only, no trial of three seeds
     # closed a cycle in 16-24 generations: fitness 0 everywhere, no gradient.
@@ -119,7 +126,7 @@ class PumpingConfig:
             problems.append(f"owed_force must be >= 0 N, got {self.owed_force}")
         if not self.crash_penalty >= 0:
             problems.append(f"crash_penalty must be >= 0 W, got {self.crash_penalty}")
-        for name in ("max_reel_out_speed", "max_reel_in_speed", "acceleration", "min_force",
+        for name in ("max_reel_out_speed", "max_reel_in_speed", "acceleration", "min_force", "traction_force",
                      "reel_in_speed", "max_reel_out_factor", "shear_reference_height", "line_diameter",
                      "line_drag_coefficient"):
             if not getattr(self, name) > 0:
@@ -151,7 +158,8 @@ STATE = ("steer", "depower", "length", "speed", "phase", "power", "tension", "en
  RETRACTION_TIME, CYCLES, BANKED_ENERGY) = range(len(STATE))
 # Order of the ground station's constants (PumpingRun.params).
 PARAMS = ("dt", "gain", "throw", "depower_max", "reel_out_factor", "max_factor", "n_outputs", "min_force",
-          "reel_in_speed", "max_out", "max_in", "acceleration", "min_length", "max_length", "rear_offset")
+          "reel_in_speed", "max_out", "max_in", "acceleration", "min_length", "max_length", "rear_offset",
+          "traction_force")
 
 
 @numba.njit(cache=True, nogil=True)
@@ -164,10 +172,9 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
     the lines' rest lengths are written.
     """
     (dt, gain, throw, depower_max, reel_out_factor, max_factor, n_outputs, min_force, reel_in_speed, max_out, max_in,
-     acceleration, min_length, max_length, rear_offset) = (params[0], params[1], params[2], params[3], params[4],
-                                                           params[5], int(params[6]), params[7], params[8],
-                                                           params[9], params[10], params[11], params[12],
-                                                           params[13], params[14])
+     acceleration, min_length, max_length, rear_offset, traction_force) = (
+        params[0], params[1], params[2], params[3], params[4], params[5], int(params[6]), params[7], params[8],
+        params[9], params[10], params[11], params[12], params[13], params[14], params[15])
     for i in range(command.shape[0]):
         s = state[i]
         if not flying[i]:
@@ -188,8 +195,11 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
             phase = 1.0
         elif phase == 1.0 and speed <= 0.0 and length - min_length <= braking + 1e-9:
             phase = 0.0
-        taut = min(1.0, max(0.0, total / min_force - 1.0))  # the lower force limit, both phases
-        target = factor * wind_speed * taut if phase == 0.0 else -reel_in_speed * taut
+        # force limits: no line paid out below traction_force, none taken in below min_force (slack)
+        if phase == 0.0:
+            target = factor * wind_speed * min(1.0, max(0.0, total / traction_force - 1.0))
+        else:
+            target = -reel_in_speed * min(1.0, max(0.0, total / min_force - 1.0))
         step = acceleration * dt
         speed += min(max(target - speed, -step), step)
         speed = min(max(speed, -max_in), max_out)
@@ -314,7 +324,7 @@ class PumpingRun:
                   "max_factor": c.max_reel_out_factor, "n_outputs": c.outputs, "min_force": c.min_force,
                   "reel_in_speed": c.reel_in_speed, "max_out": c.max_reel_out_speed, "max_in": c.max_reel_in_speed,
                   "acceleration": c.acceleration, "min_length": c.min_length, "max_length": c.max_length,
-                  "rear_offset": rest[2] - rest[0]}
+                  "rear_offset": rest[2] - rest[0], "traction_force": c.traction_force}
         self.params = np.array([float(values[name]) for name in PARAMS])
         self.front_ids, self.rear_ids = ids[:2].copy(), ids[2:].copy()
         self.state = np.zeros((n, len(STATE)))

@@ -82,7 +82,7 @@ def test_pumping_env_flies_the_rollout_physics():
     from kite_mj.tasks import make_task
 
     kite = Kite.build(kite_geometry("pumping"))
-    options = {"min_force": 20.0}  # reel out from the first second
+    options = {"traction_force": 20.0}  # reel out from the first second
     env = load(task="pumping", wind="gusty", duration=4.0, seed=3, kite=kite, options=options)
     assert list(env.observation_spec()) == list(INPUT_NAMES)
     spec = env.action_spec()

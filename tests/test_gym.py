@@ -79,7 +79,7 @@ def test_pumping_env_flies_as_the_rollout_does():
     from kite_mj.pumping import INPUT_SCALE
     from kite_mj.tasks import make_task
 
-    env = gymnasium.make(kite_gym.PUMPING_ENV_ID, wind="gusty", duration=6.0, options={"min_force": 20.0})
+    env = gymnasium.make(kite_gym.PUMPING_ENV_ID, wind="gusty", duration=6.0, options={"traction_force": 20.0})
     assert env.observation_space.shape == (8,) and env.action_space.shape == (2,)
     obs, _ = env.reset(seed=3)
     base = env.unwrapped
@@ -100,7 +100,7 @@ def test_pumping_env_flies_as_the_rollout_does():
             self.i += 1
             return actions[self.i - 1][None].astype(float)
 
-    f = fly(sim.kite, Replay(), sim.winds[:, :len(rewards)], [0], task=make_task("pumping", {"min_force": 20.0}),
+    f = fly(sim.kite, Replay(), sim.winds[:, :len(rewards)], [0], task=make_task("pumping", {"traction_force": 20.0}),
             record=True)
     assert np.array_equal(np.array(rewards), f.record["power"][:len(rewards), 0])
     assert np.abs(rewards).max() > 50

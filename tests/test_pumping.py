@@ -126,9 +126,9 @@ def test_ground_station_cycles_within_its_limits():
 
 def test_winch_pays_out_nothing_below_the_force_limit():
     c = PumpingConfig()
-    out, _ = _station(c, tension=c.min_force * 0.9, steps=2000)
+    out, _ = _station(c, tension=c.traction_force * 0.9, steps=2000)
     assert np.all(out[:, 0] == c.min_length) and np.all(out[:, 3] == 0)
-    half, _ = _station(c, tension=c.min_force * 1.5, steps=2000)  # halfway up the ramp: half speed
+    half, _ = _station(c, tension=c.traction_force * 1.5, steps=2000)  # halfway up the ramp: half speed
     assert half[-1, 1] == pytest.approx(0.5 * 8.0 / 3.0)
 
 
