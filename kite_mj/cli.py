@@ -57,7 +57,7 @@ def _policy(args, kite, task=None):
     policy, what = _steering(args, kite, task)
     spec = getattr(policy, "spec", None)
     if task is not None and task.name == "pumping" and (spec is None or spec.n_inputs == 5):
-        return FigureEightBaseline(policy), f"{what} with full depower in retraction (the pumping baseline)"
+        return FigureEightBaseline(policy), f"{what} with neutral steering and full depower in retraction (the pumping baseline)"
     return policy, what
 
 
@@ -118,7 +118,6 @@ def _kite(args, task=None):
 
 
 def cmd_fly(args) -> int:
-    from kite_mj.analysis import analyze_record
     from kite_mj.rollout import fly
     from kite_mj.wind import parse_wind
 
@@ -204,8 +203,6 @@ def cmd_plot(args) -> int:
 
 
 def cmd_analyze(args) -> int:
-    from kite_mj.analysis import analyze_record
-
     for line in _analysis_lines(_load_npz(args.flight)):
         print(line)
     return 0

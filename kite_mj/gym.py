@@ -41,7 +41,6 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from kite_mj.controllers import SENSOR_SCALE
 from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.pumping import LENGTH, POWER
