@@ -57,7 +57,8 @@ def _policy(args, kite, task=None):
     policy, what = _steering(args, kite, task)
     spec = getattr(policy, "spec", None)
     if task is not None and task.name == "pumping" and (spec is None or spec.n_inputs == 5):
-        return FigureEightBaseline(policy), f"{what} with neutral steering and full depower in retraction (the pumping baseline)"
+        return FigureEightBaseline(policy), (f"{what} in traction; neutral steering and full depower in "
+                                             "retraction (the pumping baseline)")
     return policy, what
 
 

@@ -117,7 +117,8 @@ def main():
 
     for name, r in rows:
         lines.append(row(name, r, r["flights"]))
-    lines.append(row("baseline (figure-eight champion steering; in retraction neutral, full depower)", baseline, base))
+    lines.append(row("baseline (figure-eight champion steering; in retraction neutral, full depower)", baseline,
+                     base))
     met = sum(r["meets_bar"] for _, r in rows)
     lines += ["", f"{met} of {len(rows)} finished seeds meet the bar."]
     if rows and not args.no_curves:
