@@ -99,10 +99,10 @@ def main():
              "`bash scripts/pumping_seeds.sh` (each `kite-mj evolve --task pumping --seed S --out "
              "results/pumping/seedS`).",
              f"Every champion flies the same {TRACES} unseen gusty traces of 180 s from zenith (seeds "
-             f"{TEST_SEED}..{TEST_SEED + TRACES - 1}); the bar: positive net power and no crash on each of the "
-             f"first {BAR_TRACES}. Powers are ground mechanical powers over the 180 s: 'whole cycles' counts the energy "
-             "to the last return to 25 m (what the fitness counts), 'net' all of it (line paid out and not reeled back "
-             "counted as made); medians over the flights except where said.",
+             f"{TEST_SEED}..{TEST_SEED + TRACES - 1}); the bar: positive power of whole cycles and no crash on "
+             f"each of the first {BAR_TRACES}. Powers are ground mechanical powers over the 180 s: 'whole cycles' "
+             "counts the energy to the last return to 25 m, 'net' all of it (line paid out and not reeled back "
+             "counted as made; the fitness charges it at 200 N instead); medians over the flights except where said.",
              "", "| run | whole cycles, mean (W) | worst flight (W) | net, mean (W) | crash rate | traction power (W) | "
              "Loyd fraction | cycle time (s) | energy/cycle (kJ) | duty cycle | reel-out factor | bar |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
