@@ -86,13 +86,15 @@ class PumpingConfig:
     # Line out at the end of a trial is owed: the fitness charges it at this
     # total tension (N), the traction force limit, so a kite gains in
     # traction only above it and retracting below it repays. At whole-cycle
-    # ends nothing is owed. Measured: counting
-    # the unfinished cycle free, evolution reeled out slowly at 90 N and never
-    # retracted (12 W); counting whole cycles only, no trial of three seeds
-    # closed a cycle in 16-24 generations: fitness 0 everywhere, no gradient.
+    # ends nothing is owed. Measured: counting the unfinished cycle free,
+    # evolution reeled out slowly at 90 N and never retracted (12 W);
+    # counting whole cycles only, no trial of three seeds closed a cycle in
+    # 16-24 generations: fitness 0 everywhere, no gradient. With this charge
+    # seeds 1-2 learned one crosswind power stroke, then parked short of
+    # max_length (README, "Pumping results so far").
     owed_force: float = 200.0
-    # Retraction: reel-in speed, m/s (half the 8 m/s wind), under the same
-    # lower force limit. Measured: so a fully depowered kite parks (at 42 m,
+    # Retraction: reel-in speed, m/s (half the 8 m/s wind), under the lower
+    # force limit min_force. Measured: so a fully depowered kite parks (at 42 m,
     # 60 N) until the network lets it pull; reeling in regardless (4 m/s, or
     # full speed below 150 N slowing to 0 at 300 N) pulled every scripted
     # kite (no steering, or open-loop eights; full or half depower) over the
