@@ -32,6 +32,15 @@ import numba
 
 
 @numba.njit(cache=True, nogil=True)
+def _line_vector(qpos, reference, anchors, i, j, p):
+    """Kite i's line j, anchor to tether particle p: (x, y, z) m and its length."""
+    rx = reference[p, 0] + qpos[i, 3 * p] - anchors[j, 0]
+    ry = reference[p, 1] + qpos[i, 3 * p + 1] - anchors[j, 1]
+    rz = reference[p, 2] + qpos[i, 3 * p + 2] - anchors[j, 2]
+    return rx, ry, rz, math.sqrt(rx * rx + ry * ry + rz * rz)
+
+
+@numba.njit(cache=True, nogil=True)
 def elastic_line_forces(qpos, qvel, reference, tether, anchors, line_ids, tendon_range, stiffness, damping,
                         force, tensions):
     """One-way spring-damper tension of the four lines of N kites.
@@ -46,10 +55,7 @@ def elastic_line_forces(qpos, qvel, reference, tether, anchors, line_ids, tendon
             force[i, j] = 0.0
         for j in range(4):
             p = tether[j]
-            rx = reference[p, 0] + qpos[i, 3 * p] - anchors[j, 0]
-            ry = reference[p, 1] + qpos[i, 3 * p + 1] - anchors[j, 1]
-            rz = reference[p, 2] + qpos[i, 3 * p + 2] - anchors[j, 2]
-            length = math.sqrt(rx * rx + ry * ry + rz * rz)
+            rx, ry, rz, length = _line_vector(qpos, reference, anchors, i, j, p)
             rest = tendon_range[i, line_ids[j], 1]
             t = 0.0
             if length > rest:
@@ -72,10 +78,7 @@ def line_drag_forces(qpos, qvel, wind, reference, tether, anchors, air_density, 
     for i in range(qpos.shape[0]):
         for j in range(4):
             p = tether[j]
-            rx = reference[p, 0] + qpos[i, 3 * p] - anchors[j, 0]
-            ry = reference[p, 1] + qpos[i, 3 * p + 1] - anchors[j, 1]
-            rz = reference[p, 2] + qpos[i, 3 * p + 2] - anchors[j, 2]
-            length = math.sqrt(rx * rx + ry * ry + rz * rz)
+            rx, ry, rz, length = _line_vector(qpos, reference, anchors, i, j, p)
             if length <= 0.0:
                 continue
             rx, ry, rz = rx / length, ry / length, rz / length
