@@ -175,6 +175,7 @@ class PumpingTask(KiteTask):
         self.tensions = np.zeros((1, 4))
         self.line_force = np.zeros((1, kite.model.nv))
         self.readings = np.zeros((1, 5))
+        self._lines_fresh = False  # _line_forces() computed for the current state
 
     def action_spec(self, physics):
         n = self.task.n_outputs
@@ -188,6 +189,9 @@ class PumpingTask(KiteTask):
     def _line_forces(self, physics: KitePhysics) -> None:
         from kite_mj.tether import elastic_line_forces
 
+        if self._lines_fresh:  # get_observation and the step after it share one state
+            return
+        self._lines_fresh = True
         kite, g = physics.kite, physics.kite.geometry
         if g.elastic_lines:
             elastic_line_forces(physics.data.qpos[None], physics.data.qvel[None], kite.reference_positions,
@@ -210,6 +214,9 @@ class PumpingTask(KiteTask):
         self.run.add_forces(data.qpos[None], data.qvel[None], here, applied)
         data.qfrc_applied[:] = applied[0]
         self.step_index += 1
+
+    def after_step(self, physics: KitePhysics) -> None:
+        self._lines_fresh = False  # the state moved on
 
     def get_observation(self, physics: KitePhysics):
         kite = physics.kite

@@ -102,6 +102,7 @@ class KiteBatch:
         if self.elastic and not self.pumping:
             raise ValueError("the figure8 environment flies inextensible lines only; elastic ones: task='pumping'")
         self.run = self.task.start(k, n, self.sim.tendon_range) if self.pumping else None
+        self._lines_fresh = False  # _lines() computed for the current state
         self._account_constants = (self.kite.reference_positions, self.kite.line_tether_particles,
                                    self.kite.line_anchor_positions.mean(axis=0))
 
@@ -119,6 +120,7 @@ class KiteBatch:
         self.sim.tendon_range[ids[:, None], k.line_tendon_ids[None, :], 1] = k.line_rest_lengths
         self.sim.batch.forward(ids=ids)
         self.motor.position[ids] = 0.0
+        self._lines_fresh = False
         if self.run is not None:
             self.run.state[ids] = 0.0
             self.run.state[ids, LENGTH] = k.geometry.line_length
@@ -128,8 +130,10 @@ class KiteBatch:
         self.diverged[ids] = False
 
     def _lines(self) -> None:
-        """The elastic lines' tensions and forces in the current state (inextensible: MuJoCo's)."""
-        if self.elastic:
+        """The elastic lines' tensions and forces in the current state (inextensible: MuJoCo's),
+        once per state: observe() and the step after it share them."""
+        if self.elastic and not self._lines_fresh:
+            self._lines_fresh = True
             elastic_line_forces(self.sim.qpos, self.sim.qvel, *self._line_constants, self.sim.tendon_range,
                                 *self._line_coefficients, self._line_force, self.tensions)
 
@@ -167,6 +171,7 @@ class KiteBatch:
                 self.sim.applied += self._line_force
             self.run.add_forces(self.sim.qpos, self.sim.qvel, wind, self.sim.applied)
             self.sim.advance(active)
+            self._lines_fresh = False
         still = moving.copy()  # _account books the kites stepped and clears those that crashed or diverged
         _account(self.sim.qpos, self.sim.qvel, self.sim.kernel.slice_force, self.sim.bad_acceleration(),
                  *self._account_constants, still, self.crashed, self.diverged, self._steps_flown, self._sums,
