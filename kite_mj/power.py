@@ -174,10 +174,12 @@ def assessment_lines(result: dict) -> list[str]:
     ]
 
 
-def power_curve(kite, spec, genome, task, speeds=(6, 7, 8, 9, 10, 11, 12), traces: int = 5,
+def power_curve(kite, task, make_policy, speeds=(6, 7, 8, 9, 10, 11, 12), traces: int = 5,
                 seconds: float = 180.0, first_seed: int = 3 * 10**9) -> list[dict]:
     """Net power against base wind speed: the gusty preset's gusts around each
-    speed, `traces` fresh traces each, all flown in one batch."""
+    speed, `traces` fresh traces each, all flown in one batch by
+    make_policy(n_kites) (a pumping controller, or a baseline)."""
+    from kite_mj.rollout import fly
     from kite_mj.wind import PRESETS, Wind
 
     gusty = PRESETS["gusty"]
@@ -189,7 +191,8 @@ def power_curve(kite, spec, genome, task, speeds=(6, 7, 8, 9, 10, 11, 12), trace
         s = first_seed + 1000 * k + np.arange(traces)
         winds.append(wind.traces(steps, kite.timestep, s))
         seeds.append(s)
-    flight = fly_pumping(kite, spec, genome, task, np.concatenate(winds), np.concatenate(seeds))
+    winds = np.concatenate(winds)
+    flight = fly(kite, make_policy(len(winds)), winds, np.concatenate(seeds), record=True, task=task)
     area, rho = kite_area(kite), kite.geometry.air_density
     out = []
     for k, v in enumerate(speeds):

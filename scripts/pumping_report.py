@@ -36,10 +36,10 @@ BASELINE = "models/controllers/dtrnn_seed2.json"
 
 
 
-def baseline_flights(kite, task, winds, seeds):
+def baseline_policy(kite, n):
+    """The hand-made baseline for n kites (kite_mj.pumping.FigureEightBaseline, full depower in retraction)."""
     spec, genome, _ = load_controller(BASELINE)
-    policy = FigureEightBaseline(NetworkPolicy(spec, np.tile(genome, (len(winds), 1)), kite.timestep), 1.0)
-    return fly(kite, policy, winds, seeds, record=True, task=task)
+    return FigureEightBaseline(NetworkPolicy(spec, np.tile(genome, (n, 1)), kite.timestep), 1.0)
 
 
 def summarise(flights, bar: int) -> dict:
@@ -88,7 +88,8 @@ def main():
     # the baseline on the same traces
     steps = int(round(180.0 / kite.timestep))
     seeds = TEST_SEED + np.arange(TRACES)
-    flight = baseline_flights(kite, task, wind.traces(steps, kite.timestep, seeds), seeds)
+    flight = fly(kite, baseline_policy(kite, TRACES), wind.traces(steps, kite.timestep, seeds), seeds, record=True,
+                 task=task)
     area = kite_area(kite)
     base = [vars(analyze_power(flight.record, i, kite.polar, area, kite.geometry.air_density))
             for i in range(TRACES)]
@@ -124,20 +125,9 @@ def main():
     if rows and not args.no_curves:
         best_name, best = max(rows, key=lambda nr: nr[1]["net_power_mean"])
         spec, genome, _ = load_controller(root / best_name / "champion.json")
-        curve = power_curve(kite, spec, genome, task)
-        b_spec, b_genome, _ = load_controller(BASELINE)
-        # the baseline's curve: the same traces, flown through FigureEightBaseline
-        from kite_mj.wind import PRESETS, Wind
-        import dataclasses
-        import math
-
-        base_curve = []
-        for k, v in enumerate(c["wind_speed"] for c in curve):
-            model = dataclasses.replace(PRESETS["gusty"], base_speed=v, max_speed=max(100.0, v))
-            s = 3 * 10**9 + 1000 * k + np.arange(5)
-            f = baseline_flights(kite, task, Wind(phases=((model, math.inf),)).traces(steps, kite.timestep, s), s)
-            p = [analyze_power(f.record, i, kite.polar, area, kite.geometry.air_density).cycle_power for i in range(5)]
-            base_curve.append({"wind_speed": v, "cycle_power": float(np.mean(p))})
+        curve = power_curve(kite, task, lambda n: NetworkPolicy(spec, np.tile(genome, (n, 1)), kite.timestep,
+                                                                task.input_scale))
+        base_curve = power_curve(kite, task, lambda n: baseline_policy(kite, n))  # the same traces
         plot_power_curve(curve, root / "power_curve.png", base_curve)
         atomic_write_text(root / "power_curve.json", json.dumps({"champion": best_name, "curve": curve,
                                                                   "baseline": base_curve}, indent=1) + "\n")
