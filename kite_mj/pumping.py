@@ -17,7 +17,9 @@ Per step, for each kite still flying (kernel `ground_station`):
       retraction (phase 1): reel in at reel_in_speed, scaled by the tension
                  from 0 at min_force to 1 at twice it (the lower force limit:
                  reeling in slack line would let the depowered kite overfly
-                 the zenith and fall), until L_min.
+                 the zenith and fall) and from 1 at retraction_force to 0 at
+                 twice it (the upper force limit: reeling in raises the
+                 tension), until L_min.
     The switch comes when the remaining length is the braking distance
     v^2 / (2 a) + |v| dt, so the length stays in [L_min, L_max] without
     reaching the drum's end stops (no transition phase:
@@ -72,7 +74,6 @@ class PumpingConfig:
     # the fitness had no slope from hovering (every seed sat at 0 W: reeling
     # out a hovering kite at 180 N lost against the 200 N owed).
     traction_force: float = 200.0
-    min_force: float = 100.0
     # Fitness cost of a crash or divergence, W for the unflown rest of the
     # trial; 0 would be the paper's rule (a crashed trial keeps what it made).
     # Measured before fitness counted whole cycles only: with 0 both seeds
@@ -93,13 +94,22 @@ class PumpingConfig:
     # seeds 1-2 learned one crosswind power stroke, then parked short of
     # max_length (README, "Pumping results so far").
     owed_force: float = 200.0
-    # Retraction: reel-in speed, m/s (half the 8 m/s wind), under the lower
-    # force limit min_force. Measured: so a fully depowered kite parks (at 42 m,
-    # 60 N) until the network lets it pull; reeling in regardless (4 m/s, or
-    # full speed below 150 N slowing to 0 at 300 N) pulled every scripted
-    # kite (no steering, or open-loop eights; full or half depower) over the
-    # zenith on slack lines after one cycle, and it crashed.
+    # Retraction: reel-in speed, m/s (half the 8 m/s wind), inside a band of
+    # total tension: from 0 at min_force to full at twice it (no slack line
+    # taken in), and from full at retraction_force down to 0 at twice it (the
+    # upper force limit of a force-controlled winch, as WinchControllers.jl's
+    # lower/upper force controllers hold the tension; without it reeling in
+    # raises the apparent wind, so the tension, so the reel-in speed: a
+    # runaway). Measured (the seed-2 champion of the lower-limit-only design
+    # (results/pumping/lower-limit-retraction/), its stroke cut at 45 m, 6
+    # gusty traces of 180 s): lower limit 100 N only: retraction tension
+    # 6.7 kN median and a crash on 6 of 6; this band (30 N, 150 N): 0.8 whole
+    # cycles per flight, crash on 2 of 6. Earlier: reeling in regardless
+    # (4 m/s, or full speed below 150 N slowing to 0 at 300 N) pulled every
+    # scripted kite over the zenith on slack lines after one cycle.
     reel_in_speed: float = 4.0
+    min_force: float = 30.0
+    retraction_force: float = 150.0
     # Depower: the most the rear lines lengthen relative to the front (m);
     # models/README.md has the measured mean angle of attack against it.
     depower_max: float = 0.3
@@ -129,7 +139,7 @@ class PumpingConfig:
         if not self.crash_penalty >= 0:
             problems.append(f"crash_penalty must be >= 0 W, got {self.crash_penalty}")
         for name in ("max_reel_out_speed", "max_reel_in_speed", "acceleration", "min_force", "traction_force",
-                     "reel_in_speed", "max_reel_out_factor", "shear_reference_height", "line_diameter",
+                     "reel_in_speed", "retraction_force", "max_reel_out_factor", "shear_reference_height", "line_diameter",
                      "line_drag_coefficient"):
             if not getattr(self, name) > 0:
                 problems.append(f"{name} must be > 0, got {getattr(self, name)}")
@@ -161,7 +171,7 @@ STATE = ("steer", "depower", "length", "speed", "phase", "power", "tension", "en
 # Order of the ground station's constants (PumpingRun.params).
 PARAMS = ("dt", "gain", "throw", "depower_max", "reel_out_factor", "max_factor", "n_outputs", "min_force",
           "reel_in_speed", "max_out", "max_in", "acceleration", "min_length", "max_length", "rear_offset",
-          "traction_force")
+          "traction_force", "retraction_force")
 
 
 @numba.njit(cache=True, nogil=True)
@@ -174,9 +184,9 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
     the lines' rest lengths are written.
     """
     (dt, gain, throw, depower_max, reel_out_factor, max_factor, n_outputs, min_force, reel_in_speed, max_out, max_in,
-     acceleration, min_length, max_length, rear_offset, traction_force) = (
+     acceleration, min_length, max_length, rear_offset, traction_force, retraction_force) = (
         params[0], params[1], params[2], params[3], params[4], params[5], int(params[6]), params[7], params[8],
-        params[9], params[10], params[11], params[12], params[13], params[14], params[15])
+        params[9], params[10], params[11], params[12], params[13], params[14], params[15], params[16])
     for i in range(command.shape[0]):
         s = state[i]
         if not flying[i]:
@@ -201,7 +211,8 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
         if phase == 0.0:
             target = factor * wind_speed * min(1.0, max(0.0, total / traction_force - 1.0))
         else:
-            target = -reel_in_speed * min(1.0, max(0.0, total / min_force - 1.0))
+            target = (-reel_in_speed * min(1.0, max(0.0, total / min_force - 1.0))
+                      * min(1.0, max(0.0, 2.0 - total / retraction_force)))
         step = acceleration * dt
         speed += min(max(target - speed, -step), step)
         speed = min(max(speed, -max_in), max_out)
@@ -326,7 +337,8 @@ class PumpingRun:
                   "max_factor": c.max_reel_out_factor, "n_outputs": c.outputs, "min_force": c.min_force,
                   "reel_in_speed": c.reel_in_speed, "max_out": c.max_reel_out_speed, "max_in": c.max_reel_in_speed,
                   "acceleration": c.acceleration, "min_length": c.min_length, "max_length": c.max_length,
-                  "rear_offset": rest[2] - rest[0], "traction_force": c.traction_force}
+                  "rear_offset": rest[2] - rest[0], "traction_force": c.traction_force,
+                  "retraction_force": c.retraction_force}
         self.params = np.array([float(values[name]) for name in PARAMS])
         self.front_ids, self.rear_ids = ids[:2].copy(), ids[2:].copy()
         self.state = np.zeros((n, len(STATE)))

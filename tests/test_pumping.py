@@ -88,28 +88,30 @@ def test_elastic_lines_pull_only_when_stretched():
     assert np.all(tensions == 0)
 
 
-def _station(config, tension, wind_speed=8.0, steps=20_000, dt=0.004, depower=0.0):
-    """Run the ground station alone with a fixed total tension; returns per-step length, speed, phase, power."""
+def _station(config, tension, wind_speed=8.0, steps=20_000, dt=0.004, depower=0.0, retraction_tension=None):
+    """Run the ground station alone with a fixed total tension (retraction_tension in retraction, if given);
+    returns per-step length, speed, phase, power."""
     kite = Kite.build(kite_geometry("pumping"))
     run = PumpingTask(config).start(kite, 1, np.zeros((1, 4, 2)))
     tendon_range = np.zeros((1, kite.model.ntendon, 2))
     out = np.zeros((steps, 4))
     for k in range(steps):
+        total = tension if retraction_tension is None or run.state[0, PHASE] == 0 else retraction_tension
         run.actuate(np.array([[0.0, depower]]), np.ones(1, bool), np.array([[wind_speed, 0.0, 0.0]]),
-                    np.full((1, 4), tension / 4), tendon_range)
+                    np.full((1, 4), total / 4), tendon_range)
         out[k] = run.state[0, [LENGTH, SPEED, PHASE, POWER]]
     return out, tendon_range[:, kite.line_tendon_ids]
 
 
 def test_ground_station_cycles_within_its_limits():
     c = PumpingConfig()
-    out, tendon_range = _station(c, tension=1000.0)
+    out, tendon_range = _station(c, tension=1000.0, retraction_tension=100.0)
     length, speed, phase, power = out.T
     dt = 0.004
     assert length.min() >= c.min_length - 1e-12 and length.max() <= c.max_length + 1e-12
     assert speed.max() <= c.max_reel_out_speed and -speed.min() <= c.max_reel_in_speed
     assert np.abs(np.diff(speed)).max() <= c.acceleration * dt + 1e-12
-    # Traction at f * wind (tension above twice min_force), retraction at the set speed.
+    # Traction at f * wind (tension above twice traction_force), retraction at the set speed (inside its band).
     assert np.max(speed) == pytest.approx(8.0 / 3.0)
     assert np.min(speed) == pytest.approx(-c.reel_in_speed)
     # The phase switches where the braking distance says, and back: whole cycles.
@@ -118,8 +120,10 @@ def test_ground_station_cycles_within_its_limits():
     assert np.all(length[switches[phase[switches] == 0]] >= c.max_length - 1.0)
     assert length[np.argmax(length)] == pytest.approx(c.max_length, abs=0.02)
     assert length[switches[-1]:].min() >= c.min_length - 1e-12
-    # Power is the tension times the reel speed.
-    assert power[speed > 1] == pytest.approx(1000.0 * speed[speed > 1], rel=1e-6)
+    # Power is the tension (chosen by the phase before the step) times the reel speed.
+    tension = np.where(np.concatenate([[0.0], phase[:-1]]) == 0, 1000.0, 100.0)
+    moving = np.abs(speed) > 1
+    assert power[moving] == pytest.approx(tension[moving] * speed[moving], rel=1e-6)
     # Front lines follow the winch.
     assert tendon_range[0, 0, 1] == tendon_range[0, 1, 1] == length[-1]
 
@@ -132,6 +136,19 @@ def test_winch_pays_out_nothing_below_the_force_limit():
     assert half[-1, 1] == pytest.approx(0.5 * 8.0 / 3.0)
 
 
+def test_reel_in_keeps_to_its_force_band():
+    c = PumpingConfig(max_length=35.0)  # a stroke long enough to reach full reel-in speed
+    speeds = {}
+    for tension in (0.5 * c.min_force, 1.5 * c.min_force, c.retraction_force, 1.5 * c.retraction_force,
+                    2.0 * c.retraction_force):
+        out, _ = _station(c, tension=1000.0, retraction_tension=tension, steps=2500)
+        retracting = out[:, 2] == 1
+        speeds[tension] = out[retracting, 1].min()  # the fastest reel-in (negative)
+    # slack: none; halfway up the lower ramp: half speed; full inside the band; half and none up the upper ramp
+    assert list(speeds.values()) == pytest.approx([0.0, -0.5 * c.reel_in_speed, -c.reel_in_speed,
+                                                   -0.5 * c.reel_in_speed, 0.0], abs=1e-9)
+
+
 def test_depower_lengthens_the_rear_lines():
     c = PumpingConfig()
     _, full = _station(c, tension=0.0, steps=2000, depower=0.5)
@@ -141,7 +158,8 @@ def test_depower_lengthens_the_rear_lines():
 
 
 def test_energy_equals_the_work_of_the_recorded_tensions(pumping_kite):
-    kite, task = pumping_kite, make_task("pumping", {"max_length": 28.0})  # short strokes: whole cycles in 40 s
+    kite, task = pumping_kite, make_task("pumping", {"max_length": 28.0, "retraction_force": 1000.0})  # short strokes,
+    # a wide reel-in band: whole cycles in 40 s
     steps = int(40 / kite.timestep)
     winds = parse_wind("gusty").traces(steps, kite.timestep, [3, 4])
     policy = Scripted(steer=lambda t, x: 0.2 * math.sin(2 * math.pi * t / 7),
