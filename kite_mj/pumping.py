@@ -92,7 +92,8 @@ class PumpingConfig:
     # counting whole cycles only, no trial of three seeds closed a cycle in
     # 16-24 generations: fitness 0 everywhere, no gradient. With this charge
     # seeds 1-2 learned one crosswind power stroke, then parked short of
-    # max_length (README, "Pumping results so far").
+    # max_length, while the retraction had its lower force limit only
+    # (results/pumping/lower-limit-retraction/).
     owed_force: float = 200.0
     # Retraction: reel-in speed, m/s (half the 8 m/s wind), inside a band of
     # total tension: from 0 at min_force to full at twice it (no slack line
@@ -106,7 +107,8 @@ class PumpingConfig:
     # 6.7 kN median and a crash on 6 of 6; this band (30 N, 150 N): 0.8 whole
     # cycles per flight, crash on 2 of 6. Earlier: reeling in regardless
     # (4 m/s, or full speed below 150 N slowing to 0 at 300 N) pulled every
-    # scripted kite over the zenith on slack lines after one cycle.
+    # scripted kite over the zenith on slack lines after one cycle. inf
+    # switches the upper limit off.
     reel_in_speed: float = 4.0
     min_force: float = 30.0
     retraction_force: float = 150.0
@@ -139,12 +141,15 @@ class PumpingConfig:
         if not self.crash_penalty >= 0:
             problems.append(f"crash_penalty must be >= 0 W, got {self.crash_penalty}")
         for name in ("max_reel_out_speed", "max_reel_in_speed", "acceleration", "min_force", "traction_force",
-                     "reel_in_speed", "retraction_force", "max_reel_out_factor", "shear_reference_height", "line_diameter",
-                     "line_drag_coefficient"):
+                     "reel_in_speed", "retraction_force", "max_reel_out_factor", "shear_reference_height",
+                     "line_diameter", "line_drag_coefficient"):
             if not getattr(self, name) > 0:
                 problems.append(f"{name} must be > 0, got {getattr(self, name)}")
         if not 0 <= self.reel_out_factor <= 1:
             problems.append(f"reel_out_factor must be in [0, 1], got {self.reel_out_factor}")
+        if not 2 * self.min_force <= self.retraction_force:
+            problems.append(f"the reel-in band needs 2 * min_force <= retraction_force (full speed between them), "
+                            f"got {self.min_force}, {self.retraction_force}")
         if self.reel_in_speed > self.max_reel_in_speed:
             problems.append("reel_in_speed must not exceed max_reel_in_speed")
         if not 0 <= self.depower_max < self.min_length / 2:

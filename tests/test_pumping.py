@@ -253,6 +253,7 @@ def test_loyd_limit_of_the_default_polar():
     ({"min_length": 30.0}, "line_length"),
     ({"outputs": 4}, "outputs must be 2"),
     ({"reel_in_speed": 9.0}, "reel_in_speed"),
+    ({"min_force": 100.0}, "reel-in band"),
     ({"warp": 1}, "unknown pumping option"),
 ])
 def test_bad_pumping_settings_are_named(pumping_kite, options, message):
