@@ -378,6 +378,7 @@ class PumpingRun:
     def write_record(self, data: dict, step: int) -> None:
         for name, column in RECORD_FIELDS.items():
             data[name][step] = self.state[:, column]
+        data["motor"][step] = self.state[:, STEER]  # the steering motor is the ground station's here
 
     def bind(self, network: tuple, outputs: np.ndarray, sim, elastic_lines: tuple | None) -> None:
         """Prepare closed_loop_step for networks (NetworkPolicy.compiled_step(), its outputs array) on

@@ -169,6 +169,7 @@ def test_energy_equals_the_work_of_the_recorded_tensions(pumping_kite):
     length = np.concatenate([np.full((1, 2), kite.geometry.line_length), r["line_length"]])
     work = (r["tensions"].sum(axis=2) * np.diff(length, axis=0)).sum(axis=0)
     assert np.abs(r["line_length"] - kite.geometry.line_length).max() > 1.0  # the winch did move
+    assert np.array_equal(r["motor"], r["steer"]) and np.abs(r["steer"]).max() > 0.1  # the steering motor recorded
     assert flight.task_summary["energy"] == pytest.approx(work, rel=1e-9)
     s = flight.task_summary
     assert s["energy"] == pytest.approx(s["traction_energy"] + s["retraction_energy"])
