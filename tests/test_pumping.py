@@ -138,14 +138,14 @@ def test_winch_pays_out_nothing_below_the_force_limit():
 
 def test_reel_in_keeps_to_its_force_band():
     c = PumpingConfig(max_length=35.0)  # a stroke long enough to reach full reel-in speed
-    speeds = {}
+    speeds = []
     for tension in (0.5 * c.min_force, 1.5 * c.min_force, c.retraction_force, 1.5 * c.retraction_force,
                     2.0 * c.retraction_force):
         out, _ = _station(c, tension=1000.0, retraction_tension=tension, steps=2500)
         retracting = out[:, 2] == 1
-        speeds[tension] = out[retracting, 1].min()  # the fastest reel-in (negative)
+        speeds.append(out[retracting, 1].min())  # the fastest reel-in (negative)
     # slack: none; halfway up the lower ramp: half speed; full inside the band; half and none up the upper ramp
-    assert list(speeds.values()) == pytest.approx([0.0, -0.5 * c.reel_in_speed, -c.reel_in_speed,
+    assert speeds == pytest.approx([0.0, -0.5 * c.reel_in_speed, -c.reel_in_speed,
                                                    -0.5 * c.reel_in_speed, 0.0], abs=1e-9)
 
 
