@@ -180,6 +180,12 @@ PARAMS = ("dt", "gain", "throw", "depower_max", "reel_out_factor", "max_factor",
 
 
 @numba.njit(cache=True, nogil=True)
+def _unit(x):
+    """x clipped to [0, 1]: the share of full reel speed a force ramp allows."""
+    return min(1.0, max(0.0, x))
+
+
+@numba.njit(cache=True, nogil=True)
 def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids, state, tendon_range):
     """One step of the module docstring's ground station for N kites.
 
@@ -212,12 +218,12 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
             phase = 1.0
         elif phase == 1.0 and speed <= 0.0 and length - min_length <= braking + 1e-9:
             phase = 0.0
-        # force limits: no line paid out below traction_force, none taken in below min_force (slack)
+        # force limits: no line paid out below traction_force; none taken in below min_force (slack)
+        # nor above twice retraction_force (runaway)
         if phase == 0.0:
-            target = factor * wind_speed * min(1.0, max(0.0, total / traction_force - 1.0))
+            target = factor * wind_speed * _unit(total / traction_force - 1.0)
         else:
-            target = (-reel_in_speed * min(1.0, max(0.0, total / min_force - 1.0))
-                      * min(1.0, max(0.0, 2.0 - total / retraction_force)))
+            target = -reel_in_speed * _unit(total / min_force - 1.0) * _unit(2.0 - total / retraction_force)
         step = acceleration * dt
         speed += min(max(target - speed, -step), step)
         speed = min(max(speed, -max_in), max_out)

@@ -35,7 +35,6 @@ BAR_TRACES = 10
 BASELINE = "models/controllers/dtrnn_seed2.json"
 
 
-
 def baseline_policy(kite, n):
     """The hand-made baseline for n kites (kite_mj.pumping.FigureEightBaseline, full depower in retraction)."""
     spec, genome, _ = load_controller(BASELINE)

@@ -16,11 +16,10 @@ import argparse
 import json
 import pathlib
 import shutil
-import subprocess
-import sys
 import tempfile
 
 from kite_mj.checkpoint import atomic_write_text
+from kite_mj.cli import main as kite_mj
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
@@ -40,11 +39,11 @@ def main():
     out = ROOT / "models" / "controllers"
     atomic_write_text(out / f"{name}.json", json.dumps(champion, indent=1) + "\n")
     shutil.copyfile(run / "log.csv", out / f"{name}_log.csv")
-    kite_mj = [sys.executable, "-m", "kite_mj.cli"]
     with tempfile.TemporaryDirectory() as tmp:
         record = pathlib.Path(tmp) / "flight.npz"
-        subprocess.run([*kite_mj, "fly", "--controller", str(out / f"{name}.json"), "--out", str(record)], check=True)
-        subprocess.run([*kite_mj, "plot", str(record)], check=True)
+        if kite_mj(["fly", "--controller", str(out / f"{name}.json"), "--out", str(record)]) or kite_mj(
+                ["plot", str(record)]):
+            raise SystemExit("kite-mj fly or plot failed")
         shutil.copyfile(pathlib.Path(tmp) / "flight.png", out / f"{name}_flight.png")
         shutil.copyfile(pathlib.Path(tmp) / "flight_pumping.png", out / f"{name}_cycle.png")
     print(f"shipped {out / name}.json (+ _log.csv, _flight.png, _cycle.png)")
