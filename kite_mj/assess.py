@@ -70,7 +70,7 @@ def assess(kite: Kite, spec: NetworkSpec, genome: np.ndarray, wind: Wind, traces
         raise ValueError(f"seconds must be > 0, got {seconds}")
     seeds = first_seed + np.arange(traces)
     steps = int(round(seconds / kite.timestep))
-    policy = NetworkPolicy(spec, np.tile(genome, (traces, 1)), kite.timestep)
+    policy = NetworkPolicy.copies(spec, genome, traces, kite.timestep)
     flight = fly(kite, policy, wind.traces(steps, kite.timestep, seeds), seeds, record=True, progress=progress)
     return Assessment(tuple(analyze_record(flight.record, i) for i in range(traces)), launch_seconds,
                       stall_share(flight.record, kite.polar.summary()["cl_max_deg"]))
@@ -142,7 +142,7 @@ def battery(kite: Kite, spec: NetworkSpec, genome: np.ndarray, traces: int = 20,
     for k, (name, wind_name, traces, seconds) in enumerate(test_set):
         seeds = BATTERY_SEED + 1000 * k + np.arange(traces)
         steps = int(round(seconds / kite.timestep))
-        policy = NetworkPolicy(spec, np.tile(genome, (traces, 1)), kite.timestep)
+        policy = NetworkPolicy.copies(spec, genome, traces, kite.timestep)
         flight = fly(kite, policy, parse_wind(wind_name).traces(steps, kite.timestep, seeds), seeds, record=True)
         flights = [analyze_record(flight.record, i) for i in range(traces)]
         a = Assessment(tuple(flights), 8.0, stall_share(flight.record, kite.polar.summary()["cl_max_deg"]))

@@ -229,6 +229,11 @@ class NetworkPolicy:
         if self.scale.shape != (spec.n_inputs,):
             raise ValueError(f"input_scale must have {spec.n_inputs} entries, got shape {self.scale.shape}")
 
+    @classmethod
+    def copies(cls, spec: NetworkSpec, genome: np.ndarray, n: int, timestep: float, input_scale=None):
+        """One genome flying n kites (a champion on n traces)."""
+        return cls(spec, np.tile(genome, (n, 1)), timestep, input_scale)
+
     def reset(self, n_kites: int) -> None:
         if n_kites != self.count:
             raise ValueError(f"{self.count} networks cannot steer {n_kites} kites")

@@ -119,7 +119,7 @@ def fly_pumping(kite, spec, genome, task, winds: np.ndarray, noise_seeds, progre
     from kite_mj.rollout import fly
 
     n = len(winds)
-    policy = NetworkPolicy(spec, np.tile(genome, (n, 1)), kite.timestep, task.input_scale)
+    policy = NetworkPolicy.copies(spec, genome, n, kite.timestep, task.input_scale)
     return fly(kite, policy, winds, noise_seeds, record=True, task=task, progress=progress)
 
 

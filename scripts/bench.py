@@ -130,7 +130,7 @@ def main():
         batch_floor = batch_replay(kite, n, forces, motor)
 
         winds = parse_wind("gusty").traces(n_steps, kite.timestep, range(n))
-        policy = NetworkPolicy(spec, np.tile(genome, (n, 1)), kite.timestep)
+        policy = NetworkPolicy.copies(spec, genome, n, kite.timestep)
         flown = []
 
         def closed_loop():

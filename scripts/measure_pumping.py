@@ -85,7 +85,7 @@ def main():
     for name in ("default", "pumping"):
         kite = Kite.build(kite_geometry(name))
         steps = int(round(42.0 / kite.timestep))
-        policy = NetworkPolicy(spec, np.tile(genome, (args.traces, 1)), kite.timestep)
+        policy = NetworkPolicy.copies(spec, genome, args.traces, kite.timestep)
         flight = fly(kite, policy, parse_wind("gusty").traces(steps, kite.timestep, seeds), seeds, record=True)
         jumps, bounces = chatter(flight.record["tensions"], flight.record["flying"])
         label = "inextensible (default)" if name == "default" else "elastic 2 mm Dyneema (pumping kite)"

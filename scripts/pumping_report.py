@@ -38,7 +38,7 @@ BASELINE = "models/controllers/dtrnn_seed2.json"
 def baseline_policy(kite, n):
     """The hand-made baseline for n kites (kite_mj.pumping.FigureEightBaseline, full depower in retraction)."""
     spec, genome, _ = load_controller(BASELINE)
-    return FigureEightBaseline(NetworkPolicy(spec, np.tile(genome, (n, 1)), kite.timestep), 1.0)
+    return FigureEightBaseline(NetworkPolicy.copies(spec, genome, n, kite.timestep), 1.0)
 
 
 def summarise(flights, bar: int) -> dict:
@@ -124,8 +124,8 @@ def main():
     if rows and not args.no_curves:
         best_name, best = max(rows, key=lambda nr: nr[1]["net_power_mean"])
         spec, genome, _ = load_controller(root / best_name / "champion.json")
-        curve = power_curve(kite, task, lambda n: NetworkPolicy(spec, np.tile(genome, (n, 1)), kite.timestep,
-                                                                task.input_scale))
+        curve = power_curve(kite, task, lambda n: NetworkPolicy.copies(spec, genome, n, kite.timestep,
+                                                                       task.input_scale))
         base_curve = power_curve(kite, task, lambda n: baseline_policy(kite, n))  # the same traces
         plot_power_curve(curve, root / "power_curve.png", base_curve)
         atomic_write_text(root / "power_curve.json", json.dumps({"champion": best_name, "curve": curve,
