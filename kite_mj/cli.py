@@ -51,9 +51,15 @@ def _task(args):
 
 def _policy(args, kite, task=None):
     """The policy of a flight and what it is; on the pumping task a figure-eight
-    steering (5 inputs) flies as the hand-made baseline (kite_mj.pumping)."""
-    from kite_mj.pumping import FigureEightBaseline
+    steering (5 inputs) flies as the hand-made baseline, and --steer heading is
+    the heading baseline (kite_mj.baselines)."""
+    from kite_mj.baselines import FigureEightBaseline, HeadingBaseline
 
+    if getattr(args, "steer", None) == "heading":
+        if task is None or task.name != "pumping" or args.controller:
+            raise ValueError("--steer heading is the pumping task's hand-written baseline: use it with --task "
+                             "pumping and without --controller")
+        return HeadingBaseline(kite.timestep), "the heading baseline (kite_mj.baselines)"
     policy, what = _steering(args, kite, task)
     spec = getattr(policy, "spec", None)
     if task is not None and task.name == "pumping" and (spec is None or spec.n_inputs == 5):
@@ -80,7 +86,7 @@ def _steering(args, kite, task=None):
     kind, _, rest = args.steer.partition(":")
     parts = rest.split(":")
     if kind != "sine" or len(parts) != 2:
-        raise ValueError(f"--steer must be none or sine:AMPLITUDE:PERIOD, got {args.steer!r}")
+        raise ValueError(f"--steer must be none, sine:AMPLITUDE:PERIOD or heading (pumping), got {args.steer!r}")
     try:
         amplitude, period = float(parts[0]), float(parts[1])
     except ValueError:
@@ -308,18 +314,21 @@ def cmd_evolve(args) -> int:
     overrides = {f.name: getattr(args, f.name) for f in dataclasses.fields(EvolutionConfig)
                  if getattr(args, f.name, None) is not None}
     if args.resume:
-        extra = set(overrides) - {"generations"}
+        extra = set(overrides) - {"generations", "champion_traces"}
         if extra or args.config:
-            raise ValueError(f"--resume takes its settings from the run; drop {', '.join(sorted(extra)) or '--config'}")
+            raise ValueError(f"--resume takes its settings from the run (but --generations and --champion-traces); "
+                             f"drop {', '.join(sorted(extra)) or '--config'}")
         try:
-            evo = Evolution.resume(pathlib.Path(args.resume), overrides.get("generations"), nthread=args.threads)
+            evo = Evolution.resume(pathlib.Path(args.resume), overrides.get("generations"), nthread=args.threads,
+                                   champion_traces=overrides.get("champion_traces"))
         except CheckpointError as err:
             raise ValueError(str(err)) from None
         print(f"resuming {args.resume} at generation {evo.generation} of {evo.config.generations}")
     else:
         base = EvolutionConfig.from_toml(pathlib.Path(args.config)).to_dict() if args.config else {}
         if "task" in overrides and overrides["task"] != base.get("task", "figure8"):
-            base = {k: v for k, v in base.items() if k not in ("kite", "fitness", "trial_seconds")}
+            task_defaults = ("kite", "fitness", "trial_seconds", "champion_traces")
+            base = {k: v for k, v in base.items() if k not in task_defaults}
         config = EvolutionConfig.from_dict({**base, **overrides}, source="options")
         evo = Evolution(config, pathlib.Path(args.out), nthread=args.threads)
         evo.start()
@@ -409,7 +418,8 @@ def cmd_view(args) -> int:
 
 
 def _add_flight_options(p):
-    p.add_argument("--steer", default="none", help="none or sine:AMPLITUDE:PERIOD (command units, s)")
+    p.add_argument("--steer", default="none", help="none, sine:AMPLITUDE:PERIOD (command units, s), or heading "
+                   "(the pumping task's hand-written baseline)")
     p.add_argument("--controller", help="a controller JSON (e.g. a run's champion.json)")
     p.add_argument("--wind", default="gusty", help="constant, gusty, storm, fig5, phases like "
                    "constant:40,storm:40,constant, or a CSV of time,speed[,direction_deg]")
@@ -486,7 +496,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--deme", type=int)
     p.add_argument("--mode", choices=("batch", "sequential"))
     p.add_argument("--trials-per-tournament", dest="trials_per_tournament", type=int)
-    p.add_argument("--champion-traces", dest="champion_traces", type=int)
+    p.add_argument("--champion-traces", dest="champion_traces", type=int,
+                   help="fresh traces the final population is re-flown on to choose the champion (default: the "
+                   "task's, figure8 10, pumping 30); with --resume of a finished run it re-chooses")
     p.add_argument("--centre-crossing", dest="centre_crossing", action="store_const", const=True)
     p.add_argument("--start", help="zenith (default), random, or AZIMUTH,ELEVATION in degrees")
     p.add_argument("--kite", help="a kite variant: default or flat-plate")

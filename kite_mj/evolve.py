@@ -75,7 +75,9 @@ class EvolutionConfig:
     deme: int = 0
     mode: str = "batch"  # or 'sequential'
     trials_per_tournament: int = 1  # traces each tournament is judged on (mean fitness)
-    champion_traces: int = 10  # fresh traces the final population is re-flown on (5 % of the budget)
+    # Fresh traces the final population is re-flown on (for_task sets the
+    # task's: figure8 10, 5 % of the budget; pumping 30, 15 %).
+    champion_traces: int = 10
     centre_crossing: bool = False  # CTRNN only: start at the centre-crossing condition
     # Where trials start: 'zenith' (the paper), 'AZ,EL' in degrees, or 'random':
     # each tournament from its own azimuth U(-45, 45) and elevation U(30, 80)
@@ -125,10 +127,10 @@ class EvolutionConfig:
 
     @classmethod
     def for_task(cls, name: str, **settings) -> "EvolutionConfig":
-        """The defaults of a task (its kite, fitness and trial length), then `settings`."""
+        """The defaults of a task (its kite, fitness, trial length and champion traces), then `settings`."""
         task = make_task(name, settings.get("task_options"))
         base = {"task": name, "kite": task.kite, "fitness": task.fitness_kinds[0],
-                "trial_seconds": task.default_seconds}
+                "trial_seconds": task.default_seconds, "champion_traces": task.champion_traces}
         return cls(**{**base, **settings})
 
     @property
@@ -156,7 +158,7 @@ class EvolutionConfig:
         task = d.get("task", "figure8")
         if not isinstance(task, str):
             raise ValueError(f"{source}: task must be str, got {task!r}")
-        try:  # the task's defaults (kite, fitness, trial length) under what d says
+        try:  # the task's defaults (kite, fitness, trial length, champion traces) under what d says
             defaults = cls.for_task(task).to_dict()
         except ValueError as err:
             raise ValueError(f"{source}: {err}") from None
@@ -221,8 +223,11 @@ class Evolution:
         self.save()
 
     @classmethod
-    def resume(cls, directory: pathlib.Path, generations: int | None = None, nthread: int = 0) -> "Evolution":
-        """Load a run directory's checkpoint; refuse one that does not match."""
+    def resume(cls, directory: pathlib.Path, generations: int | None = None, nthread: int = 0,
+               champion_traces: int | None = None) -> "Evolution":
+        """Load a run directory's checkpoint; refuse one that does not match.
+        generations: run on to more; champion_traces: choose the champion on
+        that many traces instead (the evolution itself never reads it)."""
         directory = pathlib.Path(directory)
         try:
             info = json.loads((directory / "run.json").read_text(encoding="utf-8"))
@@ -257,6 +262,8 @@ class Evolution:
             if generations < evo.generation:
                 raise ValueError(f"--generations {generations} is below the {evo.generation} already run")
             evo.config = dataclasses.replace(config, generations=generations)
+        if champion_traces is not None:
+            evo.config = dataclasses.replace(evo.config, champion_traces=champion_traces)
         return evo
 
     def save(self) -> None:

@@ -186,15 +186,16 @@ def plot_pumping(record: dict, out: pathlib.Path, kite_index: int = 0) -> pathli
     return out
 
 
-def plot_power_curve(curve: list[dict], out: pathlib.Path, baseline: list[dict] | None = None) -> pathlib.Path:
-    """Power of whole cycles and traction power against wind speed (and a baseline's)."""
+def plot_power_curve(curve: list[dict], out: pathlib.Path, baselines: dict[str, list[dict]] | None = None
+                     ) -> pathlib.Path:
+    """Power of whole cycles and traction power against wind speed (and the baselines' whole cycles, by name)."""
     fig, ax = plt.subplots(figsize=(7, 5))
     v = [c["wind_speed"] for c in curve]
     ax.plot(v, [c["cycle_power"] for c in curve], "o-", label="whole cycles (evolved)")
     ax.plot(v, [c["traction_power"] for c in curve], "s--", label="traction (evolved)")
-    if baseline:
-        ax.plot([c["wind_speed"] for c in baseline], [c["cycle_power"] for c in baseline], "x:",
-                label="whole cycles (baseline)")
+    for (name, baseline), marker in zip((baselines or {}).items(), "x+*^"):
+        ax.plot([c["wind_speed"] for c in baseline], [c["cycle_power"] for c in baseline], marker + ":",
+                label=f"whole cycles ({name})")
     ax.axhline(0, color="k", lw=0.5)
     ax.set(xlabel="base wind speed (m/s), gusty", ylabel="mean power over 180 s (W)", title="Power curve")
     ax.legend()

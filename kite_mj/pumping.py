@@ -305,6 +305,12 @@ class PumpingTask:
     name = "pumping"
     kite = "pumping"  # geometry.KITES: elastic lines
     default_seconds = 180.0  # 10-12 cycles of 15-20 s
+    # Crashes are rare events: a final genome that crashes on 10 % of traces
+    # shows none on 10 traces with probability 0.35, on 30 with 0.04.
+    # Measured (seed 2's final population, 20 fresh traces): the member chosen
+    # on the first 10 (no crash there, 189 W) crashed on 2 of the 20; four
+    # members crashed on none.
+    champion_traces = 30
     fitness_kinds = ("power",)
     input_names = INPUT_NAMES
     input_scale = INPUT_SCALE
@@ -459,27 +465,3 @@ def _closed_loop(noise, wind, readings, flying, qpos, qvel, sensordata, tendon_r
     if drag:
         line_drag_forces(qpos, qvel, here, aero_reference, tether, anchors, air_density, drag_coefficient, diameter,
                          applied)
-
-
-class FigureEightBaseline:
-    """The hand-made pumping controller to beat: in traction a figure-eight
-    controller's steering (from the five Table 1 readings) and no depower; in
-    retraction neutral steering (the kite drifts up to the zenith) and a fixed
-    depower `retraction_depower` (0..1 of depower_max)."""
-
-    def __init__(self, steering, retraction_depower: float = 1.0):
-        if not 0 <= retraction_depower <= 1:
-            raise ValueError(f"retraction_depower must be in [0, 1], got {retraction_depower}")
-        self.steering = steering
-        self.retraction_depower = retraction_depower
-
-    def reset(self, n_kites: int) -> None:
-        self.steering.reset(n_kites)
-        self.out = np.zeros((n_kites, 2))
-
-    def __call__(self, time: float, inputs: np.ndarray) -> np.ndarray:
-        retracting = inputs[:, 5] > 0.5
-        steer = self.steering(time, np.ascontiguousarray(inputs[:, :5]))
-        self.out[:, 0] = np.where(retracting, 0.0, steer)
-        self.out[:, 1] = np.where(retracting, self.retraction_depower, 0.0) - COMMAND_LIMIT
-        return self.out

@@ -27,6 +27,7 @@ class Figure8Task:
     name = "figure8"
     kite = "default"
     default_seconds = 42.0
+    champion_traces = 10  # kite_mj.evolve: traces the final population is re-flown on
     fitness_kinds = ("line", "total")
     input_names = SENSOR_NAMES
     input_scale = SENSOR_SCALE

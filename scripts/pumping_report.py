@@ -3,11 +3,12 @@
 For each finished seed (results/pumping/seed<S>/champion.json): the champion
 on 20 unseen gusty traces of 180 s (assessment.json beside it). The issue's
 bar, strictly read: positive power of whole cycles (line paid out and not
-reeled back is owed) with no crash, on each of the first 10. Then the
-hand-made baseline (the shipped figure-eight champion's steering in traction,
-neutral steering and full depower in retraction) on the same 20 traces, and
-the power curve (gusty around 6-12 m/s, 5 traces each) of the best champion
-and of the baseline. Resumable: seeds already assessed are read back.
+reeled back is owed) with no crash, on each of the first 10. Then the two
+hand-written baselines (kite_mj.baselines: the shipped figure-eight
+champion's steering in traction, neutral steering and full depower in
+retraction; and the heading controller) on the same 20 traces, and the power
+curve (gusty around 6-12 m/s, 5 traces each) of the best champion and of
+the baselines. Resumable: seeds already assessed are read back.
 
     .venv/bin/python scripts/pumping_report.py [--dir results/pumping]
 """
@@ -24,7 +25,7 @@ from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.plots import plot_power_curve, plot_pumping
 from kite_mj.power import analyze_power, assess_pumping, kite_area, power_curve
-from kite_mj.pumping import FigureEightBaseline
+from kite_mj.baselines import FigureEightBaseline, HeadingBaseline
 from kite_mj.rollout import fly
 from kite_mj.tasks import make_task
 from kite_mj.wind import parse_wind
@@ -35,10 +36,19 @@ BAR_TRACES = 10
 BASELINE = "models/controllers/dtrnn_seed2.json"
 
 
-def baseline_policy(kite, n):
-    """The hand-made baseline for n kites (kite_mj.pumping.FigureEightBaseline, full depower in retraction)."""
+def figure_eight_baseline(kite, n):
+    """FigureEightBaseline for n kites: the shipped figure-eight champion's steering, full depower in retraction."""
     spec, genome, _ = load_controller(BASELINE)
     return FigureEightBaseline(NetworkPolicy.copies(spec, genome, n, kite.timestep), 1.0)
+
+
+# name in the report, description, policy for n kites, cycle figure
+BASELINES = [
+    ("figure-eight baseline", "figure-eight champion steering; in retraction neutral, full depower",
+     figure_eight_baseline, "baseline_cycle.png"),
+    ("heading baseline", "course control to target points; in retraction azimuth hold, full depower",
+     lambda kite, n: HeadingBaseline(kite.timestep), "heading_baseline_cycle.png"),
+]
 
 
 def summarise(flights, bar: int) -> dict:
@@ -84,16 +94,20 @@ def main():
         rows.append((seed_dir.name, result))
         print(f"{seed_dir.name}: whole cycles {result['cycle_power_mean']:.0f} W, crash {result['crash_rate']:.2f}, "
               f"bar {'met' if result['meets_bar'] else 'not met'}")
-    # the baseline on the same traces
+    # the baselines on the same traces
     steps = int(round(180.0 / kite.timestep))
     seeds = TEST_SEED + np.arange(TRACES)
-    flight = fly(kite, baseline_policy(kite, TRACES), wind.traces(steps, kite.timestep, seeds), seeds, record=True,
-                 task=task)
     area = kite_area(kite)
-    base = [vars(analyze_power(flight.record, i, kite.polar, area, kite.geometry.air_density))
-            for i in range(TRACES)]
-    plot_pumping(flight.record, root / "baseline_cycle.png")
-    baseline = {"flights": base, **summarise(base, BAR_TRACES)}
+    baselines = []
+    for name, what, make_policy, figure in BASELINES:
+        flight = fly(kite, make_policy(kite, TRACES), wind.traces(steps, kite.timestep, seeds), seeds, record=True,
+                     task=task)
+        flights = [vars(analyze_power(flight.record, i, kite.polar, area, kite.geometry.air_density))
+                   for i in range(TRACES)]
+        plot_pumping(flight.record, root / figure)
+        baselines.append((f"{name} ({what})", {"flights": flights, **summarise(flights, BAR_TRACES)}))
+        print(f"{name}: whole cycles {baselines[-1][1]['cycle_power_mean']:.0f} W, "
+              f"crash {baselines[-1][1]['crash_rate']:.2f}")
     lines = ["# Pumping-cycle power: 5 evolutions from random (seeds 1-5, defaults)", "",
              "Written by `.venv/bin/python scripts/pumping_report.py` from the run directories made by",
              "`bash scripts/pumping_seeds.sh` (each `kite-mj evolve --task pumping --seed S --out "
@@ -117,8 +131,8 @@ def main():
 
     for name, r in rows:
         lines.append(row(name, r, r["flights"]))
-    lines.append(row("baseline (figure-eight champion steering; in retraction neutral, full depower)", baseline,
-                     base))
+    for name, r in baselines:
+        lines.append(row(name, r, r["flights"]))
     met = sum(r["meets_bar"] for _, r in rows)
     lines += ["", f"{met} of {len(rows)} finished seeds meet the bar."]
     if rows and not args.no_curves:
@@ -126,17 +140,22 @@ def main():
         spec, genome, _ = load_controller(root / best_name / "champion.json")
         curve = power_curve(kite, task, lambda n: NetworkPolicy.copies(spec, genome, n, kite.timestep,
                                                                        task.input_scale))
-        base_curve = power_curve(kite, task, lambda n: baseline_policy(kite, n))  # the same traces
-        plot_power_curve(curve, root / "power_curve.png", base_curve)
+        base_curves = {name: power_curve(kite, task, lambda n, make=make_policy: make(kite, n))  # the same traces
+                       for name, _, make_policy, _ in BASELINES}
+        plot_power_curve(curve, root / "power_curve.png", base_curves)
         atomic_write_text(root / "power_curve.json", json.dumps({"champion": best_name, "curve": curve,
-                                                                  "baseline": base_curve}, indent=1) + "\n")
-        lines += ["", f"Power curve of the best champion ({best_name}) and the baseline: gusty wind around each "
+                                                                  "baselines": base_curves}, indent=1) + "\n")
+        names = list(base_curves)
+        lines += ["", f"Power curve of the best champion ({best_name}) and the baselines: gusty wind around each "
                   "base speed, 5 fresh traces of 180 s each (`power_curve.png`).", "",
-                  "| wind (m/s) | whole cycles (W) | traction (W) | crash rate | baseline whole cycles (W) | Loyd limit (W) |",
-                  "|---|---|---|---|---|---|"]
-        for c, b in zip(curve, base_curve):
+                  "| wind (m/s) | whole cycles (W) | traction (W) | crash rate | "
+                  + " | ".join(f"{n}: whole cycles (W), crash rate" for n in names) + " | Loyd limit (W) |",
+                  "|---|---|---|---|" + "---|" * len(names) + "---|"]
+        for k, c in enumerate(curve):
+            bases = " | ".join(f"{base_curves[n][k]['cycle_power']:.0f}, {base_curves[n][k]['crash_rate']:.2f}"
+                               for n in names)
             lines.append(f"| {c['wind_speed']:.0f} | {c['cycle_power']:.0f} | {c['traction_power']:.0f} | "
-                         f"{c['crash_rate']:.2f} | {b['cycle_power']:.0f} | {c['loyd_power']:.0f} |")
+                         f"{c['crash_rate']:.2f} | {bases} | {c['loyd_power']:.0f} |")
     atomic_write_text(root / "REPORT.md", "\n".join(lines) + "\n")
     print(f"wrote {root / 'REPORT.md'}")
 

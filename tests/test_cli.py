@@ -51,6 +51,11 @@ def test_pumping_evolve_fly_analyze_plot_assess(tmp_path, capsys):
         "models", str(pathlib.Path(__file__).resolve().parent.parent / "models")), "--duration", "2",
                  "--out", str(tmp_path / "b.npz")]) == 0
     assert "pumping baseline" in capsys.readouterr().out
+    assert main(["fly", "--task", "pumping", "--steer", "heading", "--duration", "2",
+                 "--out", str(tmp_path / "h.npz")]) == 0
+    assert "heading baseline" in capsys.readouterr().out
+    assert main(["fly", "--steer", "heading", "--duration", "1", "--out", str(tmp_path / "h8.npz")]) == 2
+    assert "--task pumping" in capsys.readouterr().err
     # a pumping controller cannot fly the figure-eight task
     assert main(["fly", "--task", "figure8", "--controller", str(run / "champion.json"), "--duration", "1",
                  "--out", str(tmp_path / "x.npz")]) == 2
@@ -65,6 +70,10 @@ def test_evolve_then_resume_then_fly_the_champion(tmp_path, capsys):
     assert main(["evolve", "--resume", str(run), "--generations", "2"]) == 0
     log = (run / "log.csv").read_text().splitlines()
     assert len(log) == 3
+    capsys.readouterr()
+    assert main(["evolve", "--resume", str(run), "--champion-traces", "2"]) == 0  # re-choose, no generation more
+    assert "0 generations" in (out := capsys.readouterr().out) and "of 2 fresh traces" in out
+    assert len((run / "log.csv").read_text().splitlines()) == 3
     assert main(["plot", str(run)]) == 0 and (run / "fitness.png").exists()
     assert main(["fly", "--controller", str(run / "champion.json"), "--duration", "1", "--out",
                  str(tmp_path / "c.npz")]) == 0
@@ -73,7 +82,7 @@ def test_evolve_then_resume_then_fly_the_champion(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["fly", "--steer", "zigzag"], "--steer must be none or sine"),
+    (["fly", "--steer", "zigzag"], "--steer must be none, sine"),
     (["fly", "--steer", "sine:0.9:5"], "amplitude must be in"),
     (["fly", "--wind", "tornado"], "unknown wind 'tornado'"),
     (["fly", "--duration", "-1"], "--duration must be > 0"),

@@ -55,6 +55,25 @@ def test_resume_gives_exactly_the_uninterrupted_result(tmp_path):
                           load_controller(tmp_path / "whole" / "champion.json")[1])
 
 
+def test_rechoosing_a_finished_runs_champion_equals_a_run_made_with_those_traces(tmp_path):
+    # the champion choice reads champion_traces only after the last generation: a finished run
+    # resumed with more champion traces gives what a run started with them gives
+    _, direct = run(tmp_path, "direct", champion_traces=5)
+    run(tmp_path, "rechosen", champion_traces=2)
+    summary = Evolution.resume(tmp_path / "rechosen", champion_traces=5).run()
+    assert summary == direct and summary["traces"] == 5
+    spec, genome, doc = load_controller(tmp_path / "rechosen" / "champion.json")
+    assert np.array_equal(genome, load_controller(tmp_path / "direct" / "champion.json")[1])
+    assert doc["evolved_under"]["champion_traces"] == 5
+
+
+def test_each_task_sets_its_champion_traces():
+    assert EvolutionConfig.for_task("figure8").champion_traces == 10
+    assert EvolutionConfig.for_task("pumping").champion_traces == 30
+    assert EvolutionConfig.from_dict({"task": "pumping"}).champion_traces == 30
+    assert EvolutionConfig.from_dict({"task": "pumping", "champion_traces": 4}).champion_traces == 4
+
+
 def test_corrupt_or_mismatched_checkpoint_is_refused_and_kept(tmp_path):
     run(tmp_path, "a")
     path = tmp_path / "a" / "checkpoint.json"

@@ -1,0 +1,144 @@
+"""Hand-written pumping controllers: the baselines an evolved one must beat.
+
+Both are rollout Policies on the pumping task: they read its inputs
+(kite_mj.pumping.INPUT_NAMES: the Table 1 readings, then phase, reeled-out
+length, reel speed) and return (N, 2) commands, steering and depower, each
+in [-0.5, 0.5] (depower -0.5 is none, +0.5 the full depower_max).
+
+  FigureEightBaseline  a figure-eight network's steering in traction, neutral
+                       steering in retraction (the first baseline; the
+                       paper's controllers do not fly the pumping kite long)
+  HeadingBaseline      course control from the ground readings alone
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from kite_mj.rollout import COMMAND_LIMIT
+
+PHASE_INPUT = 5  # kite_mj.pumping.INPUT_NAMES: 1 while retracting
+AZIMUTH_INPUT, ELEVATION_INPUT = 2, 3  # rad, kite_mj.sensors.SENSOR_NAMES
+
+
+class FigureEightBaseline:
+    """In traction a figure-eight controller's steering (from the five Table 1
+    readings) and no depower; in retraction neutral steering (the kite drifts
+    up to the zenith) and a fixed depower `retraction_depower` (0..1 of
+    depower_max)."""
+
+    def __init__(self, steering, retraction_depower: float = 1.0):
+        if not 0 <= retraction_depower <= 1:
+            raise ValueError(f"retraction_depower must be in [0, 1], got {retraction_depower}")
+        self.steering = steering
+        self.retraction_depower = retraction_depower
+
+    def reset(self, n_kites: int) -> None:
+        self.steering.reset(n_kites)
+        self.out = np.zeros((n_kites, 2))
+
+    def __call__(self, time: float, inputs: np.ndarray) -> np.ndarray:
+        retracting = inputs[:, PHASE_INPUT] > 0.5
+        steer = self.steering(time, np.ascontiguousarray(inputs[:, :5]))
+        self.out[:, 0] = np.where(retracting, 0.0, steer)
+        self.out[:, 1] = np.where(retracting, self.retraction_depower, 0.0) - COMMAND_LIMIT
+        return self.out
+
+
+def wrap_angle(a):
+    """a in (-pi, pi]."""
+    return np.pi - (np.pi - a) % (2 * np.pi)
+
+
+def course_angle(azimuth, elevation, azimuth_rate, elevation_rate):
+    """The kite's course on the wind window, rad: 0 straight up (rising
+    elevation), +pi/2 towards +azimuth, +-pi down. Rates in rad/s."""
+    return np.arctan2(np.cos(elevation) * azimuth_rate, elevation_rate)
+
+
+@dataclasses.dataclass
+class HeadingBaseline:
+    """Course control from ground-measurable readings, the standard structure
+    of hand-made crosswind controllers (a course estimate, a target, a
+    proportional law), with hand-picked gains.
+
+    Course: azimuth and elevation low-passed (time constant `smoothing`, the
+    readings' 0.02 rad noise), their rates from the filtered values, filtered
+    again; course_angle of those.
+    Traction, no depower: fly towards the target (+-target_azimuth,
+    target_elevation) on the current side, switching sides when the kite
+    passes +-switch_azimuth (figure-eights, crosswind); below
+    guard_elevation the target course is straight up. Steering
+    = -gain * (target course - course), within +-steer_limit.
+    Retraction, full depower: hold the kite over the centre of the window
+    with steering = hold_azimuth * azimuth + hold_rate * azimuth rate (a PD
+    law on azimuth), within +-steer_limit; the kite sits at high elevation at
+    low tension while the winch reels in.
+
+    Signs, measured (tests/test_baselines.py): positive steering (left rear
+    line longer) turns the course towards smaller course angles; from the
+    zenith it carries the kite towards -azimuth. Hence the minus in the
+    traction law and the plus in the hold law.
+
+    Tuned on 5 gusty traces of 180 s (seeds 5e9.., apart from every test
+    set), over gain 0.3/0.5, steer_limit 0.25/0.35, target_elevation
+    0.8/1.0 and four hold gain pairs: steer_limit 0.35 crashed every flight
+    within 10 s (the turn from the zenith), retraction by target point
+    (the zenith as a target) looped at 250-1,200 N, above the winch's
+    reel-in band, and closed no cycle in 180 s.
+    """
+
+    timestep: float
+    gain: float = 0.5
+    steer_limit: float = 0.25
+    target_azimuth: float = 0.6  # rad, 34 deg
+    target_elevation: float = 0.8  # rad, 46 deg
+    switch_azimuth: float = 0.4  # rad
+    guard_elevation: float = 0.35  # rad, 20 deg
+    hold_azimuth: float = 1.5  # per rad
+    hold_rate: float = 1.0  # per rad/s
+    smoothing: float = 0.1  # s
+
+    def __post_init__(self):
+        problems = [f"{name} must be > 0, got {getattr(self, name)}"
+                    for name in ("timestep", "gain", "steer_limit", "smoothing")
+                    if not getattr(self, name) > 0]
+        if self.steer_limit > COMMAND_LIMIT:
+            problems.append(f"steer_limit must be <= {COMMAND_LIMIT}, got {self.steer_limit}")
+        if not 0 <= self.switch_azimuth <= self.target_azimuth:
+            problems.append("need 0 <= switch_azimuth <= target_azimuth (the kite must pass the switch before "
+                            f"its target), got {self.switch_azimuth}, {self.target_azimuth}")
+        if problems:
+            raise ValueError("invalid heading baseline: " + "; ".join(problems))
+
+    def reset(self, n_kites: int) -> None:
+        self.angles = None  # filtered (azimuth, elevation), from the first reading
+        self.rates = np.zeros((n_kites, 2))
+        self.side = np.ones(n_kites)  # +1: the target is at +target_azimuth
+        self.out = np.zeros((n_kites, 2))
+
+    def __call__(self, time: float, inputs: np.ndarray) -> np.ndarray:
+        share = min(1.0, self.timestep / self.smoothing)
+        measured = inputs[:, [AZIMUTH_INPUT, ELEVATION_INPUT]]
+        if self.angles is None:
+            self.angles = measured.copy()
+        before = self.angles.copy()
+        self.angles += share * (measured - self.angles)
+        self.rates += share * ((self.angles - before) / self.timestep - self.rates)
+        azimuth, elevation = self.angles[:, 0], self.angles[:, 1]
+        course = course_angle(azimuth, elevation, self.rates[:, 0], self.rates[:, 1])
+
+        self.side = np.where(self.side * azimuth > self.switch_azimuth, -self.side, self.side)
+        wanted = course_angle(azimuth, elevation, self.side * self.target_azimuth - azimuth,
+                              self.target_elevation - elevation)
+        wanted = np.where(elevation < self.guard_elevation, 0.0, wanted)
+        traction = -self.gain * wrap_angle(wanted - course)
+        hold = self.hold_azimuth * azimuth + self.hold_rate * self.rates[:, 0]
+
+        retracting = inputs[:, PHASE_INPUT] > 0.5
+        steer = np.where(retracting, hold, traction)
+        self.out[:, 0] = np.clip(steer, -self.steer_limit, self.steer_limit)
+        self.out[:, 1] = np.where(retracting, 1.0, 0.0) - COMMAND_LIMIT
+        return self.out
