@@ -365,7 +365,8 @@ class Evolution:
 
     def choose_champion(self) -> dict:
         """Re-fly every final genome on `champion_traces` fresh traces (all on
-        the same traces); the champion crashes least, then has the best mean
+        the same traces); the champion crashes least (or, where the task says
+        what a successful flight is, succeeds most), then has the best mean
         fitness. Writes champion.json and returns its summary."""
         cfg = self.config
         m = cfg.champion_traces
@@ -380,11 +381,18 @@ class Evolution:
         fit = self.task.fitness(flight, cfg.fitness).reshape(m, cfg.population)
         failed = (flight.crashed | flight.diverged).reshape(m, cfg.population).sum(axis=0)
         mean = fit.mean(axis=0)
-        order = np.lexsort((-mean, failed))
+        success = self.task.champion_success(flight)
+        if success is None:
+            order, rule = np.lexsort((-mean, failed)), "fewest crashes"
+        else:
+            successes = success.reshape(m, cfg.population).sum(axis=0)
+            order, rule = np.lexsort((-mean, -successes)), f"most traces {self.task.success_meaning}"
         i = int(order[0])
         summary = {"index": i, "mean_fitness": float(mean[i]), "crashes": int(failed[i]), "traces": m,
-                   "generation": self.generation, "chosen_by": "fewest crashes, then best mean fitness, "
+                   "generation": self.generation, "chosen_by": f"{rule}, then best mean fitness, "
                    f"over {m} fresh traces shared by the final population"}
+        if success is not None:
+            summary["successes"] = int(successes[i])
         save_controller(self.dir / "champion.json", self.spec, self.population[i], champion=summary,
                         evolved_under=cfg.to_dict(), model_hash=self.kite.model_hash)
         return summary

@@ -305,12 +305,16 @@ class PumpingTask:
     name = "pumping"
     kite = "pumping"  # geometry.KITES: elastic lines
     default_seconds = 180.0  # 10-12 cycles of 15-20 s
-    # Crashes are rare events: a final genome that crashes on 10 % of traces
-    # shows none on 10 traces with probability 0.35, on 30 with 0.04.
-    # Measured (seed 2's final population, 20 fresh traces): the member chosen
-    # on the first 10 (no crash there, 189 W) crashed on 2 of the 20; four
-    # members crashed on none.
+    # The champion flies most of the traces successfully (champion_success),
+    # then has the best mean fitness. Crashes are rare events: a final genome
+    # that crashes on 10 % of traces shows none on 10 traces with probability
+    # 0.35, on 30 with 0.04. Measured (seed 2's final population, 20 fresh
+    # traces): the member chosen on the first 10 (no crash there, 189 W)
+    # crashed on 2 of the 20; four members crashed on none. Choosing the
+    # fewest crashes on 30 traces picked safe members that close no cycle
+    # (seeds 3 and 4: 0 W of whole cycles on the test traces).
     champion_traces = 30
+    success_meaning = "with positive whole-cycle energy and no crash"
     fitness_kinds = ("power",)
     input_names = INPUT_NAMES
     input_scale = INPUT_SCALE
@@ -336,6 +340,11 @@ class PumpingTask:
         failed = flight.crashed | flight.diverged
         lost = 1.0 - flight.steps_flown / flight.n_steps
         return power - np.where(failed, self.config.crash_penalty * lost, 0.0)
+
+    def champion_success(self, flight) -> np.ndarray:
+        """(N,) bool: the flight banked positive energy in whole cycles and did
+        not crash or diverge (the issue's bar, flight by flight)."""
+        return ~(flight.crashed | flight.diverged) & (flight.task_summary["banked_energy"] > 0)
 
 
 class PumpingRun:

@@ -39,6 +39,10 @@ class Figure8Task:
     def fitness(self, flight, kind: str = "line") -> np.ndarray:
         return flight.fitness(kind)
 
+    def champion_success(self, flight) -> None:
+        """None: the champion is the final genome that crashes least (kite_mj.evolve)."""
+        return None
+
 
 TASK_NAMES = ("figure8", "pumping")
 

@@ -295,3 +295,24 @@ def test_compiled_pumping_loop_equals_the_hook_loop(kind, options, kite_name):
         assert np.array_equal(a[key], b[key]), key
     assert np.array_equal(flights[0].task_summary["energy"], flights[1].task_summary["energy"])
     assert np.array_equal(flights[0].crashed, flights[1].crashed)
+
+
+def test_a_successful_pumping_flight_banks_whole_cycles_and_does_not_crash():
+    from types import SimpleNamespace
+
+    flight = SimpleNamespace(crashed=np.array([False, True, False, False]),
+                             diverged=np.array([False, False, True, False]),
+                             task_summary={"banked_energy": np.array([5.0, 5.0, 5.0, 0.0])})
+    assert PumpingTask().champion_success(flight).tolist() == [True, False, False, False]
+    assert make_task("figure8").champion_success(flight) is None  # figure8: fewest crashes
+
+
+def test_pumping_champion_is_chosen_by_successful_flights(tmp_path):
+    from kite_mj.evolve import Evolution, EvolutionConfig
+
+    config = EvolutionConfig.for_task("pumping", population=4, generations=1, trial_seconds=1.0, champion_traces=2)
+    evo = Evolution(config, tmp_path / "run")
+    evo.start()
+    summary = evo.run()
+    assert summary["chosen_by"].startswith("most traces with positive whole-cycle energy and no crash")
+    assert summary["successes"] == 0 and summary["traces"] == 2  # no cycle closes in 1 s
