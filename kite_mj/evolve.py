@@ -366,8 +366,9 @@ class Evolution:
     def choose_champion(self) -> dict:
         """Re-fly every final genome on `champion_traces` fresh traces (all on
         the same traces); the champion crashes least (or, where the task says
-        what a successful flight is, succeeds most), then has the best mean
-        fitness. Writes champion.json and returns its summary."""
+        what a successful flight is, has the most successful flights less
+        crashed ones), then has the best mean fitness. Writes champion.json
+        and returns its summary."""
         cfg = self.config
         m = cfg.champion_traces
         rng = np.random.default_rng([cfg.seed, self.generation, 7])  # apart from the GA's stream
@@ -386,13 +387,16 @@ class Evolution:
             order, rule = np.lexsort((-mean, failed)), "fewest crashes"
         else:
             successes = success.reshape(m, cfg.population).sum(axis=0)
-            order, rule = np.lexsort((-mean, -successes)), f"most traces {self.task.success_meaning}"
+            order = np.lexsort((-mean, failed - successes))
+            rule = f"most traces {self.task.success_meaning} less traces crashed"
         i = int(order[0])
         summary = {"index": i, "mean_fitness": float(mean[i]), "crashes": int(failed[i]), "traces": m,
                    "generation": self.generation, "chosen_by": f"{rule}, then best mean fitness, "
                    f"over {m} fresh traces shared by the final population"}
-        if success is not None:
+        if success is not None:  # and every member's, so that another rule needs no re-flight
             summary["successes"] = int(successes[i])
+            summary["members"] = {"successes": successes.tolist(), "crashes": failed.tolist(),
+                                  "mean_fitness": mean.tolist()}
         save_controller(self.dir / "champion.json", self.spec, self.population[i], champion=summary,
                         evolved_under=cfg.to_dict(), model_hash=self.kite.model_hash)
         return summary

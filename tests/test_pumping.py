@@ -314,5 +314,9 @@ def test_pumping_champion_is_chosen_by_successful_flights(tmp_path):
     evo = Evolution(config, tmp_path / "run")
     evo.start()
     summary = evo.run()
-    assert summary["chosen_by"].startswith("most traces with positive whole-cycle energy and no crash")
+    assert summary["chosen_by"].startswith("most traces with positive whole-cycle energy and no crash less "
+                                           "traces crashed")
     assert summary["successes"] == 0 and summary["traces"] == 2  # no cycle closes in 1 s
+    members = summary["members"]
+    assert len(members["successes"]) == len(members["crashes"]) == len(members["mean_fitness"]) == 4
+    assert members["crashes"][summary["index"]] == min(members["crashes"])  # no success: the least crashed
