@@ -19,13 +19,13 @@ import pathlib
 
 import numpy as np
 
+from kite_mj.baselines import FigureEightBaseline, HeadingBaseline
 from kite_mj.checkpoint import atomic_write_text
 from kite_mj.controllers import NetworkPolicy, load_controller
 from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.plots import plot_power_curve, plot_pumping
 from kite_mj.power import analyze_power, assess_pumping, kite_area, power_curve
-from kite_mj.baselines import FigureEightBaseline, HeadingBaseline
 from kite_mj.rollout import fly
 from kite_mj.tasks import make_task
 from kite_mj.wind import parse_wind
@@ -111,7 +111,10 @@ def main():
     lines = ["# Pumping-cycle power: 5 evolutions from random (seeds 1-5, defaults)", "",
              "Written by `.venv/bin/python scripts/pumping_report.py` from the run directories made by",
              "`bash scripts/pumping_seeds.sh` (each `kite-mj evolve --task pumping --seed S --out "
-             "results/pumping/seedS`).",
+             "results/pumping/seedS`). Each champion is the final genome with the most of 30 fresh traces flown "
+             "with positive whole-cycle energy and no crash, less those it crashed on (the task's rule); these "
+             "runs predate that rule and were re-chosen by it with "
+             "`kite-mj evolve --resume results/pumping/seedS --champion-traces 30`.",
              f"Every champion flies the same {TRACES} unseen gusty traces of 180 s from zenith (seeds "
              f"{TEST_SEED}..{TEST_SEED + TRACES - 1}); the bar: positive power of whole cycles and no crash on "
              f"each of the first {BAR_TRACES}. Powers are ground mechanical powers over the 180 s: 'whole cycles' "
