@@ -306,9 +306,9 @@ class PumpingTask:
     kite = "pumping"  # geometry.KITES: elastic lines
     default_seconds = 180.0  # 10-12 cycles of 15-20 s
     # The champion has the most successful flights (champion_success) less
-    # crashed ones, then the best mean fitness. Crashes are rare events: a final genome
-    # that crashes on 10 % of traces shows none on 10 traces with probability
-    # 0.35, on 30 with 0.04. Measured (seed 2's final population, 20 fresh
+    # crashed ones, then the best mean fitness. Crashes are rare events: a
+    # final genome that crashes on 10 % of traces shows none on 10 traces
+    # with probability 0.35, on 30 with 0.04. Measured (seed 2's final population, 20 fresh
     # traces): the member chosen on the first 10 (no crash there, 189 W)
     # crashed on 2 of the 20; four members crashed on none. Choosing the
     # fewest crashes on 30 traces picked safe members that close no cycle
