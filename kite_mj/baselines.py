@@ -72,10 +72,13 @@ class HeadingBaseline:
     passes +-switch_azimuth (figure-eights, crosswind); below
     guard_elevation the target course is straight up. Steering
     = -gain * (target course - course), within +-steer_limit.
-    Retraction, full depower: hold the kite over the centre of the window
-    with steering = hold_azimuth * azimuth + hold_rate * azimuth rate (a PD
-    law on azimuth), within +-steer_limit; the kite sits at high elevation at
-    low tension while the winch reels in.
+    Retraction: first, while the kite is below climb_elevation, no depower
+    and the target course straight up (the switch at max_length finds it low
+    and crosswind; depowered there it fell: 4 of 11 test-trace crashes before
+    this climb); then full depower and a hold over the centre of the window,
+    steering = hold_azimuth * azimuth + hold_rate * azimuth rate (a PD law on
+    azimuth), within +-steer_limit; the kite sits at high elevation at low
+    tension while the winch reels in.
 
     Signs, measured (tests/test_baselines.py): positive steering (left rear
     line longer) turns the course towards smaller course angles; from the
@@ -87,7 +90,10 @@ class HeadingBaseline:
     0.8/1.0 and four hold gain pairs: steer_limit 0.35 crashed every flight
     within 10 s (the turn from the zenith), retraction by target point
     (the zenith as a target) looped at 250-1,200 N, above the winch's
-    reel-in band, and closed no cycle in 180 s.
+    reel-in band, and closed no cycle in 180 s. The climb, on 8 tuning
+    traces: none 5 crashes (286 W of whole cycles), climb_elevation 0.45 rad
+    2 (314 W), 0.6 rad 1 (333 W), 0.8 rad 3, 1.0 rad 4; holding the hold law
+    for 2 s into each traction crashed all 8.
     """
 
     timestep: float
@@ -99,6 +105,7 @@ class HeadingBaseline:
     guard_elevation: float = 0.35  # rad, 20 deg
     hold_azimuth: float = 1.5  # per rad
     hold_rate: float = 1.0  # per rad/s
+    climb_elevation: float = 0.6  # rad, 34 deg
     smoothing: float = 0.1  # s
 
     def __post_init__(self):
@@ -133,12 +140,14 @@ class HeadingBaseline:
         self.side = np.where(self.side * azimuth > self.switch_azimuth, -self.side, self.side)
         wanted = course_angle(azimuth, elevation, self.side * self.target_azimuth - azimuth,
                               self.target_elevation - elevation)
-        wanted = np.where(elevation < self.guard_elevation, 0.0, wanted)
+        retracting = inputs[:, PHASE_INPUT] > 0.5
+        climbing = retracting & (elevation < self.climb_elevation)
+        wanted = np.where((elevation < self.guard_elevation) | climbing, 0.0, wanted)
         traction = -self.gain * wrap_angle(wanted - course)
         hold = self.hold_azimuth * azimuth + self.hold_rate * self.rates[:, 0]
 
-        retracting = inputs[:, PHASE_INPUT] > 0.5
-        steer = np.where(retracting, hold, traction)
+        holding = retracting & ~climbing
+        steer = np.where(holding, hold, traction)
         self.out[:, 0] = np.clip(steer, -self.steer_limit, self.steer_limit)
-        self.out[:, 1] = np.where(retracting, 1.0, 0.0) - COMMAND_LIMIT
+        self.out[:, 1] = np.where(holding, 1.0, 0.0) - COMMAND_LIMIT
         return self.out

@@ -46,7 +46,7 @@ def figure_eight_baseline(kite, n):
 BASELINES = [
     ("figure-eight baseline", "figure-eight champion steering; in retraction neutral, full depower",
      figure_eight_baseline, "baseline_cycle.png"),
-    ("heading baseline", "course control to target points; in retraction azimuth hold, full depower",
+    ("heading baseline", "course control to target points; in retraction a powered climb, then azimuth hold at full depower",
      lambda kite, n: HeadingBaseline(kite.timestep), "heading_baseline_cycle.png"),
 ]
 

@@ -61,6 +61,11 @@ def test_heading_baseline_laws():
     assert out[:2, 1] == pytest.approx([0.5, 0.5]) and out[0, 0] > 0 > out[1, 0]
     assert out[2, 1] == -0.5  # traction: no depower
     assert np.all(np.abs(out[:, 0]) <= policy.steer_limit)
+    # retraction below climb_elevation: no depower yet, and a kite rising straight up is left to climb
+    policy.reset(1)
+    for k in range(100):
+        out = policy(k * 0.004, inputs([0.2], [0.4 + 0.001 * k], [1]))
+    assert out[0, 1] == -0.5 and abs(out[0, 0]) < 1e-6
     # below the guard elevation the target course is straight up: a kite rising straight up there
     # is not steered, one rising above it turns towards its target (up and to +azimuth)
     for elevation, steered in ((0.2, False), (0.5, True)):
