@@ -93,7 +93,7 @@ class HeadingBaseline:
     reel-in band, and closed no cycle in 180 s. The climb, on 8 tuning
     traces: none 5 crashes (286 W of whole cycles), climb_elevation 0.45 rad
     2 (314 W), 0.6 rad 1 (333 W), 0.8 rad 3, 1.0 rad 4 (guard_elevation 0.5
-    instead of 0.35: more crashes at each); keeping the hold law for the
+    instead of 0.35: no fewer crashes at any); keeping the hold law for the
     first 2 s of each traction crashed all 8, with or without the climb.
     """
 
