@@ -308,13 +308,13 @@ class PumpingTask:
     # The champion has the most successful flights (champion_success) less
     # crashed ones, then the best mean fitness. Crashes are rare events: a
     # final genome that crashes on 10 % of traces shows none on 10 traces
-    # with probability 0.35, on 30 with 0.04. Measured (seed 2's final population, 20 fresh
-    # traces): the member chosen on the first 10 (no crash there, 189 W)
-    # crashed on 2 of the 20; four members crashed on none. Choosing the
-    # fewest crashes on 30 traces picked safe members that close no cycle
-    # (seeds 3 and 4: 0 W of whole cycles on the test traces); the most
-    # successes alone picked, for seed 1, a member with 1 success and 29
-    # crashes over safe ones with none.
+    # with probability 0.35, on 30 with 0.04. Measured (seed 2's final
+    # population, 20 fresh traces): the member chosen on the first 10 (no
+    # crash there, 189 W) crashed on 2 of the 20; four members crashed on
+    # none. Choosing the fewest crashes on 30 traces picked safe members that
+    # close no cycle (seeds 3 and 4: 0 W of whole cycles on the test traces);
+    # the most successes alone picked, for seed 1, a member with 1 success
+    # and 29 crashes over safe ones with none.
     champion_traces = 30
     success_meaning = "with positive whole-cycle energy and no crash"
     fitness_kinds = ("power",)
