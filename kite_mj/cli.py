@@ -504,6 +504,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--kite", help="a kite variant: default or flat-plate")
     p.add_argument("--optimizer", choices=("ga", "cmaes"), help="the microbial GA (default, the paper's) or CMA-ES")
     p.add_argument("--cma-sigma", dest="cma_sigma", type=float, help="CMA-ES initial step size in gene units")
+    p.add_argument("--init-from", dest="init_from", metavar="PATH",
+                   help="start from this run directory's population (or a population file) instead of a random one")
     p.add_argument("--threads", type=int, default=0, help="batch threads (0: all cores); results do not depend on it")
     p.set_defaults(func=cmd_evolve)
 

@@ -48,6 +48,27 @@ RANDOM_START_AZIMUTH = (-45.0, 45.0)  # degrees
 RANDOM_START_ELEVATION = (30.0, 80.0)
 
 
+INIT_POPULATION = "init_population.json"  # a warm-started run's first population (EvolutionConfig.init_from)
+
+
+def read_population(path: pathlib.Path) -> tuple[np.ndarray, dict]:
+    """(P, G) genomes to start from, and where they came from: a run
+    directory's checkpoint (its population at its last generation) or a
+    population file ({"population": [[...], ...]}, as INIT_POPULATION)."""
+    file = path / "checkpoint.json" if path.is_dir() else path
+    try:
+        payload = read_checkpoint(file) if path.is_dir() else json.loads(file.read_text(encoding="utf-8"))
+        population = np.array(payload["population"], dtype=float)
+    except (FileNotFoundError, CheckpointError) as err:
+        raise ValueError(f"init_from {path}: no population file or readable run checkpoint there ({err})") from None
+    except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
+        raise ValueError(f"init_from {path}: {file} holds no population ({err})") from None
+    if population.ndim != 2 or not np.all(np.abs(population) <= 1.0):
+        raise ValueError(f"init_from {path}: the population must be (members, genes) with genes in [-1, 1]")
+    source = {"from": str(path), "generation": payload.get("generation"), "model_hash": payload.get("model_hash")}
+    return population, source
+
+
 LOG_FIELDS = ("generation", "best", "mean", "median", "worst", "trials", "crashes", "diverged", "wall_seconds")
 
 
@@ -89,6 +110,11 @@ class EvolutionConfig:
     # deme then do not apply (kite_mj.optimizers).
     optimizer: str = "ga"
     cma_sigma: float = CMA_SIGMA0
+    # Not the paper's: start from another run's population instead of a
+    # random one (incremental evolution: the same genomes under a changed
+    # task, e.g. a crash cost). A run directory (its checkpoint's population)
+    # or a population file as the started run writes it (init_population.json).
+    init_from: str = ""
 
     def __post_init__(self):
         problems = []
@@ -116,6 +142,8 @@ class EvolutionConfig:
             problems.append("the cmaes optimizer flies each generation as one batch: mode must be batch")
         if not self.cma_sigma > 0:
             problems.append(f"cma_sigma must be > 0, got {self.cma_sigma}")
+        if self.init_from and self.optimizer != "ga":
+            problems.append("init_from starts the GA's population: optimizer must be ga")
         if self.centre_crossing and self.controller != "ctrnn":
             problems.append("centre_crossing applies to the ctrnn controller only")
         if problems:
@@ -218,8 +246,17 @@ class Evolution:
         """Create the run directory; refuse one that already holds a run."""
         if (self.dir / "run.json").exists():
             raise ValueError(f"{self.dir} already holds a run: resume it with --resume {self.dir}, or choose another --out")
+        if self.config.init_from:
+            population, source = read_population(pathlib.Path(self.config.init_from))
+            if population.shape != self.population.shape:
+                raise ValueError(f"init_from {self.config.init_from}: population of shape {population.shape}, "
+                                 f"this run's genomes need {self.population.shape} (population, genes)")
+            self.optimizer = MicrobialGA(self.config.ga, population, sequential=self.config.mode == "sequential")
         self.dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(self.dir / "run.json", json.dumps(self.run_info(), indent=1) + "\n")
+        if self.config.init_from:  # the run's own copy: it reruns without the source's checkpoint
+            atomic_write_text(self.dir / INIT_POPULATION, json.dumps(
+                {**source, "population": self.population.tolist()}) + "\n")
         self.save()
 
     @classmethod
@@ -255,7 +292,10 @@ class Evolution:
         except (KeyError, TypeError, ValueError) as err:
             raise CheckpointError(f"{directory}/checkpoint.json lacks a field or is malformed ({err}); "
                                   "left as it is") from None
-        if info.get("task_config") != evo.run_info().get("task_config"):
+        recorded = info.get("task_config")
+        if recorded is not None:  # a setting added since defaults to the old behaviour: absent means default
+            recorded = {**type(evo.task.config)().to_dict(), **recorded}
+        if recorded != evo.run_info().get("task_config"):
             raise CheckpointError(f"{directory} was evolved under other {config.task} task settings "
                                   f"({info.get('task_config')}); resuming would mix them")
         if generations is not None:

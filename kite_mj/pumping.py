@@ -84,6 +84,16 @@ class PumpingConfig:
     # towards surviving longer for a population that has not yet closed a
     # cycle, while crashing is never free.
     crash_penalty: float = 150.0
+    # A further cost, W, charged in full on every crashed or diverged flight
+    # whenever it ends: above any power difference between two flights
+    # (a few hundred W here), it makes a survivor win every tournament
+    # against a crasher on the same trace, while crashers are still ranked by
+    # crash_penalty's time rule. 0 (the default): crash_penalty alone, under
+    # which a late crash is nearly free (at 170 s it costs 8 W plus the 10 s
+    # not flown) and the five default evolutions kept champions crashing on
+    # 5-20 % of unseen traces. Used by the safety stage of
+    # scripts/pumping_seeds.sh (a warm start from the final population).
+    crash_cost: float = 0.0
     # Line out at the end of a trial is owed: the fitness charges it at this
     # total tension (N), the traction force limit, so a kite gains in
     # traction only above it and retracting below it repays. At whole-cycle
@@ -138,8 +148,9 @@ class PumpingConfig:
             problems.append(f"need 0 < min_length < max_length, got {self.min_length}, {self.max_length}")
         if not self.owed_force >= 0:
             problems.append(f"owed_force must be >= 0 N, got {self.owed_force}")
-        if not self.crash_penalty >= 0:
-            problems.append(f"crash_penalty must be >= 0 W, got {self.crash_penalty}")
+        for name in ("crash_penalty", "crash_cost"):
+            if not getattr(self, name) >= 0:
+                problems.append(f"{name} must be >= 0 W, got {getattr(self, name)}")
         for name in ("max_reel_out_speed", "max_reel_in_speed", "acceleration", "min_force", "traction_force",
                      "reel_in_speed", "retraction_force", "max_reel_out_factor", "shear_reference_height",
                      "line_diameter", "line_drag_coefficient"):
@@ -333,7 +344,7 @@ class PumpingTask:
         still out owed: (energy - owed_force * (L_end - L_min)) over the full
         trial time (at a whole cycle's end, the cycles' energy), minus
         crash_penalty times the share of the trial a crashed or diverged kite
-        did not fly (L_end: where it crashed)."""
+        did not fly (L_end: where it crashed) and crash_cost."""
         if kind != "power":
             raise ValueError(f"the pumping task's fitness is 'power', got {kind!r}")
         seconds = flight.n_steps * flight.timestep
@@ -341,7 +352,7 @@ class PumpingTask:
         power = (s["energy"] - c.owed_force * (s["length"] - c.min_length)) / seconds
         failed = flight.crashed | flight.diverged
         lost = 1.0 - flight.steps_flown / flight.n_steps
-        return power - np.where(failed, self.config.crash_penalty * lost, 0.0)
+        return power - np.where(failed, c.crash_penalty * lost + c.crash_cost, 0.0)
 
     def champion_success(self, flight) -> np.ndarray:
         """(N,) bool: the flight banked positive energy in whole cycles and did

@@ -1,19 +1,29 @@
 #!/usr/bin/env bash
 # The pumping task's five default evolutions (issue: pumping cycles), two at a
-# time on a 2-core machine. Resumable: rerun it and unfinished seeds continue
-# from their checkpoints, finished ones are skipped.
+# time on a 2-core machine, each in two stages: results/pumping/seed<S>, 200
+# generations from random with the defaults; then results/pumping-safe/seed<S>,
+# 100 more from its final population with a crash cost
+# (results/pumping-safe/stage.toml). Resumable: rerun it and unfinished runs
+# continue from their checkpoints, finished ones are skipped.
 #   bash scripts/pumping_seeds.sh [SEEDS...]     (default 1 2 3 4 5)
 set -u
 cd "$(dirname "$0")/.."
 KITE_MJ=${KITE_MJ:-.venv/bin/kite-mj}
 seeds=${*:-1 2 3 4 5}
 run() {
-  dir=results/pumping/seed$1
-  if [ -f "$dir/champion.json" ]; then echo "seed $1: done"; return; fi
-  if [ -f "$dir/checkpoint.json" ]; then
-    "$KITE_MJ" evolve --resume "$dir" --threads 1
+  first=results/pumping/seed$1 safe=results/pumping-safe/seed$1
+  if [ ! -f "$first/champion.json" ]; then
+    if [ -f "$first/checkpoint.json" ]; then
+      "$KITE_MJ" evolve --resume "$first" --threads 1 || return
+    else
+      "$KITE_MJ" evolve --task pumping --seed "$1" --out "$first" --threads 1 || return
+    fi
+  fi
+  if [ -f "$safe/champion.json" ]; then echo "seed $1: done"; return; fi
+  if [ -f "$safe/checkpoint.json" ]; then
+    "$KITE_MJ" evolve --resume "$safe" --threads 1
   else
-    "$KITE_MJ" evolve --task pumping --seed "$1" --out "$dir" --threads 1
+    "$KITE_MJ" evolve --config results/pumping-safe/stage.toml --seed "$1" --init-from "$first" --out "$safe" --threads 1
   fi
 }
 running=0

@@ -165,3 +165,53 @@ def test_cmaes_runs_the_same_loop_and_resumes_exactly(tmp_path):
         EvolutionConfig(optimizer="cmaes", mode="sequential")
     with pytest.raises(ValueError, match="optimizer must be ga or cmaes"):
         EvolutionConfig(optimizer="pso")
+
+
+def test_a_warm_start_begins_from_the_source_population_and_resumes_without_it(tmp_path):
+    source, _ = run(tmp_path, "source")
+    start = Evolution(EvolutionConfig(**SMALL, init_from=str(tmp_path / "source")), tmp_path / "warm")
+    start.start()
+    np.testing.assert_array_equal(start.population, source.population)
+    record = json.loads((tmp_path / "warm" / "init_population.json").read_text())
+    assert record["generation"] == 3 and np.array_equal(record["population"], source.population)
+    whole = Evolution(EvolutionConfig(**SMALL, init_from=str(tmp_path / "warm" / "init_population.json")),
+                      tmp_path / "from-file")
+    whole.start()
+    whole.run()  # a population file starts the same run as the directory it was read from
+    start.step()
+    start.save()
+    import shutil
+    shutil.rmtree(tmp_path / "source")  # resuming reads the run's own checkpoint, not the source
+    resumed = Evolution.resume(tmp_path / "warm")
+    resumed.run()
+    np.testing.assert_array_equal(resumed.population, whole.population)
+    assert not np.array_equal(resumed.population, source.population)
+
+
+def test_a_warm_start_that_does_not_fit_is_refused_clearly(tmp_path):
+    run(tmp_path, "source")
+    with pytest.raises(ValueError, match=r"population of shape \(4, \d+\), this run's genomes need \(6, \d+\)"):
+        Evolution(EvolutionConfig(**{**SMALL, "population": 6}, init_from=str(tmp_path / "source")),
+                  tmp_path / "b").start()
+    with pytest.raises(ValueError, match="no population file or readable run checkpoint"):
+        Evolution(EvolutionConfig(**SMALL, init_from=str(tmp_path / "nowhere")), tmp_path / "c").start()
+    with pytest.raises(ValueError, match="optimizer must be ga"):
+        EvolutionConfig(**SMALL, optimizer="cmaes", init_from=str(tmp_path / "source"))
+    assert not (tmp_path / "b").exists() and not (tmp_path / "c").exists()
+
+
+def test_a_run_recorded_before_a_task_setting_existed_resumes_only_at_its_default(tmp_path):
+    cfg = EvolutionConfig.for_task("pumping", population=4, generations=2, trial_seconds=1.0, champion_traces=1)
+    evo = Evolution(cfg, tmp_path / "p")
+    evo.start()
+    evo.step()
+    evo.save()
+    path = tmp_path / "p" / "run.json"
+    info = json.loads(path.read_text())
+    del info["task_config"]["crash_cost"]  # as a run made before the setting was added records it
+    path.write_text(json.dumps(info))
+    assert Evolution.resume(tmp_path / "p").generation == 1
+    info["task_config"]["crash_penalty"] = 10.0  # a setting that differs is refused
+    path.write_text(json.dumps(info))
+    with pytest.raises(CheckpointError, match="other pumping task settings"):
+        Evolution.resume(tmp_path / "p")

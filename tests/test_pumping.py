@@ -188,6 +188,20 @@ def test_energy_equals_the_work_of_the_recorded_tensions(pumping_kite):
     assert (s["cycles"] > 0).any()  # the test exercises a whole cycle
 
 
+def test_crash_cost_is_charged_in_full_on_crashed_and_diverged_flights_only():
+    from types import SimpleNamespace
+
+    flight = SimpleNamespace(n_steps=1000, timestep=0.01, steps_flown=np.array([1000, 900, 100]),
+                             crashed=np.array([False, True, False]), diverged=np.array([False, False, True]),
+                             task_summary={"energy": np.full(3, 1000.0), "length": np.full(3, 25.0)})
+    plain = make_task("pumping").fitness(flight)  # 1000 J over 10 s, nothing owed at L_min
+    np.testing.assert_allclose(plain, [100.0, 100.0 - 150.0 * 0.1, 100.0 - 150.0 * 0.9])
+    costly = make_task("pumping", {"crash_cost": 500.0}).fitness(flight)
+    np.testing.assert_allclose(costly - plain, [0.0, -500.0, -500.0])
+    with pytest.raises(ValueError, match="crash_cost must be >= 0 W"):
+        PumpingConfig(crash_cost=-1.0)
+
+
 def test_depower_lowers_the_angle_of_attack_monotonically(pumping_kite):
     kite = pumping_kite
     task = make_task("pumping", {"reel_out_factor": 0.0})  # hold the lines at 25 m
