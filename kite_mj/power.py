@@ -113,27 +113,28 @@ def kite_area(kite) -> float:
     return float(kite.slice_areas.sum())
 
 
-def fly_pumping(kite, spec, genome, task, winds: np.ndarray, noise_seeds, progress=None):
-    """One pumping controller on N wind traces (N, T, 3) at once, recorded."""
-    from kite_mj.controllers import NetworkPolicy
+def succeeded(flight) -> bool:
+    """The issue's bar, flight by flight (a PowerAnalysis or its dict): power
+    of whole cycles > 0 (so at least one cycle) and no crash or divergence.
+    PumpingTask.champion_success is the same test on a batch's arrays."""
+    f = flight if isinstance(flight, dict) else dataclasses.asdict(flight)
+    return bool(f["cycle_power"] > 0 and not (f["crashed"] or f["diverged"]))
+
+
+def assess_policy(kite, make_policy, task, wind, traces: int = 20, seconds: float = 180.0,
+                  first_seed: int = 10**9, progress=None) -> tuple[dict, dict]:
+    """A pumping policy for n kites, make_policy(n), on `traces` fresh traces
+    in one batch: per-flight PowerAnalysis fields and their summary
+    (JSON-able), and the flight record. 'positive_without_crash': every
+    flight succeeded()."""
     from kite_mj.rollout import fly
 
-    n = len(winds)
-    policy = NetworkPolicy.copies(spec, genome, n, kite.timestep, task.input_scale)
-    return fly(kite, policy, winds, noise_seeds, record=True, task=task, progress=progress)
-
-
-def assess_pumping(kite, spec, genome, task, wind, traces: int = 20, seconds: float = 180.0,
-                   first_seed: int = 10**9, progress=None) -> dict:
-    """A pumping controller on `traces` fresh traces: per-flight PowerAnalysis
-    fields and their summary (JSON-able). 'positive_without_crash' is the
-    issue's bar, strictly read: power of whole cycles > 0 (so also at least
-    one cycle) and no crash or divergence, on every trace."""
     if traces < 1 or not seconds > 0:
         raise ValueError(f"need traces >= 1 and seconds > 0, got {traces}, {seconds}")
     seeds = first_seed + np.arange(traces)
     steps = int(round(seconds / kite.timestep))
-    flight = fly_pumping(kite, spec, genome, task, wind.traces(steps, kite.timestep, seeds), seeds, progress)
+    flight = fly(kite, make_policy(traces), wind.traces(steps, kite.timestep, seeds), seeds, record=True,
+                 task=task, progress=progress)
     area, rho = kite_area(kite), kite.geometry.air_density
     flights = [analyze_power(flight.record, i, kite.polar, area, rho) for i in range(traces)]
     failed = [f.crashed or f.diverged for f in flights]
@@ -146,7 +147,7 @@ def assess_pumping(kite, spec, genome, task, wind, traces: int = 20, seconds: fl
         "wind": wind.name, "traces": traces, "seconds": seconds, "first_seed": first_seed,
         "model_hash": kite.model_hash, "task_config": task.config.to_dict(),
         "crash_rate": float(np.mean(failed)),
-        "positive_without_crash": bool(all(f.cycle_power > 0 for f in flights) and not any(failed)),
+        "positive_without_crash": all(succeeded(f) for f in flights),
         "net_power_mean": float(np.mean([f.net_power for f in flights])),
         "net_power_min": float(np.min([f.net_power for f in flights])),
         "cycle_power_mean": float(np.mean([f.cycle_power for f in flights])),
@@ -156,7 +157,18 @@ def assess_pumping(kite, spec, genome, task, wind, traces: int = 20, seconds: fl
         "duty_cycle": median("duty_cycle"), "reel_out_factor": median("reel_out_factor"),
         "cycles": float(np.mean([f.cycles for f in flights])),
         "flights": [dataclasses.asdict(f) for f in flights],
-    }
+    }, flight.record
+
+
+def assess_pumping(kite, spec, genome, task, wind, traces: int = 20, seconds: float = 180.0,
+                   first_seed: int = 10**9, progress=None) -> dict:
+    """assess_policy's summary for one network controller (spec, genome)."""
+    from kite_mj.controllers import NetworkPolicy
+
+    def make_policy(n):
+        return NetworkPolicy.copies(spec, genome, n, kite.timestep, task.input_scale)
+
+    return assess_policy(kite, make_policy, task, wind, traces, seconds, first_seed, progress)[0]
 
 
 def assessment_lines(result: dict) -> list[str]:

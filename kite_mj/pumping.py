@@ -356,7 +356,8 @@ class PumpingTask:
 
     def champion_success(self, flight) -> np.ndarray:
         """(N,) bool: the flight banked positive energy in whole cycles and did
-        not crash or diverge (the issue's bar, flight by flight)."""
+        not crash or diverge (the issue's bar, flight by flight; power.succeeded
+        is the same test on one analysed flight)."""
         return ~(flight.crashed | flight.diverged) & (flight.task_summary["banked_energy"] > 0)
 
 

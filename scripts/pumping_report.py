@@ -25,8 +25,7 @@ from kite_mj.controllers import NetworkPolicy, load_controller
 from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.plots import plot_power_curve, plot_pumping
-from kite_mj.power import analyze_power, assess_pumping, kite_area, power_curve
-from kite_mj.rollout import fly
+from kite_mj.power import assess_policy, assess_pumping, power_curve, succeeded
 from kite_mj.tasks import make_task
 from kite_mj.wind import parse_wind
 
@@ -51,14 +50,8 @@ BASELINES = [
 ]
 
 
-def summarise(flights, bar: int) -> dict:
-    failed = [f["crashed"] or f["diverged"] for f in flights]
-    first = flights[:bar]
-    return {"crash_rate": float(np.mean(failed)),
-            "meets_bar": bool(all(f["cycle_power"] > 0 and not (f["crashed"] or f["diverged"]) for f in first)),
-            "net_power_mean": float(np.mean([f["net_power"] for f in flights])),
-            "cycle_power_mean": float(np.mean([f["cycle_power"] for f in flights])),
-            "cycle_power_min": float(np.min([f["cycle_power"] for f in flights]))}
+def meets_bar(flights) -> bool:
+    return all(succeeded(f) for f in flights[:BAR_TRACES])
 
 
 def median(flights, key):
@@ -90,24 +83,18 @@ def main():
                 raise SystemExit(f"{champion} was evolved on another model (hash differs)")
             result = assess_pumping(kite, spec, genome, task, wind, TRACES, 180.0, TEST_SEED)
             atomic_write_text(path, json.dumps(result, indent=1) + "\n")
-        result.update(summarise(result["flights"], BAR_TRACES))
+        result["meets_bar"] = meets_bar(result["flights"])
         rows.append((seed_dir.name, result))
         print(f"{seed_dir.name}: whole cycles {result['cycle_power_mean']:.0f} W, crash {result['crash_rate']:.2f}, "
               f"bar {'met' if result['meets_bar'] else 'not met'}")
-    # the baselines on the same traces
-    steps = int(round(180.0 / kite.timestep))
-    seeds = TEST_SEED + np.arange(TRACES)
-    area = kite_area(kite)
-    baselines = []
+    baselines = []  # on the same traces
     for name, what, make_policy, figure in BASELINES:
-        flight = fly(kite, make_policy(kite, TRACES), wind.traces(steps, kite.timestep, seeds), seeds, record=True,
-                     task=task)
-        flights = [vars(analyze_power(flight.record, i, kite.polar, area, kite.geometry.air_density))
-                   for i in range(TRACES)]
-        plot_pumping(flight.record, root / figure)
-        baselines.append((f"{name} ({what})", {"flights": flights, **summarise(flights, BAR_TRACES)}))
-        print(f"{name}: whole cycles {baselines[-1][1]['cycle_power_mean']:.0f} W, "
-              f"crash {baselines[-1][1]['crash_rate']:.2f}")
+        result, record = assess_policy(kite, lambda n, make=make_policy: make(kite, n), task, wind, TRACES, 180.0,
+                                       TEST_SEED)
+        plot_pumping(record, root / figure)
+        result["meets_bar"] = meets_bar(result["flights"])
+        baselines.append((f"{name} ({what})", result))
+        print(f"{name}: whole cycles {result['cycle_power_mean']:.0f} W, crash {result['crash_rate']:.2f}")
     lines = ["# Pumping-cycle power: 5 evolutions from random (seeds 1-5, defaults)", "",
              "Written by `.venv/bin/python scripts/pumping_report.py` from the run directories made by",
              "`bash scripts/pumping_seeds.sh` (each `kite-mj evolve --task pumping --seed S --out "

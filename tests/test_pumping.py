@@ -334,3 +334,12 @@ def test_pumping_champion_is_chosen_by_successful_flights(tmp_path):
     members = summary["members"]
     assert len(members["successes"]) == len(members["crashes"]) == len(members["mean_fitness"]) == 4
     assert members["crashes"][summary["index"]] == min(members["crashes"])  # no success: the least crashed
+
+
+def test_a_flight_succeeds_with_positive_whole_cycle_power_and_no_crash():
+    from kite_mj.power import succeeded
+
+    good = {"cycle_power": 12.0, "crashed": False, "diverged": False}
+    assert succeeded(good)
+    assert not succeeded({**good, "cycle_power": 0.0})  # no whole cycle
+    assert not succeeded({**good, "crashed": True}) and not succeeded({**good, "diverged": True})
