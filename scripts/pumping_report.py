@@ -22,6 +22,7 @@ import numpy as np
 from kite_mj.baselines import FigureEightBaseline, HeadingBaseline
 from kite_mj.checkpoint import atomic_write_text
 from kite_mj.controllers import NetworkPolicy, load_controller
+from kite_mj.evolve import EvolutionConfig
 from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.plots import plot_power_curve, plot_pumping
@@ -81,7 +82,8 @@ def main():
             spec, genome, doc = load_controller(champion)
             if doc.get("model_hash") != kite.model_hash:
                 raise SystemExit(f"{champion} was evolved on another model (hash differs)")
-            result = assess_pumping(kite, spec, genome, task, wind, TRACES, 180.0, TEST_SEED)
+            run_task = EvolutionConfig.from_dict(json.loads((seed_dir / "run.json").read_text())["config"]).task_model
+            result = assess_pumping(kite, spec, genome, run_task, wind, TRACES, 180.0, TEST_SEED)
             atomic_write_text(path, json.dumps(result, indent=1) + "\n")
         result["meets_bar"] = meets_bar(result["flights"])
         rows.append((seed_dir.name, result))
@@ -95,21 +97,31 @@ def main():
         result["meets_bar"] = meets_bar(result["flights"])
         baselines.append((f"{name} ({what})", result))
         print(f"{name}: whole cycles {result['cycle_power_mean']:.0f} W, crash {result['crash_rate']:.2f}")
-    lines = ["# Pumping-cycle power: 5 evolutions from random (seeds 1-5, defaults)", "",
-             "Written by `.venv/bin/python scripts/pumping_report.py` from the run directories made by",
-             "`bash scripts/pumping_seeds.sh` (each `kite-mj evolve --task pumping --seed S --out "
-             "results/pumping/seedS`). Each champion is the final genome with the most of 30 fresh traces flown "
-             "with positive whole-cycle energy and no crash, less those it crashed on (the task's rule); these "
-             "runs predate that rule and were re-chosen by it with "
-             "`kite-mj evolve --resume results/pumping/seedS --champion-traces 30`.",
-             f"Every champion flies the same {TRACES} unseen gusty traces of 180 s from zenith (seeds "
-             f"{TEST_SEED}..{TEST_SEED + TRACES - 1}); the bar: positive power of whole cycles and no crash on "
-             f"each of the first {BAR_TRACES}. Powers are ground mechanical powers over the 180 s: 'whole cycles' "
-             "counts the energy to the last return to 25 m, 'net' all of it (line paid out and not reeled back "
-             "counted as made; the fitness charges it at 200 N instead); medians over the flights except where said.",
-             "", "| run | whole cycles, mean (W) | worst flight (W) | net, mean (W) | crash rate | traction power (W) | "
-             "Loyd fraction | cycle time (s) | energy/cycle (kJ) | duty cycle | reel-out factor | bar |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    if (root / "stage.toml").exists():  # a warm-started stage (scripts/pumping_seeds.sh)
+        intro = ["# Pumping-cycle power: the safety stage (seeds 1-5)", "",
+                 "Written by `.venv/bin/python scripts/pumping_report.py --dir " + str(root) + "` from the run "
+                 "directories made by `bash scripts/pumping_seeds.sh`: each `kite-mj evolve --config "
+                 f"{root}/stage.toml --seed S --init-from results/pumping/seedS --out {root}/seedS`, the final "
+                 "population of the default run evolved on with a crash cost (`stage.toml`). Each champion is the "
+                 "final genome with the most of 30 fresh traces flown with positive whole-cycle energy and no "
+                 "crash, less those it crashed on (the task's rule)."]
+    else:
+        intro = ["# Pumping-cycle power: 5 evolutions from random (seeds 1-5, defaults)", "",
+                 "Written by `.venv/bin/python scripts/pumping_report.py` from the run directories made by",
+                 "`bash scripts/pumping_seeds.sh` (each `kite-mj evolve --task pumping --seed S --out "
+                 "results/pumping/seedS`). Each champion is the final genome with the most of 30 fresh traces "
+                 "flown with positive whole-cycle energy and no crash, less those it crashed on (the task's rule); "
+                 "these runs predate that rule and were re-chosen by it with "
+                 "`kite-mj evolve --resume results/pumping/seedS --champion-traces 30`."]
+    lines = intro + [
+        f"Every champion flies the same {TRACES} unseen gusty traces of 180 s from zenith (seeds "
+        f"{TEST_SEED}..{TEST_SEED + TRACES - 1}); the bar: positive power of whole cycles and no crash on "
+        f"each of the first {BAR_TRACES}. Powers are ground mechanical powers over the 180 s: 'whole cycles' "
+        "counts the energy to the last return to 25 m, 'net' all of it (line paid out and not reeled back "
+        "counted as made; the fitness charges it at 200 N instead); medians over the flights except where said.",
+        "", "| run | whole cycles, mean (W) | worst flight (W) | net, mean (W) | crash rate | traction power (W) | "
+        "Loyd fraction | cycle time (s) | energy/cycle (kJ) | duty cycle | reel-out factor | bar |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
     def row(name, r, flights):
         return (f"| {name} | {r['cycle_power_mean']:.0f} | {r['cycle_power_min']:.0f} | {r['net_power_mean']:.0f} | "
