@@ -298,10 +298,11 @@ class Evolution:
         if recorded != evo.run_info().get("task_config"):
             raise CheckpointError(f"{directory} was evolved under other {config.task} task settings "
                                   f"({info.get('task_config')}); resuming would mix them")
-        if generations is not None:
-            if generations < evo.generation:
-                raise ValueError(f"--generations {generations} is below the {evo.generation} already run")
-            evo.config = dataclasses.replace(config, generations=generations)
+        if generations is not None and generations < evo.generation:
+            raise ValueError(f"--generations {generations} is below the {evo.generation} already run")
+        if generations is None:  # the last target: a run extended with --generations goes on to it
+            generations = max(config.generations, int(payload.get("generations", config.generations)))
+        evo.config = dataclasses.replace(config, generations=generations)
         if champion_traces is not None:
             evo.config = dataclasses.replace(evo.config, champion_traces=champion_traces)
         return evo
@@ -312,6 +313,7 @@ class Evolution:
             "config": self.recorded_config,
             "model_hash": self.kite.model_hash,
             "generation": self.generation,
+            "generations": self.config.generations,  # the target, which --generations may have extended
             "rng": self.rng.bit_generator.state,
             "log": self.log,
             "best": {"fitness": self.best["fitness"], "generation": self.best["generation"],

@@ -215,3 +215,17 @@ def test_a_run_recorded_before_a_task_setting_existed_resumes_only_at_its_defaul
     path.write_text(json.dumps(info))
     with pytest.raises(CheckpointError, match="other pumping task settings"):
         Evolution.resume(tmp_path / "p")
+
+
+def test_a_run_extended_with_more_generations_resumes_to_them_without_being_told_again(tmp_path):
+    whole, _ = run(tmp_path, "whole", generations=5)
+    run(tmp_path, "part")  # 3 generations, finished
+    extended = Evolution.resume(tmp_path / "part", generations=5)
+    extended.step()
+    extended.save()  # stopped at generation 4 of the extended 5
+    resumed = Evolution.resume(tmp_path / "part")
+    assert (resumed.generation, resumed.config.generations) == (4, 5)
+    resumed.run()
+    np.testing.assert_array_equal(resumed.population, whole.population)
+    with pytest.raises(ValueError, match="below the 5 already run"):
+        Evolution.resume(tmp_path / "part", generations=3)
