@@ -124,12 +124,14 @@ def main():
         "|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
     def row(name, r, flights):
+        def cell(key, spec, scale=1.0):  # '-': no flight closed a whole cycle
+            value = median(flights, key)
+            return "-" if value != value else format(value / scale, spec)
+
         return (f"| {name} | {r['cycle_power_mean']:.0f} | {r['cycle_power_min']:.0f} | {r['net_power_mean']:.0f} | "
-                f"{r['crash_rate']:.2f} | "
-                f"{median(flights, 'traction_power'):.0f} | {median(flights, 'loyd_fraction'):.3f} | "
-                f"{median(flights, 'cycle_time'):.1f} | {median(flights, 'energy_per_cycle') / 1e3:.2f} | "
-                f"{median(flights, 'duty_cycle'):.2f} | {median(flights, 'reel_out_factor'):.2f} | "
-                f"{'met' if r['meets_bar'] else 'not met'} |")
+                f"{r['crash_rate']:.2f} | {cell('traction_power', '.0f')} | {cell('loyd_fraction', '.3f')} | "
+                f"{cell('cycle_time', '.1f')} | {cell('energy_per_cycle', '.2f', 1e3)} | {cell('duty_cycle', '.2f')} | "
+                f"{cell('reel_out_factor', '.2f')} | {'met' if r['meets_bar'] else 'not met'} |")
 
     for name, r in rows:
         lines.append(row(name, r, r["flights"]))
