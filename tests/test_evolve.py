@@ -1,4 +1,5 @@
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -180,7 +181,6 @@ def test_a_warm_start_begins_from_the_source_population_and_resumes_without_it(t
     whole.run()  # a population file starts the same run as the directory it was read from
     start.step()
     start.save()
-    import shutil
     shutil.rmtree(tmp_path / "source")  # resuming reads the run's own checkpoint, not the source
     resumed = Evolution.resume(tmp_path / "warm")
     resumed.run()
