@@ -230,10 +230,13 @@ class Evolution:
         if config.optimizer == "cmaes":
             self.optimizer = CMAES(initial, config.cma_sigma)
         else:
-            self.optimizer = MicrobialGA(config.ga, initial, sequential=config.mode == "sequential")
+            self.optimizer = self._ga(initial)
         self.generation = 0
         self.log: list[dict] = []
         self.best = {"fitness": -math.inf, "genome": None, "generation": None}
+
+    def _ga(self, population: np.ndarray) -> MicrobialGA:
+        return MicrobialGA(self.config.ga, population, sequential=self.config.mode == "sequential")
 
     # ---- run directory -------------------------------------------------
     def run_info(self) -> dict:
@@ -251,7 +254,7 @@ class Evolution:
             if population.shape != self.population.shape:
                 raise ValueError(f"init_from {self.config.init_from}: population of shape {population.shape}, "
                                  f"this run's genomes need {self.population.shape} (population, genes)")
-            self.optimizer = MicrobialGA(self.config.ga, population, sequential=self.config.mode == "sequential")
+            self.optimizer = self._ga(population)
         self.dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(self.dir / "run.json", json.dumps(self.run_info(), indent=1) + "\n")
         if self.config.init_from:  # the run's own copy: it reruns without the source's checkpoint

@@ -13,15 +13,11 @@ import pathlib
 import sys
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from pumping_report import TEST_SEED, TRACES, meets_bar  # noqa: E402  (the report's test set and bar)
+from pumping_report import assess_run, meets_bar  # noqa: E402  (the report's test set and bar)
 
-from kite_mj.checkpoint import atomic_write_text  # noqa: E402
-from kite_mj.controllers import load_controller  # noqa: E402
 from kite_mj.evolve import EvolutionConfig  # noqa: E402
 from kite_mj.geometry import kite_geometry  # noqa: E402
 from kite_mj.kite import Kite  # noqa: E402
-from kite_mj.power import assess_pumping  # noqa: E402
-from kite_mj.wind import parse_wind  # noqa: E402
 
 
 def main():
@@ -33,10 +29,7 @@ def main():
     config = EvolutionConfig.from_dict(json.loads((args.dir / "run.json").read_text())["config"])
     if config.task != "pumping":
         raise SystemExit(f"{args.dir} is a {config.task} run; this assesses pumping runs")
-    kite = Kite.build(kite_geometry(config.kite))
-    spec, genome, _ = load_controller(args.dir / "champion.json")
-    result = assess_pumping(kite, spec, genome, config.task_model, parse_wind("gusty"), TRACES, 180.0, TEST_SEED)
-    atomic_write_text(args.dir / "assessment.json", json.dumps(result, indent=1) + "\n")
+    result = assess_run(args.dir, Kite.build(kite_geometry(config.kite)))
     crashes = [(i, round(f["seconds_flown"])) for i, f in enumerate(result["flights"]) if f["crashed"] or f["diverged"]]
     print(f"{args.dir}: whole cycles {result['cycle_power_mean']:.0f} W, net {result['net_power_mean']:.0f} W, "
           f"crash {result['crash_rate']:.2f} (trace, seconds: {crashes}), "

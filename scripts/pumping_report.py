@@ -55,6 +55,19 @@ def meets_bar(flights) -> bool:
     return all(succeeded(f) for f in flights[:BAR_TRACES])
 
 
+def assess_run(run_dir: pathlib.Path, kite) -> dict:
+    """A finished run's champion on the test traces under the run's own task
+    settings, written to run_dir/assessment.json and returned."""
+    champion = run_dir / "champion.json"
+    spec, genome, doc = load_controller(champion)
+    if doc.get("model_hash") != kite.model_hash:
+        raise SystemExit(f"{champion} was evolved on another model (hash differs)")
+    run_task = EvolutionConfig.from_dict(json.loads((run_dir / "run.json").read_text())["config"]).task_model
+    result = assess_pumping(kite, spec, genome, run_task, parse_wind("gusty"), TRACES, 180.0, TEST_SEED)
+    atomic_write_text(run_dir / "assessment.json", json.dumps(result, indent=1) + "\n")
+    return result
+
+
 def median(flights, key):
     values = [f[key] for f in flights if np.isfinite(f[key])]
     return float(np.median(values)) if values else float("nan")
@@ -79,12 +92,7 @@ def main():
         if path.exists():
             result = json.loads(path.read_text())
         else:
-            spec, genome, doc = load_controller(champion)
-            if doc.get("model_hash") != kite.model_hash:
-                raise SystemExit(f"{champion} was evolved on another model (hash differs)")
-            run_task = EvolutionConfig.from_dict(json.loads((seed_dir / "run.json").read_text())["config"]).task_model
-            result = assess_pumping(kite, spec, genome, run_task, wind, TRACES, 180.0, TEST_SEED)
-            atomic_write_text(path, json.dumps(result, indent=1) + "\n")
+            result = assess_run(seed_dir, kite)
         result["meets_bar"] = meets_bar(result["flights"])
         rows.append((seed_dir.name, result))
         print(f"{seed_dir.name}: whole cycles {result['cycle_power_mean']:.0f} W, crash {result['crash_rate']:.2f}, "
