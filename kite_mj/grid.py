@@ -282,7 +282,7 @@ def run_grid(grid: Grid, root: pathlib.Path, use_ray: bool = True, address: str 
     remote = ray.remote(num_cpus=1, max_retries=3)(run_cell)
     failed = []
     waiting = [c for c in todo if c.source is not None]  # continuations wait for their sources
-    pending = {remote.remote(c, str(root)): c for c in todo if c.source is None}
+    pending = {}
 
     def release():
         for c in list(waiting):
@@ -291,7 +291,12 @@ def run_grid(grid: Grid, root: pathlib.Path, use_ray: bool = True, address: str 
                 waiting.remove(c)
                 pending[remote.remote(c, str(root))] = c
 
+    # Continuations ready now go first: they are the longest runs, and a long run
+    # started last would leave the other cores idle at the end.
     release()
+    for c in todo:
+        if c.source is None:
+            pending[remote.remote(c, str(root))] = c
     while pending:
         ready, _ = ray.wait(list(pending), num_returns=1)
         c = pending.pop(ready[0])
