@@ -310,46 +310,80 @@ def cmd_report(args) -> int:
 def cmd_evolve(args) -> int:
     from kite_mj.checkpoint import CheckpointError
     from kite_mj.evolve import Evolution, EvolutionConfig
+    from kite_mj.stages import StagedRun, describe, is_staged
 
     overrides = {f.name: getattr(args, f.name) for f in dataclasses.fields(EvolutionConfig)
                  if getattr(args, f.name, None) is not None}
+    staged = None
     if args.resume:
         extra = set(overrides) - {"generations", "champion_traces"}
-        if extra or args.config:
+        if extra or args.config or args.single_stage:
             raise ValueError(f"--resume takes its settings from the run (but --generations and --champion-traces); "
-                             f"drop {', '.join(sorted(extra)) or '--config'}")
+                             f"drop {', '.join(sorted(extra)) or ('--config' if args.config else '--single-stage')}")
         try:
-            evo = Evolution.resume(pathlib.Path(args.resume), overrides.get("generations"), nthread=args.threads,
-                                   champion_traces=overrides.get("champion_traces"))
+            if is_staged(pathlib.Path(args.resume)):
+                if overrides:
+                    raise ValueError(f"{args.resume} is a staged run: it resumes as its stages.json says; to change "
+                                     f"{', '.join('--' + k.replace('_', '-') for k in overrides)}, resume one stage's "
+                                     f"directory ({args.resume}/stageK)")
+                staged = StagedRun.open(pathlib.Path(args.resume))
+                k, n = staged.current(), len(staged.configs)
+                print(f"resuming {args.resume} at stage {k} of {n}" if k <= n else
+                      f"{args.resume}: all {n} stages have finished")
+            else:
+                evo = Evolution.resume(pathlib.Path(args.resume), overrides.get("generations"), nthread=args.threads,
+                                       champion_traces=overrides.get("champion_traces"))
+                print(f"resuming {args.resume} at generation {evo.generation} of {evo.config.generations}")
         except CheckpointError as err:
             raise ValueError(str(err)) from None
-        print(f"resuming {args.resume} at generation {evo.generation} of {evo.config.generations}")
     else:
         base = EvolutionConfig.from_toml(pathlib.Path(args.config)).to_dict() if args.config else {}
         if "task" in overrides and overrides["task"] != base.get("task", "figure8"):
             task_defaults = ("kite", "fitness", "trial_seconds", "champion_traces")
             base = {k: v for k, v in base.items() if k not in task_defaults}
         config = EvolutionConfig.from_dict({**base, **overrides}, source="options")
-        evo = Evolution(config, pathlib.Path(args.out), nthread=args.threads)
-        evo.start()
-        print(f"evolving into {args.out}: task {config.task}, {config.controller}, population {config.population}, "
-              f"{config.generations} generations of {config.trial_seconds:g} s trials, wind {config.wind}, "
-              f"seed {config.seed}")
-    bar = _Progress("evolve")
-    start_gen = evo.generation
+        about = (f"task {config.task}, {config.controller}, population {config.population}, "
+                 f"{config.generations} generations of {config.trial_seconds:g} s trials, wind {config.wind}, "
+                 f"seed {config.seed}")
+        if config.task_model.further_stages and not args.single_stage:
+            staged = StagedRun.create(config, pathlib.Path(args.out))
+            print(f"evolving into {args.out}: {about}; the {config.task} task evolves in {len(staged.configs)} "
+                  f"stages (--single-stage: the first only):\n{describe(staged.configs)}")
+        else:
+            evo = Evolution(config, pathlib.Path(args.out), nthread=args.threads)
+            evo.start()
+            print(f"evolving into {args.out}: {about}")
+    final = staged.configs[-1] if staged else evo.config
+    unit = "W" if final.fitness == "power" else "N"
+    bars = []  # (bar, the generation it started at), one per stage run
+
+    def announce(k, stage_evo):
+        if staged is not None:
+            print(f"stage {k} of {len(staged.configs)}: {stage_evo.dir}, generation {stage_evo.generation} "
+                  f"of {stage_evo.config.generations}")
+        bars.append((_Progress(f"evolve stage {k}" if staged else "evolve"), stage_evo.generation))
+
+    def progress(row, total):
+        bars[-1][0](row["generation"], total, f"best {row['best']:.0f} {unit} mean {row['mean']:.0f} {unit}")
+
+    start = time.perf_counter()
     try:
-        unit = "W" if evo.config.fitness == "power" else "N"
-        summary = evo.run(lambda row, total: bar(row["generation"], total,
-                                                 f"best {row['best']:.0f} {unit} mean {row['mean']:.0f} {unit}"))
+        if staged is None:
+            announce(1, evo)
+            summary = evo.run(progress)
+            ran, champion = f"{evo.generation - bars[0][1]} generations", evo.dir / "champion.json"
+        else:
+            summary = staged.run(args.threads, progress, announce)
+            ran, champion = f"{len(bars)} stage(s)", staged.dir / "champion.json"
     except KeyboardInterrupt:
-        print(f"\ninterrupted: generation {evo.generation} is checkpointed; "
-              f"continue with: kite-mj evolve --resume {evo.dir}", file=sys.stderr)
+        where = staged.dir if staged else evo.dir
+        print(f"\ninterrupted: the last generation is checkpointed; continue with: kite-mj evolve --resume {where}",
+              file=sys.stderr)
         return 130
-    wall = time.perf_counter() - bar.start
-    print(f"{evo.generation - start_gen} generations in {wall:.0f} s; champion: population member "
-          f"{summary['index']}, mean fitness {summary['mean_fitness']:.1f} {unit}, crashed on "
-          f"{summary['crashes']} of {summary['traces']} fresh traces -> {evo.dir / 'champion.json'}")
-    print(f"fly it: kite-mj fly --controller {evo.dir / 'champion.json'} --out flight.npz")
+    print(f"{ran} in {time.perf_counter() - start:.0f} s; champion: population member {summary['index']}, mean "
+          f"fitness {summary['mean_fitness']:.1f} {unit}, crashed on {summary['crashes']} of {summary['traces']} "
+          f"fresh traces -> {champion}")
+    print(f"fly it: kite-mj fly --controller {champion} --out flight.npz")
     return 0
 
 
@@ -506,6 +540,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--cma-sigma", dest="cma_sigma", type=float, help="CMA-ES initial step size in gene units")
     p.add_argument("--init-from", dest="init_from", metavar="PATH",
                    help="start from this run directory's population (or a population file) instead of a random one")
+    p.add_argument("--single-stage", dest="single_stage", action="store_true",
+                   help="run the first stage only of a task that evolves in stages (pumping: 200 generations "
+                   "without the second stage's crash cost; kite_mj/stages.py)")
     p.add_argument("--threads", type=int, default=0, help="batch threads (0: all cores); results do not depend on it")
     p.set_defaults(func=cmd_evolve)
 

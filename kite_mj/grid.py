@@ -21,6 +21,9 @@ generations, so the source keeps its own champion; since the champion's
 choice draws from its own generator, the continued run is exactly the run
 that would have gone straight to the larger number.
 
+A cell is a single-stage run: where a task evolves in stages (the pumping
+task: kite_mj.stages), a cell runs the first stage only, and the grid says so.
+
 Each finished run is judged on the held-out test set (kite_mj.assess.battery)
 into assessment.json beside it. Re-running a grid skips finished cells,
 resumes unfinished ones from their checkpoints (a killed grid loses at most
@@ -244,6 +247,12 @@ def run_cell(cell: Cell, root: str, nthread: int = 1) -> dict:
             "bar": "positive power, no crash" if config.task == "pumping" else "robust figure-eights"}
 
 
+def _further_stages(cell: Cell) -> tuple:
+    from kite_mj.evolve import EvolutionConfig
+
+    return EvolutionConfig.from_dict(cell.config).task_model.further_stages
+
+
 def _line(result: dict, done: int, total: int, started: float, remaining_work: int) -> str:
     elapsed = time.perf_counter() - started
     eta = elapsed / done * remaining_work if done else float("nan")
@@ -265,6 +274,10 @@ def run_grid(grid: Grid, root: pathlib.Path, use_ray: bool = True, address: str 
     todo = sorted((c for c in cells if cell_status(c, root) != "done"),
                   key=lambda c: (c.source is not None, order[c.seed]))
     echo(f"grid {root}: {len(cells)} runs, {len(cells) - len(todo)} done, {len(todo)} to run")
+    staged = sorted({c.name for c in cells if _further_stages(c)})
+    if staged:
+        echo(f"note: {', '.join(staged)}: a grid cell runs the first stage only of its task's stages "
+             "(kite-mj evolve runs them all: kite_mj/stages.py)")
     for c in cells:
         if c not in todo:
             results[(c.name, c.seed)] = run_cell(c, str(root))  # reads the finished run's files

@@ -327,6 +327,11 @@ class PumpingTask:
     # the most successes alone picked, for seed 1, a member with 1 success
     # and 29 crashes over safe ones with none.
     champion_traces = 30
+    # Evolution after the first stage's 200 generations (kite_mj.stages): 100
+    # more from its final population with a crash cost, under which a
+    # survivor beats a crasher on the same trace. Measured (README, Pumping):
+    # the two stages met the task's bar on 3 of 5 seeds, the first alone on 1.
+    further_stages = ({"generations": 100, "task_options": {"crash_cost": 500.0}},)
     success_meaning = "with positive whole-cycle energy and no crash"
     fitness_kinds = ("power",)
     input_names = INPUT_NAMES

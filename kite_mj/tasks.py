@@ -1,7 +1,8 @@
 """Tasks: what a flight is for, in one abstraction (in the spirit of dm_control's Task).
 
-A task names its kite, its trial length, the policy's inputs and outputs and
-the fitness, and starts the per-flight hooks that kite_mj.rollout.fly calls
+A task names its kite, its trial length, the policy's inputs and outputs,
+the fitness, the champion choice and the stages its evolution runs in
+(kite_mj.stages), and starts the per-flight hooks that kite_mj.rollout.fly calls
 each step (inputs, actuate, wind, add_forces; kite_mj.pumping.PumpingRun).
 Rollout, evolution, assessment, the environments and the CLI all take a task
 by name from TASKS.
@@ -28,6 +29,7 @@ class Figure8Task:
     kite = "default"
     default_seconds = 42.0
     champion_traces = 10  # kite_mj.evolve: traces the final population is re-flown on
+    further_stages = ()  # kite_mj.stages: one stage
     fitness_kinds = ("line", "total")
     input_names = SENSOR_NAMES
     input_scale = SENSOR_SCALE

@@ -5,6 +5,9 @@
 # 100 more from its final population with a crash cost
 # (results/pumping-safe/stage.toml). Resumable: rerun it and unfinished runs
 # continue from their checkpoints, finished ones are skipped.
+# `kite-mj evolve --task pumping --seed S` runs the same two stages into one
+# staged directory (kite_mj/stages.py; the same runs, tests/test_stages.py);
+# this script keeps the committed results' layout, one directory per stage.
 #   bash scripts/pumping_seeds.sh [SEEDS...]     (default 1 2 3 4 5)
 set -u
 cd "$(dirname "$0")/.."
@@ -16,14 +19,14 @@ run() {
     if [ -f "$first/checkpoint.json" ]; then
       "$KITE_MJ" evolve --resume "$first" --threads 1 || return
     else
-      "$KITE_MJ" evolve --task pumping --seed "$1" --out "$first" --threads 1 || return
+      "$KITE_MJ" evolve --task pumping --single-stage --seed "$1" --out "$first" --threads 1 || return
     fi
   fi
   if [ -f "$safe/champion.json" ]; then echo "seed $1: done"; return; fi
   if [ -f "$safe/checkpoint.json" ]; then
     "$KITE_MJ" evolve --resume "$safe" --threads 1
   else
-    "$KITE_MJ" evolve --config results/pumping-safe/stage.toml --seed "$1" --init-from "$first" --out "$safe" --threads 1
+    "$KITE_MJ" evolve --config results/pumping-safe/stage.toml --single-stage --seed "$1" --init-from "$first" --out "$safe" --threads 1
   fi
 }
 running=0

@@ -31,7 +31,7 @@ def test_fly_writes_the_documented_record_then_plot_and_analyze_read_it(tmp_path
 def test_pumping_evolve_fly_analyze_plot_assess(tmp_path, capsys):
     run = tmp_path / "pump"
     assert main(["evolve", "--task", "pumping", "--out", str(run), "--population", "4", "--generations", "1",
-                 "--trial-seconds", "2", "--champion-traces", "1"]) == 0
+                 "--trial-seconds", "2", "--champion-traces", "1", "--single-stage"]) == 0
     import json
 
     info = json.loads((run / "run.json").read_text())

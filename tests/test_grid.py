@@ -188,7 +188,8 @@ def test_a_pumping_grid_runs_and_is_judged_on_power(tmp_path, capsys):
                     'population = 4\nchampion_traces = 1\n[conditions.pumping]\n')
     root = tmp_path / "grid"
     assert main(["grid", str(toml), "--out", str(root), "--no-ray"]) == 0
-    assert "positive power, no crash" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "positive power, no crash" in out and "runs the first stage only" in out
     cell = root / "pumping" / "seed1"
     assert json.loads((cell / "run.json").read_text())["config"]["kite"] == "pumping"  # the task's defaults
     assessment = json.loads((cell / "assessment.json").read_text())
