@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import pathlib
 
 import matplotlib
@@ -121,6 +122,18 @@ def plot_polar(polars, out: pathlib.Path) -> pathlib.Path:
     return pathlib.Path(out)
 
 
+def _fitness_unit(run_dir: pathlib.Path) -> str:
+    """W for a run of power fitness (pumping), else N (the paper's force fitnesses)."""
+    for name, key in (("run.json", "config"), ("stages.json", "stages")):
+        try:
+            config = json.loads((pathlib.Path(run_dir) / name).read_text(encoding="utf-8"))[key]
+        except (OSError, ValueError, KeyError):
+            continue
+        config = config[0] if isinstance(config, list) else config
+        return "W" if config.get("fitness") == "power" else "N"
+    return "N"
+
+
 def plot_log(run_dir: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
     """Best, mean and median trial fitness per generation of a run directory."""
     path = pathlib.Path(run_dir) / "log.csv"
@@ -136,7 +149,13 @@ def plot_log(run_dir: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for k, v in cols.items():
         ax.plot(gen, v, label=k)
-    ax.set(xlabel="generation", ylabel="trial fitness (N)", title=f"Evolution: {pathlib.Path(run_dir).name}")
+    stages = np.array([int(r.get("stage") or 1) for r in rows])  # a staged run's log (kite_mj.stages)
+    for g in gen[1:][np.diff(stages) != 0]:
+        ax.axvline(g - 0.5, color="grey", lw=0.8, ls="--")
+        ax.annotate(f"stage {stages[gen == g][0]}", (g, 1.0), xycoords=("data", "axes fraction"),
+                    va="top", fontsize=8, color="grey")
+    ax.set(xlabel="generation", ylabel=f"trial fitness ({_fitness_unit(run_dir)})",
+           title=f"Evolution: {pathlib.Path(run_dir).name}")
     ax.legend()
     fig.tight_layout()
     fig.savefig(out, dpi=110)

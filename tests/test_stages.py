@@ -9,6 +9,7 @@ import pytest
 from kite_mj.cli import main
 from kite_mj.controllers import load_controller
 from kite_mj.evolve import Evolution, EvolutionConfig
+from kite_mj.plots import _fitness_unit
 from kite_mj.pumping import PumpingTask
 from kite_mj.stages import StagedRun, stage_configs
 
@@ -89,6 +90,8 @@ def test_evolve_runs_the_pumping_stages_and_resumes_them(tmp_path, capsys, short
     assert "2 stages" in text and "stage 2: 2 generations from stage 1's final population" in text
     assert "crash_cost': 500.0" in text
     assert (out / "champion.json").read_text() == (out / "stage2" / "champion.json").read_text()
+    assert main(["plot", str(out)]) == 0 and (out / "fitness.png").stat().st_size > 10_000
+    assert _fitness_unit(out) == "W" and _fitness_unit(out / "stage1") == "W"
     assert main(argv) == 2 and "already holds a run" in capsys.readouterr().err
     assert main(["evolve", "--resume", str(out)]) == 0  # finished: nothing left but the summary
     assert "all 2 stages have finished" in capsys.readouterr().out
