@@ -109,15 +109,17 @@ def main():
         intro = ["# Pumping-cycle power: the safety stage (seeds 1-5)", "",
                  "Written by `.venv/bin/python scripts/pumping_report.py --dir " + str(root) + "` from the run "
                  "directories made by `bash scripts/pumping_seeds.sh`: each `kite-mj evolve --config "
-                 f"{root}/stage.toml --seed S --init-from results/pumping/seedS --out {root}/seedS`, the final "
-                 "population of the default run evolved on with a crash cost (`stage.toml`). Each champion is the "
+                 f"{root}/stage.toml --single-stage --seed S --init-from results/pumping/seedS --out {root}/seedS`, "
+                 "the final population of the first stage evolved on with a crash cost (`stage.toml`): the second "
+                 "of the two stages `kite-mj evolve --task pumping --seed S` runs by default. Each champion is the "
                  "final genome with the most of 30 fresh traces flown with positive whole-cycle energy and no "
                  "crash, less those it crashed on (the task's rule)."]
     else:
         intro = ["# Pumping-cycle power: 5 evolutions from random (seeds 1-5, defaults)", "",
                  "Written by `.venv/bin/python scripts/pumping_report.py` from the run directories made by",
-                 "`bash scripts/pumping_seeds.sh` (each `kite-mj evolve --task pumping --seed S --out "
-                 "results/pumping/seedS`). Each champion is the final genome with the most of 30 fresh traces "
+                 "`bash scripts/pumping_seeds.sh` (each `kite-mj evolve --task pumping --single-stage --seed S --out "
+                 "results/pumping/seedS`: the first of the two stages `kite-mj evolve --task pumping` runs by "
+                 "default). Each champion is the final genome with the most of 30 fresh traces "
                  "flown with positive whole-cycle energy and no crash, less those it crashed on (the task's rule); "
                  "these runs predate that rule and were re-chosen by it with "
                  "`kite-mj evolve --resume results/pumping/seedS --champion-traces 30`."]
