@@ -17,7 +17,7 @@ import pathlib
 import numpy as np
 
 from kite_mj.grid import Grid, GRID_FILE
-from kite_mj.stats import bootstrap_median_difference, fisher_exact, mann_whitney, wilson_interval
+from kite_mj.stats import bootstrap_median_difference, fisher_exact, holm, mann_whitney, wilson_interval
 
 # (claim in the paper's words, condition A, condition B, metric, which side the paper expects to be larger)
 CLAIMS = (
@@ -113,7 +113,7 @@ def compare(a_runs: list[dict], b_runs: list[dict], name: str, expect: str, rng)
         effect, lo, hi = bootstrap_median_difference(a, b, rng)
         p = mann_whitney(a, b)[1]
         test = "Mann-Whitney U"
-        described = f"median {np.median(a):.3g} vs {np.median(b):.3g}"
+        described = f"median {np.median(a):.4g} vs {np.median(b):.4g}"
     expected_sign = 1 if expect == "A" else -1
     if p < ALPHA and np.sign(effect) == expected_sign:
         verdict = "supported"
@@ -128,21 +128,23 @@ def compare(a_runs: list[dict], b_runs: list[dict], name: str, expect: str, rng)
 
 
 def claim_table(runs: dict[str, list[dict]], continuations: dict[str, str], rng) -> list[str]:
-    lines = ["| claim | A vs B | metric | measured (A vs B) | effect A - B (95 % bootstrap) | test, p | verdict |",
-             "|---|---|---|---|---|---|---|"]
+    lines = ["| claim | A vs B | metric | measured (A vs B) | effect A - B (95 % bootstrap) | test, p | Holm p | verdict |",
+             "|---|---|---|---|---|---|---|---|"]
     base = runs.get("dtrnn-line-gusty")
     if base:
         k = sum(r["assessment"]["robust_figure_eights"] for r in base)
         lo, hi = wilson_interval(k, len(base))
         verdict = ("supported" if lo > 0.5 else "not supported" if hi < 0.5 else f"inconclusive at n = {len(base)}")
         lines.append(f"| the GA evolves figure-eight controllers from random in 200 generations x 20 (most runs) | "
-                     f"dtrnn-line-gusty | robust rate | {k}/{len(base)} | Wilson {lo:.2f}-{hi:.2f} | - | {verdict} |")
-    for claim, a, b, name, expect in CLAIMS:
-        if a not in runs or b not in runs:
-            continue
-        c = compare(runs[a], runs[b], name, expect, rng)
+                     f"dtrnn-line-gusty | robust rate | {k}/{len(base)} | Wilson {lo:.2f}-{hi:.2f} | - | - | {verdict} |")
+    tested = [(claim, a, b, name, compare(runs[a], runs[b], name, expect, rng))
+              for claim, a, b, name, expect in CLAIMS if a in runs and b in runs]
+    for (claim, a, b, name, c), p_holm in zip(tested, holm([t[-1]["p"] for t in tested])):
+        verdict = c["verdict"]
+        if verdict == "supported" and not p_holm < ALPHA:
+            verdict = f"supported (not after Holm's correction for the {len(tested)} tests)"
         lines.append(f"| {claim} | {a} vs {b} | {name} | {c['described']} | {c['effect']:+.3g} "
-                     f"({c['lo']:+.3g}..{c['hi']:+.3g}) | {c['test']}, {c['p']:.3g} | {c['verdict']} |")
+                     f"({c['lo']:+.3g}..{c['hi']:+.3g}) | {c['test']}, {c['p']:.3g} | {p_holm:.3g} | {verdict} |")
     for name, source in continuations.items():
         src = {r["seed"]: r for r in runs.get(source, [])}
         pairs = [(src[r["seed"]], r) for r in runs.get(name, []) if r["seed"] in src]
@@ -155,12 +157,14 @@ def claim_table(runs: dict[str, list[dict]], continuations: dict[str, str], rng)
         lines.append(f"| fitness \"keeps rising\" after {n_src} generations | {name} ({gens} generations) vs "
                      f"{source} ({n_src}), same seeds | population mean fitness, last 20 generations | "
                      f"{', '.join(f'{s:.0f} -> {e:.0f}' for s, e in zip(before, after))} N | "
-                     f"rose in {rising} of {len(pairs)} | - | inconclusive at n = {len(pairs)} (descriptive) |")
+                     f"rose in {rising} of {len(pairs)} | - | - | inconclusive at n = {len(pairs)} (descriptive) |")
     lines.append("")
     lines.append(f"Verdicts: supported when the test gives p < {ALPHA} in the direction the paper states; "
                  "not supported when it is significant the other way; otherwise inconclusive at this n. "
                  "Effects are differences of medians (rates for robust figure-eights) with percentile "
-                 "bootstrap intervals over seeds.")
+                 "bootstrap intervals over seeds. Holm p: the test's p adjusted for all the table's tests "
+                 "(Holm 1979), which keeps the chance of any false 'supported' in the table below "
+                 f"{ALPHA}; a claim supported only before it is marked so.")
     return lines
 
 

@@ -3,8 +3,8 @@
 Pure functions of plain arrays, no SciPy: the Wilson score interval for a
 rate, exact Fisher and Mann-Whitney tests (exact distributions at these
 sizes; a normal approximation with tie correction when ties or large samples
-make the exact one unavailable), and a percentile bootstrap for a
-difference of medians.
+make the exact one unavailable), a percentile bootstrap for a
+difference of medians, and Holm's correction for a family of tests.
 """
 
 from __future__ import annotations
@@ -131,3 +131,17 @@ def bootstrap_median_difference(x, y, rng: np.random.Generator, resamples: int =
     by = np.median(rng.choice(y, (resamples, len(y))), axis=1)
     diff = bx - by
     return (float(np.median(x) - np.median(y)), float(np.percentile(diff, 2.5)), float(np.percentile(diff, 97.5)))
+
+
+def holm(pvalues) -> list[float]:
+    """Holm-adjusted p-values (S. Holm, 1979), in the given order: the k-th
+    smallest of m is multiplied by m - k + 1, kept non-decreasing in that
+    order, capped at 1. Rejecting where the adjusted p < alpha keeps the
+    chance of any false rejection in the family below alpha."""
+    p = np.asarray(pvalues, float)
+    m = len(p)
+    order = np.argsort(p, kind="stable")
+    adjusted = np.minimum(1.0, np.maximum.accumulate(p[order] * (m - np.arange(m))))
+    out = np.empty(m)
+    out[order] = adjusted
+    return out.tolist()

@@ -110,7 +110,7 @@ def test_report_holds_the_claim_table(no_ray_grid):
     _, root = no_ray_grid
     assert main(["report", str(root)]) == 0
     report = (root / "REPORT.md").read_text()
-    assert "| claim |" in report and "dtrnn-line-gusty vs ctrnn-line-gusty" in report
+    assert "| claim |" in report and "dtrnn-line-gusty vs ctrnn-line-gusty" in report and "| Holm p |" in report
     assert "Wilson" in report and (root / "fitness_curves.png").exists()
     assert all((root / f).exists() for f in ("fig3_polar.png", "fig4_flight.png", "fig5_flight.png"))
 

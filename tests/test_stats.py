@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from kite_mj.assess import return_to_trajectory
-from kite_mj.stats import bootstrap_median_difference, fisher_exact, mann_whitney, wilson_interval
+from kite_mj.stats import bootstrap_median_difference, fisher_exact, holm, mann_whitney, wilson_interval
 
 
 def test_wilson_interval_known_values():
@@ -56,3 +56,10 @@ def test_return_to_trajectory_on_made_up_paths():
     moved = circle(60, 30, 5)
     assert return_to_trajectory(*a, *moved) > 30
     assert math.isnan(return_to_trajectory([], [], *a))
+
+
+def test_holm_adjustment_known_values():
+    # sorted 0.005, 0.01, 0.03, 0.04 times 4, 3, 2, 1 = 0.02, 0.03, 0.06, 0.04 -> kept rising: 0.06
+    assert holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    assert holm([0.5, 0.9]) == pytest.approx([1.0, 1.0])  # capped
+    assert holm([0.02]) == [0.02] and holm([]) == []
