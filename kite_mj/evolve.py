@@ -247,7 +247,7 @@ class Evolution:
 
     def start(self) -> None:
         """Create the run directory; refuse one that already holds a run."""
-        if (self.dir / "run.json").exists():
+        if (self.dir / "run.json").exists() or (self.dir / "stages.json").exists():  # a run, or staged (kite_mj.stages)
             raise ValueError(f"{self.dir} already holds a run: resume it with --resume {self.dir}, or choose another --out")
         if self.config.init_from:
             population, source = read_population(pathlib.Path(self.config.init_from))

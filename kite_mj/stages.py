@@ -133,6 +133,7 @@ class StagedRun:
             if announce is not None:
                 announce(k, evo)
             summary = evo.run(progress)
+            self.write_log()
         last = self.stage_dir(len(self.configs)) / "champion.json"
         if summary is None:
             summary = json.loads(last.read_text(encoding="utf-8"))["champion"]

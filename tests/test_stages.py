@@ -93,6 +93,7 @@ def test_evolve_runs_the_pumping_stages_and_resumes_them(tmp_path, capsys, short
     assert main(["plot", str(out)]) == 0 and (out / "fitness.png").stat().st_size > 10_000
     assert _fitness_unit(out) == "W" and _fitness_unit(out / "stage1") == "W"
     assert main(argv) == 2 and "already holds a run" in capsys.readouterr().err
+    assert main(argv + ["--single-stage"]) == 2 and "already holds a run" in capsys.readouterr().err
     assert main(["evolve", "--resume", str(out)]) == 0  # finished: nothing left but the summary
     assert "all 2 stages have finished" in capsys.readouterr().out
     assert main(["evolve", "--resume", str(out), "--generations", "5"]) == 2
