@@ -21,8 +21,9 @@ generations, so the source keeps its own champion; since the champion's
 choice draws from its own generator, the continued run is exactly the run
 that would have gone straight to the larger number.
 
-A cell is a single-stage run: where a task evolves in stages (the pumping
-task: kite_mj.stages), a cell runs the first stage only, and the grid says so.
+A cell is the run `kite-mj evolve` makes of its config: where the task
+evolves in stages (the pumping task), a staged run directory (kite_mj.stages).
+A continuation carries on a single-stage source only.
 
 Each finished run is judged on the held-out test set (kite_mj.assess.battery)
 into assessment.json beside it. Re-running a grid skips finished cells,
@@ -120,7 +121,11 @@ class Grid:
             missing = set(cont.get("seeds", [])) - set(seeds)
             if missing:
                 raise ValueError(f"{source}: continuation {name} names seeds not in the grid: {sorted(missing)}")
-            source_generations = EvolutionConfig.from_dict({**grid.config(cont["from"]), "seed": 1}).generations
+            source_config = EvolutionConfig.from_dict({**grid.config(cont["from"]), "seed": 1})
+            if source_config.task_model.further_stages:
+                raise ValueError(f"{source}: continuation {name}: its source's task ({source_config.task}) evolves "
+                                 "in stages; a continuation carries on a single-stage run only")
+            source_generations = source_config.generations
             if not isinstance(cont.get("generations"), int) or cont["generations"] <= source_generations:
                 raise ValueError(f"{source}: continuation {name} needs generations above its source's")
         return grid
@@ -162,7 +167,7 @@ def cell_status(cell: Cell, root: pathlib.Path) -> str:
         return "done"
     if (d / "champion.json").exists():
         return "assess"
-    if (d / "checkpoint.json").exists():
+    if (d / "checkpoint.json").exists() or (d / "stages.json").exists():  # a run, or a staged run (kite_mj.stages)
         return "resume"
     return "new"
 
@@ -193,15 +198,20 @@ def run_cell(cell: Cell, root: str, nthread: int = 1) -> dict:
     from kite_mj.evolve import Evolution, EvolutionConfig
     from kite_mj.geometry import kite_geometry
     from kite_mj.kite import Kite
+    from kite_mj.stages import StagedRun
 
     start = time.perf_counter()
     root = pathlib.Path(root)
     d = cell.directory(root)
     config = EvolutionConfig.from_dict(cell.config, source=f"{cell.name}/seed{cell.seed}")
+    staged = bool(config.task_model.further_stages)
     status = cell_status(cell, root)
     if status in ("resume", "assess"):
-        info = json.loads((d / "run.json").read_text(encoding="utf-8"))
-        recorded = EvolutionConfig.from_dict(info["config"], source=str(d / "run.json"))
+        if staged:
+            recorded = StagedRun.open(d).configs[0]
+        else:
+            info = json.loads((d / "run.json").read_text(encoding="utf-8"))
+            recorded = EvolutionConfig.from_dict(info["config"], source=str(d / "run.json"))
         if dataclasses.replace(recorded, generations=config.generations) != config:
             raise CheckpointError(f"{d} holds a run of another config than its grid cell; left as it is")
     if status == "new" and cell.source is not None:
@@ -221,12 +231,17 @@ def run_cell(cell: Cell, root: str, nthread: int = 1) -> dict:
     if status == "new":
         if d.exists():
             shutil.rmtree(d)  # killed before its first checkpoint: nothing to lose
-        evo = Evolution(config, d, nthread=nthread)
-        evo.start()
+        if staged:
+            StagedRun.create(config, d).run(nthread)
+        else:
+            evo = Evolution(config, d, nthread=nthread)
+            evo.start()
+            evo.run()
     elif status == "resume":
-        evo = Evolution.resume(d, config.generations, nthread=nthread)
-    if status in ("new", "resume"):
-        evo.run()
+        if staged:
+            StagedRun.open(d).run(nthread)
+        else:
+            Evolution.resume(d, config.generations, nthread=nthread).run()
     if status != "done":
         spec, genome, _ = load_controller(d / "champion.json")
         kite = Kite.build(kite_geometry(config.kite))
@@ -245,12 +260,6 @@ def run_cell(cell: Cell, root: str, nthread: int = 1) -> dict:
     return {"name": cell.name, "seed": cell.seed, "fitness": doc["champion"]["mean_fitness"],
             "robust": robust, "seconds": time.perf_counter() - start, "was": status,
             "bar": "positive power, no crash" if config.task == "pumping" else "robust figure-eights"}
-
-
-def _further_stages(cell: Cell) -> tuple:
-    from kite_mj.evolve import EvolutionConfig
-
-    return EvolutionConfig.from_dict(cell.config).task_model.further_stages
 
 
 def _line(result: dict, done: int, total: int, started: float, remaining_work: int) -> str:
@@ -274,10 +283,6 @@ def run_grid(grid: Grid, root: pathlib.Path, use_ray: bool = True, address: str 
     todo = sorted((c for c in cells if cell_status(c, root) != "done"),
                   key=lambda c: (c.source is not None, order[c.seed]))
     echo(f"grid {root}: {len(cells)} runs, {len(cells) - len(todo)} done, {len(todo)} to run")
-    staged = sorted({c.name for c in cells if _further_stages(c)})
-    if staged:
-        echo(f"note: {', '.join(staged)}: a grid cell runs the first stage only of its task's stages "
-             "(kite-mj evolve runs them all: kite_mj/stages.py)")
     for c in cells:
         if c not in todo:
             results[(c.name, c.seed)] = run_cell(c, str(root))  # reads the finished run's files

@@ -48,6 +48,9 @@ def load_runs(root: pathlib.Path) -> dict[str, list[dict]]:
         d = cell.directory(root)
         if not (d / "assessment.json").exists():
             continue
+        if cell.config.get("task", "figure8") != "figure8":
+            raise ValueError(f"{d} is a {cell.config['task']} run: kite-mj report covers figure-eight grids "
+                             "(for pumping runs: scripts/pumping_report.py)")
         with open(d / "log.csv", newline="", encoding="utf-8") as f:
             log = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
         runs.setdefault(cell.name, []).append({
@@ -56,9 +59,6 @@ def load_runs(root: pathlib.Path) -> dict[str, list[dict]]:
             "assessment": json.loads((d / "assessment.json").read_text(encoding="utf-8")),
             "run": json.loads((d / "run.json").read_text(encoding="utf-8")),
         })
-        if runs[cell.name][-1]["run"]["config"].get("task", "figure8") != "figure8":
-            raise ValueError(f"{d} is a {runs[cell.name][-1]['run']['config']['task']} run: kite-mj report "
-                             "covers figure-eight grids (for pumping runs: scripts/pumping_report.py)")
     return runs
 
 

@@ -1,7 +1,8 @@
 """Stage a grid's finished runs for commit: their compact files only.
 
 For every cell of DIR/GRID.toml whose champion.json exists: run.json,
-log.csv, champion.json and assessment.json (when written) are `git add -f`-ed
+log.csv, champion.json and assessment.json (when written; and a staged
+run's stages.json and its stages' own) are `git add -f`-ed
 (run directories are ignored otherwise, so that no checkpoint, best-so-far or
 run in progress is committed by accident), and DIR's GRID.toml, REPORT.md and
 figures.
@@ -33,7 +34,8 @@ def main() -> int:
         d = cell.directory(root)
         if (d / "champion.json").exists():
             finished += 1
-            paths += [d / name for name in COMPACT if (d / name).exists()]
+            for run in [d, *sorted(d.glob("stage[0-9]*"))]:  # a staged run's stages (kite_mj.stages)
+                paths += [run / name for name in COMPACT + ("stages.json",) if (run / name).exists()]
     subprocess.run(["git", "add", "-f", "--", *map(str, paths)], check=True)
     print(f"staged {finished} finished runs of {len(grid.cells())} ({len(paths)} files)")
     return 0

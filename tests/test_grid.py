@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from kite_mj.cli import main
+from kite_mj.evolve import EvolutionConfig
 from kite_mj.grid import Grid, run_grid
 
 BASE = """
@@ -182,17 +183,34 @@ def test_a_failing_cell_does_not_stop_the_others(tmp_path):
     assert not (bad / "champion.json").exists()  # left as it was
 
 
-def test_a_pumping_grid_runs_and_is_judged_on_power(tmp_path, capsys):
+def test_a_pumping_grid_runs_its_stages_and_is_judged_on_power(tmp_path, capsys, monkeypatch):
+    from kite_mj.pumping import PumpingTask
+    from kite_mj.stages import StagedRun
+
+    monkeypatch.setattr(PumpingTask, "further_stages", ({"generations": 1, "task_options": {"crash_cost": 500.0}},))
+    text = ('seeds = [1]\ntest_traces = 2\n[base]\ntask = "pumping"\ngenerations = 1\ntrial_seconds = 2.0\n'
+            'population = 4\nchampion_traces = 1\n[conditions.pumping]\n')
     toml = tmp_path / "pump.toml"
-    toml.write_text('seeds = [1]\ntest_traces = 2\n[base]\ntask = "pumping"\ngenerations = 1\ntrial_seconds = 2.0\n'
-                    'population = 4\nchampion_traces = 1\n[conditions.pumping]\n')
+    toml.write_text(text)
     root = tmp_path / "grid"
     assert main(["grid", str(toml), "--out", str(root), "--no-ray"]) == 0
-    out = capsys.readouterr().out
-    assert "positive power, no crash" in out and "runs the first stage only" in out
-    cell = root / "pumping" / "seed1"
-    assert json.loads((cell / "run.json").read_text())["config"]["kite"] == "pumping"  # the task's defaults
+    assert "positive power, no crash" in capsys.readouterr().out
+    cell = root / "pumping" / "seed1"  # the staged run kite-mj evolve makes
+    assert json.loads((cell / "stage1" / "run.json").read_text())["config"]["kite"] == "pumping"  # task defaults
+    assert (cell / "champion.json").read_text() == (cell / "stage2" / "champion.json").read_text()
     assessment = json.loads((cell / "assessment.json").read_text())
     assert assessment["traces"] == 2 and assessment["seconds"] == 2.0 and "positive_without_crash" in assessment
     assert main(["report", str(root), "--no-figures"]) == 2
     assert "pumping_report.py" in capsys.readouterr().err
+    # a cell cut short in its second stage resumes to the same champion
+    part = root.with_name("part")
+    part.mkdir()
+    (part / "GRID.toml").write_text(text)
+    run = StagedRun.create(EvolutionConfig.from_dict(Grid.parse(text).cells()[0].config), part / "pumping" / "seed1")
+    run.evolution(1, nthread=1).run()
+    assert main(["grid", str(toml), "--out", str(part), "--no-ray"]) == 0
+    assert (part / "pumping" / "seed1" / "champion.json").read_text().replace(str(part), str(root)) == \
+        (cell / "champion.json").read_text()
+    toml.write_text(text + '[continuations.more]\nfrom = "pumping"\nseeds = [1]\ngenerations = 3\n')
+    assert main(["grid", str(toml), "--out", str(tmp_path / "c"), "--no-ray"]) == 2
+    assert "evolves in stages; a continuation carries on a single-stage run only" in capsys.readouterr().err
