@@ -158,6 +158,15 @@ def claim_table(runs: dict[str, list[dict]], continuations: dict[str, str], rng)
                      f"{source} ({n_src}), same seeds | population mean fitness, last 20 generations | "
                      f"{', '.join(f'{s:.0f} -> {e:.0f}' for s, e in zip(before, after))} N | "
                      f"rose in {rising} of {len(pairs)} | - | - | inconclusive at n = {len(pairs)} (descriptive) |")
+        # the same question of the champions, on the held-out test set
+        force = [(metric(s, "gusty.line_force"), metric(r, "gusty.line_force")) for s, r in pairs]
+        robust = [(metric(s, "robust"), metric(r, "robust")) for s, r in pairs]
+        lines.append(f"| the champion keeps improving after {n_src} generations | {name} vs {source}, same seeds | "
+                     f"champion line force on the gusty test set; robust figure-eights | "
+                     f"{', '.join(f'{a:.0f} -> {b:.0f}' for a, b in force)} N; robust "
+                     f"{int(sum(a for a, _ in robust))} -> {int(sum(b for _, b in robust))} of {len(pairs)} | "
+                     f"force rose in {sum(b > a for a, b in force)} of {len(pairs)} | - | - | "
+                     f"inconclusive at n = {len(pairs)} (descriptive) |")
     lines.append("")
     lines.append(f"Verdicts: supported when the test gives p < {ALPHA} in the direction the paper states; "
                  "not supported when it is significant the other way; otherwise inconclusive at this n. "

@@ -162,6 +162,10 @@ def test_continuation_carries_a_run_on_without_touching_it(tmp_path):
     straight.write_text(BASE.replace("[base]", "").replace("generations = 3", "generations = 5") + "seed = 1\n")
     assert main(["evolve", "--config", str(straight), "--out", str(tmp_path / "five")]) == 0
     assert genome(cont / "champion.json") == genome(tmp_path / "five" / "champion.json")
+    assert main(["report", str(tmp_path / "g"), "--no-figures"]) == 0
+    report = (tmp_path / "g" / "REPORT.md").read_text()
+    assert "fitness \"keeps rising\" after 3 generations" in report
+    assert "the champion keeps improving after 3 generations | longer vs dtrnn-line-gusty" in report
 
 
 def test_a_failing_cell_does_not_stop_the_others(tmp_path):
