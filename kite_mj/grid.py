@@ -262,9 +262,25 @@ def run_cell(cell: Cell, root: str, nthread: int = 1) -> dict:
             "bar": "positive power, no crash" if config.task == "pumping" else "robust figure-eights"}
 
 
-def _line(result: dict, done: int, total: int, started: float, remaining_work: int) -> str:
+def generations_left(cell: Cell, root: pathlib.Path) -> int:
+    """Generations the cell has still to run (every stage's; a new
+    continuation: those beyond its source's)."""
+    from kite_mj.evolve import EvolutionConfig
+    from kite_mj.stages import stage_configs
+
+    total = sum(c.generations for c in stage_configs(EvolutionConfig.from_dict(cell.config)))
+    d = cell.directory(root)
+    if cell.source is not None and cell_status(cell, root) == "new":
+        d = Cell(cell.source, cell.seed, {}).directory(root)
+    logs = sorted(d.glob("stage*/log.csv")) if (d / "stages.json").exists() else [d / "log.csv"]
+    run = sum(len(p.read_text(encoding="utf-8").splitlines()) - 1 for p in logs if p.exists())
+    return max(0, total - run)
+
+
+def _line(result: dict, done: int, total: int, started: float, work_done: int, work_left: int) -> str:
+    """A finished cell's line; the ETA scales the time so far by the generations left over those run."""
     elapsed = time.perf_counter() - started
-    eta = elapsed / done * remaining_work if done else float("nan")
+    eta = elapsed / work_done * work_left if work_done else float("nan")
     eta_text = "--" if eta != eta else f"{eta / 60:.0f} min"
     return (f"[{done}/{total}] {result['name']} seed {result['seed']}: champion {result['fitness']:.0f} N, "
             f"{result['bar']} {'yes' if result['robust'] else 'no'}, {result['seconds']:.0f} s "
@@ -287,11 +303,19 @@ def run_grid(grid: Grid, root: pathlib.Path, use_ray: bool = True, address: str 
         if c not in todo:
             results[(c.name, c.seed)] = run_cell(c, str(root))  # reads the finished run's files
     started, finished = time.perf_counter(), 0
+    work = {(c.name, c.seed): generations_left(c, root) for c in todo}
+    work_done = 0
+
+    def line(c, r):
+        nonlocal work_done
+        work_done += work.pop((c.name, c.seed))
+        return _line(r, finished, len(todo), started, work_done, sum(work.values()))
+
     if not use_ray:
         for c in todo:
             r = results[(c.name, c.seed)] = run_cell(c, str(root), nthread=0)
             finished += 1
-            echo(_line(r, finished, len(todo), started, len(todo) - finished))
+            echo(line(c, r))
         return [results[(c.name, c.seed)] for c in cells]
 
     ray = _ray(address)
@@ -324,9 +348,10 @@ def run_grid(grid: Grid, root: pathlib.Path, use_ray: bool = True, address: str 
         except ray.exceptions.RayError as err:  # one cell's failure does not stop the others
             cause = getattr(err, "cause", None) or err
             failed.append(f"{c.name} seed {c.seed}: {type(cause).__name__}: {str(cause).splitlines()[0][:300]}")
+            work.pop((c.name, c.seed))
             echo(f"[{finished}/{len(todo)}] {c.name} seed {c.seed}: FAILED ({failed[-1].split(': ', 1)[1]})")
             continue
-        echo(_line(r, finished, len(todo), started, len(todo) - finished))
+        echo(line(c, r))
         release()
     if failed:
         raise CheckpointError(f"{len(failed)} run(s) failed; the others are done. Rerun the same command to retry "

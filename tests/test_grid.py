@@ -218,3 +218,20 @@ def test_a_pumping_grid_runs_its_stages_and_is_judged_on_power(tmp_path, capsys,
     toml.write_text(text + '[continuations.more]\nfrom = "pumping"\nseeds = [1]\ngenerations = 3\n')
     assert main(["grid", str(toml), "--out", str(tmp_path / "c"), "--no-ray"]) == 2
     assert "evolves in stages; a continuation carries on a single-stage run only" in capsys.readouterr().err
+
+
+def test_generations_left_count_what_each_cell_has_still_to_run(tmp_path):
+    from kite_mj.grid import generations_left
+
+    toml = tmp_path / "cont.toml"
+    toml.write_text(TINY.replace("seeds = [1, 2]", "seeds = [1]") +
+                    '[continuations.longer]\nfrom = "dtrnn-line-gusty"\nseeds = [1]\ngenerations = 5\n')
+    grid, root = Grid.load(toml), tmp_path / "g"
+    cells = {c.name: c for c in grid.cells()}
+    assert generations_left(cells["dtrnn-line-gusty"], root) == 3 and generations_left(cells["longer"], root) == 5
+    assert main(["grid", str(toml), "--out", str(root), "--no-ray"]) == 0
+    assert all(generations_left(c, root) == 0 for c in grid.cells())
+    import shutil
+
+    shutil.rmtree(root / "longer" / "seed1")  # not started: it will carry its finished source on
+    assert generations_left(cells["longer"], root) == 2
