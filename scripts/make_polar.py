@@ -109,9 +109,14 @@ def attached_wing():
             np.concatenate([[start[2]], cd[keep]]))
 
 
-def lei_polar(alpha_deg: np.ndarray):
-    """(CL, CD) of the LEI kite polar at alpha_deg (any angles; periodic)."""
-    att_a, att_cl, att_cd = attached_wing()
+def lei_polar(alpha_deg: np.ndarray, attached=None, cd_max: float = CD_MAX):
+    """(CL, CD) of the LEI kite polar at alpha_deg (any angles; periodic).
+
+    attached: the attached branch (alpha rad, CL, CD) from zero lift to stall, default attached_wing();
+    cd_max: Viterna-Corrigan's broadside drag. scripts/make_v3_polar.py passes the V3's.
+    """
+    att_a, att_cl, att_cd = attached_wing() if attached is None else attached
+    CD_MAX = cd_max  # noqa: N806 (the module constant's name, for the formulas below)
     a0, cd0 = att_a[0], att_cd[0]  # zero-lift angle (rad) and drag there
     a_s, cl_s, cd_s = att_a[-1], att_cl[-1], att_cd[-1]  # stall
     # Viterna-Corrigan coefficients (continuous at the stall point)

@@ -1,0 +1,398 @@
+"""The Kitepower / TU Delft V3 (25 m^2 LEI kite) as a kite_mj model: canopy, bridle, KCU, tether chain.
+
+Every number is in `V3Geometry`, with its source beside it; models/v3/README.md gathers them.
+
+Body frame of the kite (used to place it): x forward (trailing to leading edge), z up (from the KCU to the
+canopy, away from the tether), y = z x x, the kite's own left. The Surfplan export models/v3/V3D_3d.txt gives
+each rib's leading- and trailing-edge points in (X span, Y up, Z forward) = body (y, z, x), metres.
+
+Particles, in qpos order (slide-joint triples, as kite_mj.kite lays them out):
+  - canopy: row 0 the leading edge, row 1 the trailing edge, each `len(V3Geometry.ribs)` columns from the
+    kite's left tip (body +y) to its right tip, as the aero kernel's slices need (n = chord x span points
+    away from the lines); the canopy's links are equality-held tendons, as the default kite's;
+  - the KCU (kite control unit) point mass at the bridle point, 10.3 m below the canopy's centre of mass;
+  - the tether's inner nodes, from the ground up (kite_mj.tether_chain).
+Bridle: one-way length-limited tendons from the KCU to the canopy, front (power) lines to leading-edge
+columns, rear (steering) lines to trailing-edge columns. The power tape lengthens all rear lines (depower,
+pitching the wing down), the steering tapes lengthen one side's rear lines and shorten the other's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+import math
+import pathlib
+
+import mujoco
+import numpy as np
+
+from kite_mj.polar import Polar
+
+V3_DIR = pathlib.Path(__file__).resolve().parent.parent / "models" / "v3"
+RIBS_FILE = V3_DIR / "V3D_3d.txt"
+POLAR_FILE = V3_DIR / "polar_v3.csv"
+
+
+def read_ribs(path: pathlib.Path = RIBS_FILE) -> tuple[np.ndarray, np.ndarray]:
+    """(24, 3) leading-edge and (24, 3) trailing-edge points, body frame (x fwd, y left, z up), m."""
+    lines = pathlib.Path(path).read_text(encoding="latin-1").splitlines()
+    try:
+        start = next(i for i, s in enumerate(lines) if s.strip().startswith("3d rib positions")) + 3
+        count = int(lines[start - 1])
+    except (StopIteration, ValueError):
+        raise ValueError(f"{path}: no '3d rib positions' table (a Surfplan 3-D export)") from None
+    rows = [[float(v.replace(",", ".")) for v in s.split(";")[:6]] for s in lines[start:start + count]]
+    surf = np.array(rows)
+    to_body = lambda p: np.stack([p[:, 2], p[:, 0], p[:, 1]], axis=1)  # (X, Y, Z) -> (x=Z, y=X, z=Y)
+    return to_body(surf[:, :3]), to_body(surf[:, 3:6])
+
+
+@dataclasses.dataclass(frozen=True)
+class V3Geometry:
+    """The V3 model's numbers (SI). Sources: models/v3/README.md and the comments here."""
+
+    # Ribs used as particle columns (indices into the 24 Surfplan ribs, left tip to right tip); 'c' is the
+    # synthetic centre rib, the mean of ribs 11 and 12 (the kite has no centre rib: 24 is even).
+    ribs: tuple = (0, 3, 6, 9, "c", 14, 17, 20, 23)
+    # 14.2 kg wing: 11 kg canopy + 3.2 kg canopy-mounted sensors (flight data README; EKF-AWE
+    # system_flown_2019.yaml). The chordwise share: the wing's centre of mass lies at 54 % of the chord
+    # (TUDELFT_V3_KITE properties.yaml, cog_wing_x_dir_percent), so 46 % on the leading-edge row.
+    wing_mass: float = 14.2
+    leading_edge_share: float = 0.46
+    # KCU 19.2 kg + 2.8 kg onboard turbine (flight data README); at the bridle point (EKF-AWE puts the KCU's
+    # centre of mass there), 10.3 m below the wing's centre of mass and 0.0413 m behind it (EKF-AWE).
+    kcu_mass: float = 22.0
+    kcu_below_cg: float = 10.3
+    kcu_behind_cg: float = 0.0413
+    # KCU drag: 0.25 m^2 frontal area (flight data README) with CD 1.0, a bluff cylinder broadside
+    # (Hoerner, Fluid-Dynamic Drag, 1965, ch. 3). The bridle's own drag, 79.5 m of 2.85 mm lines (EKF-AWE),
+    # CD 1.0 normal to the flow, is lumped into the same point: 0.227 m^2.
+    kcu_area: float = 0.25
+    kcu_drag_coefficient: float = 1.0
+    bridle_line_length: float = 79.5
+    bridle_line_diameter: float = 0.00285
+    # Bridle attachments: columns (indices into `ribs`) of the front lines (leading edge) and of the rear
+    # lines (trailing edge), each side; the V3's bridle spreads over all struts (Surfplan 3d Bridle), so
+    # two attachments a side on each edge, at the struts near a quarter and three quarters of the half span.
+    front_columns: tuple = (1, 3, 5, 7)
+    rear_left_columns: tuple = (1, 3)
+    rear_right_columns: tuple = (5, 7)
+    # Tapes (SymbolicAWEModels.jl, V3 KCU calibration constants, J. Poland and B. van de Lint 2025, from
+    # the KCU documentation): the depower tape runs 5.0 m over 0-100 %, each steering tape +-1.4 m at
+    # +-100 % (the flight data's convention). The depower tape acts on the rear lines through a pulley,
+    # so they lengthen by half of it (the factor 0.5 in KiteViewer's KCU_Sim, U. Fechner). The design
+    # shape (the Surfplan export) is taken as the fully powered kite at 23.6 % depower (KiteModels.jl's
+    # settings: depower_offset 23.6, "the kite is fully powered").
+    depower_tape_range: float = 5.0
+    depower_pulley_ratio: float = 0.5
+    steering_tape_range: float = 1.4
+    design_depower: float = 0.236
+    # Tether: 10 mm Dyneema SK78, 724 kg/m^3, E = 0.85 GPa (flight data README; EKF-AWE). Damping per unit
+    # length: KiteModels.jl's 473 N s for its 4 mm tether, scaled by the cross-section (10/4)^2.
+    # CD 0.958 (KiteModels.jl's cd_tether).
+    tether_diameter: float = 0.010
+    tether_density: float = 724.0
+    tether_modulus: float = 0.85e9
+    tether_damping: float = 473.0 * (10.0 / 4.0) ** 2
+    tether_drag_coefficient: float = 0.958
+    # Number of tether segments: chosen by measurement (scripts/measure_v3.py --segments: the mean
+    # ground force changes by less than 2 % with more; docs/v3.md).
+    tether_segments: int = 8
+    # Length of the tether in the build pose (m); a replay sets the real one.
+    build_tether_length: float = 250.0
+    # The canopy's constraints as the default kite's (MUJOCO-NOTES.md), timestep 4 ms as the paper's.
+    timestep: float = 0.004
+    gravity: float = 9.81
+    air_density: float = 1.225  # ISA sea level; the flight: 15 C at sea level (1.225)
+    solref: tuple = (0.008, 1.0)
+    solimp: tuple = (0.99, 0.999, 0.001, 0.5, 2.0)
+    # Where along the chord the slice force acts (fraction from the leading edge): the quarter chord, as
+    # the default kite (thin-airfoil theory). The V3 polar: scripts/make_v3_polar.py.
+    pressure_centre: float = 0.25
+    polar: str = str(POLAR_FILE)
+
+    def __post_init__(self):
+        problems = []
+        if len(self.ribs) < 3:
+            problems.append("need at least 3 rib columns")
+        if not 0 < self.leading_edge_share < 1:
+            problems.append(f"leading_edge_share must be in (0, 1), got {self.leading_edge_share}")
+        if self.tether_segments < 1:
+            problems.append(f"tether_segments must be >= 1, got {self.tether_segments}")
+        for name in ("wing_mass", "kcu_mass", "tether_diameter", "tether_modulus", "build_tether_length",
+                     "timestep"):
+            if not getattr(self, name) > 0:
+                problems.append(f"{name} must be > 0, got {getattr(self, name)}")
+        cols = len(self.ribs)
+        for name in ("front_columns", "rear_left_columns", "rear_right_columns"):
+            if any(not 0 <= c < cols for c in getattr(self, name)):
+                problems.append(f"{name} must index the {cols} columns")
+        if problems:
+            raise ValueError("invalid V3Geometry: " + "; ".join(problems))
+
+    # --- what the aero kernel reads (KiteGeometry's names)
+    @property
+    def n_rows(self) -> int:
+        return 2
+
+    @property
+    def n_cols(self) -> int:
+        return len(self.ribs)
+
+    @property
+    def n_slices(self) -> int:
+        return self.n_cols - 1
+
+    @property
+    def n_canopy(self) -> int:
+        return 2 * self.n_cols
+
+    @property
+    def kcu_index(self) -> int:
+        return self.n_canopy
+
+    @property
+    def n_particles(self) -> int:
+        return self.n_canopy + 1 + (self.tether_segments - 1)
+
+    @property
+    def tether_area(self) -> float:
+        return math.pi * self.tether_diameter ** 2 / 4
+
+    @property
+    def tether_stiffness(self) -> float:
+        """EA, N."""
+        return self.tether_modulus * self.tether_area
+
+    @property
+    def tether_mass_per_length(self) -> float:
+        return self.tether_density * self.tether_area
+
+    @property
+    def kcu_drag_area(self) -> float:
+        """CD A of the KCU plus the bridle lines, m^2."""
+        return self.kcu_drag_coefficient * (self.kcu_area + self.bridle_line_length * self.bridle_line_diameter)
+
+    def particle_name(self, row: int, col: int) -> str:
+        return f"canopy_r{row}_c{col}"
+
+    def particle_index(self, row: int, col: int) -> int:
+        return (row % 2) * self.n_cols + col
+
+    def canopy_body(self) -> np.ndarray:
+        """(2, n_cols, 3) m, body frame, origin at the bridle point (KCU)."""
+        le, te = read_ribs()
+        pick = lambda pts, r: 0.5 * (pts[11] + pts[12]) if r == "c" else pts[int(r)]
+        pos = np.array([[pick(le, r) for r in self.ribs], [pick(te, r) for r in self.ribs]])
+        masses = self.canopy_masses()
+        cg = np.einsum("rc,rcd->d", masses, pos) / masses.sum()
+        kcu = cg + np.array([-self.kcu_behind_cg, 0.0, -self.kcu_below_cg])
+        return pos - kcu
+
+    def canopy_masses(self) -> np.ndarray:
+        """(2, n_cols) kg: each row's share of the wing mass, by each column's share of the leading edge."""
+        le, _ = read_ribs()
+        pick = lambda r: 0.5 * (le[11] + le[12]) if r == "c" else le[int(r)]
+        pts = np.array([pick(r) for r in self.ribs])
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        span = np.zeros(len(pts))
+        span[:-1] += seg / 2
+        span[1:] += seg / 2
+        w = span / span.sum()
+        return np.stack([self.leading_edge_share * w, (1 - self.leading_edge_share) * w]) * self.wing_mass
+
+    def links(self) -> list:
+        """Canopy links (pairs of (row, col)), as the default kite's (kite_mj.geometry.KiteGeometry.links)."""
+        n = self.n_cols
+        pairs = [((r, c), (r, c + 1)) for r in range(2) for c in range(n - 1)]
+        pairs += [((0, c), (1, c)) for c in range(n)]
+        pairs += [p for c in range(n - 1) for p in (((0, c), (1, c + 1)), ((0, c + 1), (1, c)))]
+        pairs += [((r, c), (r, c + 2)) for r in range(2) for c in range(n - 2)]
+        return pairs
+
+    def bridle(self) -> dict[str, tuple[int, int]]:
+        """Bridle line name -> canopy (row, col)."""
+        out = {f"front_c{c}": (0, c) for c in self.front_columns}
+        out |= {f"rear_left_c{c}": (1, c) for c in self.rear_left_columns}
+        out |= {f"rear_right_c{c}": (1, c) for c in self.rear_right_columns}
+        return out
+
+
+def build_spec(g: V3Geometry = V3Geometry()) -> mujoco.MjSpec:
+    """The V3 model in its build pose: the tether straight up along z, the kite above it facing -x."""
+    spec = mujoco.MjSpec()
+    spec.modelname = "kite_v3"
+    spec.compiler.autolimits = True
+    opt = spec.option
+    opt.timestep = g.timestep
+    opt.gravity = [0.0, 0.0, -g.gravity]
+    # as the default kite (kite_mj.mjcf): Euler + Newton, no contacts, no autoreset, no islands
+    opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
+    opt.iterations = 10
+    opt.tolerance = 1e-8
+    opt.disableflags = (int(mujoco.mjtDisableBit.mjDSBL_CONTACT) | int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+                        | int(mujoco.mjtDisableBit.mjDSBL_ISLAND))
+    world = spec.worldbody
+    world.add_site(name="ground_station", pos=[0, 0, 0], size=[0.2, 0, 0])
+    # body -> world in the build pose: facing upwind (-x), the kite's left at -y, up +z (as the default kite)
+    to_world = np.diag([-1.0, -1.0, 1.0])
+    top = g.build_tether_length
+    canopy = g.canopy_body() @ to_world.T + np.array([0.0, 0.0, top])
+    masses = g.canopy_masses()
+    seg_mass = g.tether_mass_per_length * g.build_tether_length / g.tether_segments
+
+    def particle(name, pos, mass, size):
+        body = world.add_body(name=name, pos=[float(v) for v in pos])
+        for axis, label in zip(([1, 0, 0], [0, 1, 0], [0, 0, 1]), "xyz"):
+            body.add_joint(name=f"{name}_{label}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=axis)
+        body.add_site(name=name, size=[0.05, 0, 0])
+        body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[size, 0, 0], mass=float(mass),
+                      contype=0, conaffinity=0)
+
+    for r in range(2):
+        for c in range(g.n_cols):
+            particle(g.particle_name(r, c), canopy[r, c], masses[r, c], 0.1)
+    # the KCU carries half the top segment's mass, each node a whole segment's
+    particle("kcu", [0, 0, top], g.kcu_mass + seg_mass / 2, 0.3)
+    for k in range(g.tether_segments - 1):
+        particle(f"tether_{k}", [0, 0, top * (k + 1) / g.tether_segments], seg_mass, 0.05)
+
+    for a, b in g.links():
+        name = f"link_r{a[0]}_c{a[1]}__r{b[0]}_c{b[1]}"
+        t = spec.add_tendon(name=name, width=0.02)
+        t.wrap_site(g.particle_name(*a))
+        t.wrap_site(g.particle_name(*b))
+        spec.add_equality(name=name, type=mujoco.mjtEq.mjEQ_TENDON, objtype=mujoco.mjtObj.mjOBJ_TENDON,
+                          name1=name, solref=list(g.solref), solimp=list(g.solimp))
+    for name, (r, c) in g.bridle().items():
+        length = float(np.linalg.norm(canopy[r, c] - np.array([0.0, 0.0, top])))
+        t = spec.add_tendon(name=name, limited=mujoco.mjtLimited.mjLIMITED_TRUE, range=[0.0, length],
+                            solref_limit=list(g.solref), solimp_limit=list(g.solimp), width=0.01)
+        t.wrap_site("kcu")
+        t.wrap_site(g.particle_name(r, c))
+        spec.add_sensor(name=f"tension_{name}", type=mujoco.mjtSensor.mjSENS_TENDONLIMITFRC,
+                        objtype=mujoco.mjtObj.mjOBJ_TENDON, objname=name)
+    return spec
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class V3Kite:
+    """The compiled V3 with the ids and constants the kernels read (kite_mj.kite.Kite's names)."""
+
+    geometry: V3Geometry
+    polar: Polar
+    model: mujoco.MjModel
+    xml: str
+
+    @classmethod
+    def build(cls, geometry: V3Geometry = V3Geometry(), polar: Polar | None = None) -> "V3Kite":
+        spec = build_spec(geometry)
+        model = spec.compile()
+        kite = cls(geometry, polar or Polar.load(geometry.polar), model, spec.to_xml())
+        if model.nq != 3 * geometry.n_particles or model.nv != model.nq:
+            raise RuntimeError("V3 model has degrees of freedom other than its particles'")
+        return kite
+
+    @property
+    def model_hash(self) -> str:
+        h = hashlib.sha256(self.xml.encode())
+        h.update(self.polar.table.tobytes())
+        g = self.geometry
+        h.update(repr((g.pressure_centre, g.air_density, g.tether_stiffness, g.tether_damping,
+                       g.tether_drag_coefficient, g.kcu_drag_area, g.depower_tape_range, g.depower_pulley_ratio,
+                       g.steering_tape_range, g.design_depower)).encode())
+        return h.hexdigest()
+
+    @property
+    def timestep(self) -> float:
+        return float(self.model.opt.timestep)
+
+    @functools.cached_property
+    def reference_positions(self) -> np.ndarray:
+        names = ([self.geometry.particle_name(r, c) for r in range(2) for c in range(self.geometry.n_cols)]
+                 + ["kcu"] + [f"tether_{k}" for k in range(self.geometry.tether_segments - 1)])
+        return np.ascontiguousarray(self.model.body_pos[[self.model.body(n).id for n in names]])
+
+    @functools.cached_property
+    def body_ids(self) -> np.ndarray:
+        names = ([self.geometry.particle_name(r, c) for r in range(2) for c in range(self.geometry.n_cols)]
+                 + ["kcu"] + [f"tether_{k}" for k in range(self.geometry.tether_segments - 1)])
+        return np.array([self.model.body(n).id for n in names])
+
+    @property
+    def n_particles(self) -> int:
+        return self.geometry.n_particles
+
+    @functools.cached_property
+    def slice_leading_edge(self) -> np.ndarray:
+        n = self.geometry.n_cols
+        return np.array([[k, k + 1] for k in range(n - 1)])
+
+    @functools.cached_property
+    def slice_trailing_edge(self) -> np.ndarray:
+        n = self.geometry.n_cols
+        return np.array([[n + k, n + k + 1] for k in range(n - 1)])
+
+    @functools.cached_property
+    def slice_members(self) -> np.ndarray:
+        n = self.geometry.n_cols
+        return np.array([[k, k + 1, n + k, n + k + 1] for k in range(n - 1)])
+
+    @functools.cached_property
+    def slice_member_shares(self) -> np.ndarray:
+        pc = self.geometry.pressure_centre
+        row = np.array([(1 - pc) / 2, (1 - pc) / 2, pc / 2, pc / 2])
+        return np.tile(row, (self.geometry.n_slices, 1))
+
+    @functools.cached_property
+    def slice_areas(self) -> np.ndarray:
+        p = self.reference_positions
+        le, te = self.slice_leading_edge, self.slice_trailing_edge
+        span = p[le[:, 1]] - p[le[:, 0]]
+        chord = 0.5 * (p[te[:, 0]] + p[te[:, 1]] - p[le[:, 0]] - p[le[:, 1]])
+        return np.linalg.norm(np.cross(span, chord), axis=1)
+
+    @functools.cached_property
+    def chain_nodes(self) -> np.ndarray:
+        """(n_segments + 1,) the tether chain from the ground: -1 (anchor), nodes, the KCU."""
+        g = self.geometry
+        return np.array([-1] + [g.kcu_index + 1 + k for k in range(g.tether_segments - 1)] + [g.kcu_index])
+
+    @functools.cached_property
+    def bridle_tendon_ids(self) -> dict[str, np.ndarray]:
+        g = self.geometry
+        ids = lambda cols, kind: np.array([self.model.tendon(f"{kind}_c{c}").id for c in cols])
+        return {"front": ids(g.front_columns, "front"), "rear_left": ids(g.rear_left_columns, "rear_left"),
+                "rear_right": ids(g.rear_right_columns, "rear_right")}
+
+    @functools.cached_property
+    def bridle_rest_lengths(self) -> np.ndarray:
+        """(ntendon,) the build lengths (design shape, design depower, no steering)."""
+        return self.model.tendon_range[:, 1].copy()
+
+    def tape_offsets(self, depower: float, steering: float) -> tuple[float, float]:
+        """(left, right) rear-line lengthening (m) at depower (fraction) and steering (fraction, data sign)."""
+        g = self.geometry
+        d = (depower - g.design_depower) * g.depower_tape_range * g.depower_pulley_ratio
+        s = steering * g.steering_tape_range
+        return d + s, d - s
+
+    def projected_area(self) -> float:
+        """m^2: the canopy's slices projected on the body x-y plane (the build pose's horizontal)."""
+        p = self.reference_positions
+        le, te = self.slice_leading_edge, self.slice_trailing_edge
+        span = p[le[:, 1]] - p[le[:, 0]]
+        chord = 0.5 * (p[te[:, 0]] + p[te[:, 1]] - p[le[:, 0]] - p[le[:, 1]])
+        return float(np.abs(np.cross(span, chord)[:, 2]).sum())
+
+    def inertia_about_cg(self) -> np.ndarray:
+        """(3,) kg m^2 of the canopy particles about their centre of mass, body axes (x fwd, y left, z up)."""
+        g = self.geometry
+        pos = g.canopy_body().reshape(-1, 3)
+        m = g.canopy_masses().reshape(-1)
+        r = pos - (m[:, None] * pos).sum(0) / m.sum()
+        return np.array([np.sum(m * (r[:, 1] ** 2 + r[:, 2] ** 2)), np.sum(m * (r[:, 0] ** 2 + r[:, 2] ** 2)),
+                         np.sum(m * (r[:, 0] ** 2 + r[:, 1] ** 2))])
