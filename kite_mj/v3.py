@@ -88,7 +88,17 @@ class V3Geometry:
     depower_tape_range: float = 5.0
     depower_pulley_ratio: float = 0.5
     steering_tape_range: float = 1.4
+    # Which lines a steering input moves. 'rear': the tapes as built, the rear lines of each side (+- the
+    # tape). 'roll': each side's front and rear lines together (+- the tape), a sideways shift of the bridle
+    # point that rolls the kite: the default, because this canopy is rigid. The real V3's steering line
+    # twists the flexible wing's tips; on the rigid canopy the rear-only input also moves the bridle point
+    # aft, raising the angle of attack on the pulled side, and stalled it at 0.2 of the range before it
+    # turned the kite fast enough to follow the measured path (docs/v3.md, "Steering").
+    steering_mode: str = "roll"
     design_depower: float = 0.236
+    # Rig trim (m): added to every rear line's design length, positive pitching the wing down. The one
+    # number of the model set against the flight: see docs/v3.md ("Trim"); 0 is the Surfplan shape.
+    rig_trim: float = 0.0
     # Tether: 10 mm Dyneema SK78, 724 kg/m^3, E = 0.85 GPa (flight data README; EKF-AWE). Damping per unit
     # length: KiteModels.jl's 473 N s for its 4 mm tether, scaled by the cross-section (10/4)^2.
     # CD 0.958 (KiteModels.jl's cd_tether).
@@ -119,6 +129,8 @@ class V3Geometry:
             problems.append("need at least 3 rib columns")
         if not 0 < self.leading_edge_share < 1:
             problems.append(f"leading_edge_share must be in (0, 1), got {self.leading_edge_share}")
+        if self.steering_mode not in ("rear", "roll"):
+            problems.append(f"steering_mode must be 'rear' or 'roll', got {self.steering_mode!r}")
         if self.tether_segments < 1:
             problems.append(f"tether_segments must be >= 1, got {self.tether_segments}")
         for name in ("wing_mass", "kcu_mass", "tether_diameter", "tether_modulus", "build_tether_length",
@@ -303,7 +315,7 @@ class V3Kite:
         g = self.geometry
         h.update(repr((g.pressure_centre, g.air_density, g.tether_stiffness, g.tether_damping,
                        g.tether_drag_coefficient, g.kcu_drag_area, g.depower_tape_range, g.depower_pulley_ratio,
-                       g.steering_tape_range, g.design_depower)).encode())
+                       g.steering_tape_range, g.design_depower, g.rig_trim, g.steering_mode)).encode())
         return h.hexdigest()
 
     @property
@@ -374,11 +386,34 @@ class V3Kite:
         return self.model.tendon_range[:, 1].copy()
 
     def tape_offsets(self, depower: float, steering: float) -> tuple[float, float]:
-        """(left, right) rear-line lengthening (m) at depower (fraction) and steering (fraction, data sign)."""
+        """(left, right) rear-line lengthening (m) at depower (fraction) and steering (fraction)."""
         g = self.geometry
-        d = (depower - g.design_depower) * g.depower_tape_range * g.depower_pulley_ratio
+        d = (depower - g.design_depower) * g.depower_tape_range * g.depower_pulley_ratio + g.rig_trim
         s = steering * g.steering_tape_range
         return d + s, d - s
+
+    @functools.cached_property
+    def _bridle_groups(self) -> tuple[np.ndarray, ...]:
+        """Tendon ids: front left, front right, rear left, rear right (left: the kite's own, body +y)."""
+        g = self.geometry
+        half = g.n_cols // 2
+        fl = np.array([self.model.tendon(f"front_c{c}").id for c in g.front_columns if c < half])
+        fr = np.array([self.model.tendon(f"front_c{c}").id for c in g.front_columns if c > half])
+        return fl, fr, self.bridle_tendon_ids["rear_left"], self.bridle_tendon_ids["rear_right"]
+
+    def set_bridle(self, tendon_range: np.ndarray, depower: float, steering: float) -> None:
+        """Write the bridle lines' length limits (m) into tendon_range (ntendon, 2) for depower and steering
+        (fractions; positive steering lengthens the kite's left lines)."""
+        g = self.geometry
+        base = self.bridle_rest_lengths
+        left, right = self.tape_offsets(depower, steering)
+        fl, fr, rl, rr = self._bridle_groups
+        tendon_range[rl, 1] = base[rl] + left
+        tendon_range[rr, 1] = base[rr] + right
+        if g.steering_mode == "roll":
+            s = steering * g.steering_tape_range
+            tendon_range[fl, 1] = base[fl] + s
+            tendon_range[fr, 1] = base[fr] - s
 
     def projected_area(self) -> float:
         """m^2: the canopy's slices projected on the body x-y plane (the build pose's horizontal)."""

@@ -20,8 +20,8 @@ Sources of v_ref(t), `reference_speed`:
           is not the gust at 170 m; the kite sees the mean shear);
   'kite'  the wind at the kite reconstructed from the kite's own measurements (an in-flight sensor, not a
           fit): with the kite's velocity v_k and the Pitot airspeed |v_a|, and the wind along the frame's x
-          (W x - v_k has length |v_a|): W = v_k.x + sqrt((v_k.x)^2 - |v_k|^2 + |v_a|^2), where real; then
-          v_ref = W / f(z_kite), smoothed the same way. Schelbergen & Schmehl reconstruct the wind at the
+          (W x - v_k has length |v_a|): W = v_k.x + sqrt((v_k.x)^2 - |v_k|^2 + |v_a|^2), where real and
+          well-conditioned; then v_ref = W / f(z_kite), one median per cycle (`reference_speed`). Schelbergen & Schmehl reconstruct the wind at the
           kite from the same flow measurement (Wind Energy Science 2024, "Swinging motion of a kite with
           suspended control unit", and the PhD thesis of Schelbergen 2024).
 """
@@ -90,27 +90,43 @@ def running_mean(x: np.ndarray, samples: int) -> np.ndarray:
     return (c[hi] - c[lo]) / (hi - lo)
 
 
+WELL_CONDITIONED = 0.3  # the root must be >= this share of the airspeed (module docstring)
+
+
 def kite_wind_estimate(velocity: np.ndarray, airspeed: np.ndarray) -> np.ndarray:
-    """(n,) m/s, the wind along +x at the kite (module docstring); NaN where the speeds admit none."""
+    """(n,) m/s, the wind along +x at the kite (module docstring); NaN where the speeds admit none or the
+    estimate is ill-conditioned: dW/d|v_a| = |v_a| / root, so samples with root < 0.3 |v_a| (an error of
+    more than 3x the airspeed's) are dropped."""
     b = velocity[:, 0]
     disc = b * b - np.sum(velocity * velocity, axis=1) + airspeed * airspeed
     out = np.full(len(b), np.nan)
-    ok = disc >= 0
+    ok = disc >= (WELL_CONDITIONED * airspeed) ** 2
     out[ok] = b[ok] + np.sqrt(disc[ok])
     return out
 
 
+def running_median(x: np.ndarray, samples: int) -> np.ndarray:
+    """Centred running median over `samples`, ignoring NaN, shrinking at the ends."""
+    half = max(samples, 1) // 2
+    return np.array([np.nanmedian(x[max(i - half, 0):i + half + 1]) for i in range(len(x))])
+
+
 def reference_speed(profile: WindProfile, cycle, sample_time: float = 0.1) -> np.ndarray:
-    """(n,) m/s: v_ref at each sample of a FlightCycle (kite_mj.flightdata), smoothed."""
-    n = max(int(round(profile.smoothing / sample_time)), 1)
+    """(n,) m/s: v_ref at each sample of a FlightCycle (kite_mj.flightdata).
+
+    '6m': the 6 m reading, centred running mean of `smoothing` s. 'kite': one value for the cycle, the median
+    over its reel-out phase (the whole cycle if it has none) of the kite's well-conditioned estimates, each
+    carried down to the reference height by the profile: single estimates scatter by several m/s (the Pitot
+    sits off-centre at the bridle, the wind is not exactly along x) and blow up near the zenith.
+    """
     if profile.source == "6m":
-        return running_mean(cycle.wind_speed_6m, n)
+        return running_mean(cycle.wind_speed_6m, max(int(round(profile.smoothing / sample_time)), 1))
     w = kite_wind_estimate(cycle.velocity, cycle.airspeed) / profile.factor(cycle.position[:, 2])
-    good = np.isfinite(w)
-    if good.sum() < 2:
+    traction = cycle.phase == 1  # kite_mj.flightdata.REEL_OUT (not imported: no upward import)
+    use = w[traction] if np.isfinite(w[traction]).sum() >= 10 else w
+    if np.isfinite(use).sum() < 10:
         raise ValueError(f"{cycle.name}: the kite's airspeed and velocity give no wind estimate")
-    idx = np.arange(len(w))
-    return running_mean(np.interp(idx, idx[good], w[good]), n)
+    return np.full(cycle.n, float(np.nanmedian(use)))
 
 
 def fit_log_roughness(heights: np.ndarray, ratios: np.ndarray) -> float:

@@ -1,10 +1,20 @@
-"""Write models/v3/polar_v3.csv: the V3's slice polar, so that the particle canopy flies the measured kite.
+"""Write models/v3/polar_v3.csv (the default), polar_v3_cfd.csv and polar_v3_tunnel.csv: V3 slice polars.
 
-Data (models/v3/, TUDELFT_V3_KITE, MIT): whole-kite CL, CD of the rigid V3 shape against the angle of attack,
-RANS CFD at Re 3e6 (Vire 2022, corrected by Poland 2025) -- the flight's Reynolds number (18 m/s x 2.6 m chord
-/ 1.5e-5 m^2/s = 3e6); the wind tunnel (Poland 2025, Re 5e5) is a lower Reynolds number with about twice the
-CFD's drag at 12 deg and is kept for comparison (`--compare`). Coefficients on the projected area 19.75 m^2
-(properties.yaml).
+Data (models/v3/, TUDELFT_V3_KITE, MIT): whole-kite CL, CD of the V3 shape against the angle of attack, on the
+projected area 19.75 m^2 (properties.yaml):
+  - wind tunnel, TU Delft Open Jet Facility, Re 5e5 (Poland 2025): the default, polar_v3.csv;
+  - RANS CFD of the rigid shape at Re 3e6 (Vire 2022, corrected by Poland 2025), polar_v3_cfd.csv. Re 3e6 is
+    the flight's Reynolds number (18 m/s x 2.6 m chord / 1.5e-5 m^2/s), but the rigid RANS shape has about
+    half the measured drag at 12 deg (CD 0.11 against 0.19-0.21): L/D 9.6 against 4.9.
+The default (polar_v3.csv) takes the shape of both curves from the CFD and the drag level from the wind tunnel:
+CD_cfd(alpha) + (CD_tunnel - CD_cfd) at 12 deg (+0.084), the flight's mean flow-vane angle in traction.
+Why: the flight says the kite flies at an effective L/D near 4 (airspeed 18 m/s in about 7 m/s of wind at
+36 deg elevation, reel-out 1.1 m/s); with the CFD polar the replayed kite flew 24-30 m/s airspeed and 2.4 times
+the measured force on cycle 13; with the wind tunnel's polar it stalled within seconds at every trim that
+did not fly at 8 deg: its drag jumps between 9.4 and 11.5 deg (0.10 to 0.18, a Re 5e5 separation), which makes
+d(CD/CL)/d(alpha) > 1, and a kite hung rigidly from its bridle point is then unstable in pitch (its
+equilibrium needs alpha - atan(CD/CL) to grow with alpha; docs/v3.md). This choice was made after seeing cycle
+13, so it is reported as a choice, not as an independent prediction.
 
 From kite to slice. kite_mj's aero kernel (kite_mj/aero.py) gives each slice the table's CL, CD at the slice's
 own angle of attack, on the slice's flat area, lift normal to the slice's span: the arc is resolved by the
@@ -16,20 +26,22 @@ m^2, and move the slice table at each CFD angle by the difference to the CFD (a 
 the largest difference printed at the end).
 
 Past the data, exactly as the default kite's polar (scripts/make_polar.py, `lei_polar`): the attached branch
-from the zero-lift angle to the stall angle (the CL peak, 18 deg in the CFD), Viterna-Corrigan beyond with
+from the zero-lift angle to the stall angle (the CL peak: 18 deg in both sweeps), Viterna-Corrigan beyond with
 CD_max = 1.11 + 0.018 AR (AR 3.5, the projected aspect ratio), a flat plate's separated flow from behind and
 the deflated wrong-side canopy.
 
-Run: python scripts/make_v3_polar.py [--compare]
+Run: python scripts/make_v3_polar.py   (rewrites both files)
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import pathlib
 import sys
 
 import numpy as np
+import scipy.optimize
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from make_polar import lei_polar  # noqa: E402  (the default kite's extension past stall, one implementation)
@@ -40,11 +52,28 @@ from kite_mj.v3 import POLAR_FILE, V3_DIR, V3Geometry, V3Kite  # noqa: E402
 
 CFD = V3_DIR / "CFD_RANS_Re3e6_alpha_sweep_beta_0_Vire2022_CorrectedByPoland2025.csv"
 TUNNEL = V3_DIR / "WindTunnel_Re5e5_alpha_sweep_beta_0_Poland2025.csv"
+OPERATING_ALPHA = 12.0  # deg: the flight's mean flow-vane angle in traction (cycles 1-85, 11-14 deg)
+
+
+def blended_sweep():
+    """The CFD's lift and drag curves, the drag raised by the wind tunnel's excess over the CFD at the
+    operating angle (module docstring)."""
+    a, cl, cd = read_sweep(CFD)
+    ta, _, tcd = read_sweep(TUNNEL)
+    excess = float(np.interp(OPERATING_ALPHA, ta, tcd) - np.interp(OPERATING_ALPHA, a, cd))
+    return a, cl, cd + excess
+
+
+OUTPUTS = {"blend": (blended_sweep, POLAR_FILE, "the CFD of Vire (2022) corrected by Poland (2025), Re 3e6, "
+                     "its drag raised by the wind tunnel's (Poland 2025, Re 5e5) excess at 12 deg"),
+           "cfd": (lambda: read_sweep(CFD), V3_DIR / "polar_v3_cfd.csv",
+                   "the CFD of Vire (2022) corrected by Poland (2025), Re 3e6"),
+           "tunnel": (lambda: read_sweep(TUNNEL), V3_DIR / "polar_v3_tunnel.csv",
+                      "the wind tunnel of Poland (2025), Re 5e5")}
 REFERENCE_AREA = 19.753  # m^2, projected (properties.yaml)
 ASPECT_RATIO = 3.498  # projected (properties.yaml)
 CD_MAX = 1.11 + 0.018 * ASPECT_RATIO  # Viterna & Corrigan 1982
-PASSES = 40
-RELAXATION = 0.5  # of the difference moved per pass: a damped fixed point
+CD_WEIGHT = 4.0  # drag's weight in the least squares: its values are about a quarter of the lift's
 SPEED = 20.0  # m/s, any: coefficients do not depend on it
 
 
@@ -89,38 +118,46 @@ def kite_coefficients(kite: V3Kite, alpha_deg: np.ndarray) -> tuple[np.ndarray, 
     return np.sum(total * lift_dir, axis=1) / qa, np.sum(total * wind / SPEED, axis=1) / qa
 
 
-def make(verbose: bool = True) -> Polar:
-    alpha, cl_kite, cd_kite = read_sweep(CFD)
+def make(source, verbose: bool = True) -> Polar:
+    alpha, cl_kite, cd_kite = source()
     peak = int(np.argmax(cl_kite))
     alpha, cl_kite, cd_kite = alpha[:peak + 1], cl_kite[:peak + 1], cd_kite[:peak + 1]
-    geometry = V3Geometry()
-    probe = V3Kite.build(geometry, polar=full_table(alpha, cl_kite, cd_kite))
-    scale = REFERENCE_AREA / probe.slice_areas.sum()
-    cl, cd = cl_kite * scale, cd_kite * scale
-    fit = cl_kite > 0
-    for _ in range(PASSES):
-        kite = V3Kite.build(geometry, polar=full_table(alpha, cl, cd))
-        mcl, mcd = kite_coefficients(kite, alpha)
-        # only the attached branch's points move (below the zero-lift angle the table is the extension's)
-        cl[fit] += RELAXATION * (cl_kite - mcl)[fit]
-        cd[fit] += RELAXATION * (cd_kite - mcd)[fit]
-    polar = full_table(alpha, cl, cd)
-    mcl, mcd = kite_coefficients(V3Kite.build(geometry, polar=polar), alpha)
+    kite = V3Kite.build(V3Geometry(), polar=full_table(alpha, cl_kite, cd_kite))
+    fit = cl_kite > 0  # the attached points (below the zero-lift angle the table is the extension's)
+
+    def slice_table(p):
+        # the kite's own curves, scaled (lift, drag) and stretched in angle: smooth by construction
+        lift, drag, stretch = p
+        return full_table(alpha * stretch, cl_kite * lift, cd_kite * drag)
+
+    def model(p):
+        return kite_coefficients(dataclasses.replace(kite, polar=slice_table(p)), alpha)
+
+    def misfit(p):
+        mcl, mcd = model(p)
+        return float(np.sum(((mcl - cl_kite)[fit]) ** 2) + CD_WEIGHT * np.sum(((mcd - cd_kite)[fit]) ** 2))
+
+    scale = REFERENCE_AREA / kite.slice_areas.sum()
+    best = scipy.optimize.minimize(misfit, [scale, scale, 1.0], method="Nelder-Mead",
+                                   options={"xatol": 1e-4, "fatol": 1e-8, "maxiter": 2000})
+    polar = slice_table(best.x)
+    mcl, mcd = model(best.x)
     if verbose:
-        print(f"slice flat area {probe.slice_areas.sum():.2f} m^2, projected {probe.projected_area():.2f} m^2 "
+        print(f"slice flat area {kite.slice_areas.sum():.2f} m^2, projected {kite.projected_area():.2f} m^2 "
               f"(published: 25 flat, 19.75 projected)")
-        print("alpha_deg  CL_cfd  CL_model  CD_cfd  CD_model  CL_slice  CD_slice")
-        for a, c1, c2, d1, d2, s1, s2 in zip(alpha, cl_kite, mcl, cd_kite, mcd, cl, cd):
-            print(f"{a:8.2f} {c1:7.3f} {c2:9.3f} {d1:7.3f} {d2:9.3f} {s1:9.3f} {s2:9.3f}")
-        fit = cl_kite > 0
-        print(f"largest difference after {PASSES} passes, attached points: CL {np.abs(mcl - cl_kite)[fit].max():.4f}, "
+        print(f"slice table = kite table x lift {best.x[0]:.3f}, x drag {best.x[1]:.3f}, "
+              f"angles x {best.x[2]:.3f}")
+        print("alpha_deg  CL_kite  CL_model  CD_kite  CD_model")
+        for a, c1, c2, d1, d2 in zip(alpha[fit], cl_kite[fit], mcl[fit], cd_kite[fit], mcd[fit]):
+            print(f"{a:8.2f} {c1:8.3f} {c2:9.3f} {d1:8.3f} {d2:9.3f}")
+        print(f"largest difference on the attached points: CL {np.abs(mcl - cl_kite)[fit].max():.4f}, "
               f"CD {np.abs(mcd - cd_kite)[fit].max():.4f}")
     return polar
 
 
-def write(polar: Polar, path: pathlib.Path = POLAR_FILE) -> None:
+def write(polar: Polar, path: pathlib.Path, what: str) -> None:
     header = ("# V3 slice polar: CL and CD over the full circle, per slice of kite_mj's V3 canopy.\n"
-              "# Written by scripts/make_v3_polar.py from the CFD of Vire (2022) corrected by Poland (2025), Re 3e6\n"
+              f"# Written by scripts/make_v3_polar.py from {what}\n"
               "# (TUDELFT_V3_KITE, MIT), fitted to the model's slices by measurement, extended past stall as the\n"
               f"# default kite's polar (Viterna-Corrigan, CD_max {CD_MAX:.3f}).\n"
               "alpha_deg,cl,cd\n")
@@ -132,14 +169,10 @@ def write(polar: Polar, path: pathlib.Path = POLAR_FILE) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--compare", action="store_true", help="print the wind-tunnel sweep beside the CFD")
-    args = parser.parse_args()
-    write(make())
-    if args.compare:
-        a, cl, cd = read_sweep(TUNNEL)
-        print("wind tunnel Re 5e5 (Poland 2025): alpha_deg CL CD")
-        for row in zip(a, cl, cd):
-            print("  %7.2f %6.3f %6.3f" % row)
+    parser.parse_args()
+    for source, path, what in OUTPUTS.values():
+        print(f"== {what}")
+        write(make(source), path, what)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,353 @@
+"""Replay a measured V3 pumping cycle: the model flies from the measured start, driven by the measured winch.
+
+Inputs taken from the measurement (kite_mj.flightdata, at the 4 ms physics step, linearly interpolated
+between the 10 Hz samples):
+  - reel speed: the tether's unstretched length L(t) = L(0) + integral of the measured reel-out speed;
+  - depower: the power tape (kite_mj.v3.V3Kite.tape_offsets);
+  - wind: the reference speed of a profile (kite_mj.windprofile) along the measured 6 m direction;
+  - steering: closed loop on the measured flight path (default), or the measured steering open loop.
+Path tracking (`steer='track'`): the target is the measured kite's direction `lookahead` seconds ahead; the
+command turns the simulated kite's course (its velocity in the tangent plane) towards it:
+  u = clip(TURN_SIGN * (gain * angle(v_t, d) - damping * course rate), +-limit)
+with d the direction to the target in the tangent plane at the simulated kite and angle the signed turn
+from v_t to d about the outward radial (TURN_SIGN: the sign with which the model's positive steering
+turns the course, measured in tests/test_v3.py). `steer='measured'`: u = the measured steering.
+Start: the canopy at the measured position (taken as the wing's centre of mass) with the measured velocity,
+its nose along the flight direction through the air pitched up by `start_alpha` (so the start is not
+stalled), its z axis as near the radial as that allows; the KCU 10.3 m below the wing along z; the tether straight, its nodes moving with a share of the kite's velocity in proportion to their
+height along it; L(0) = straight length / (1 + F(0) / EA), so the start's tension is the measured one.
+Output: samples at the data's 10 Hz: ground force (tension of the lowest segment), the canopy's centre of
+mass, etc.; `metrics` compares them (kite_mj.flightdata.cycle_metrics).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import pathlib
+import time as _time
+
+import mujoco
+import numba
+import numpy as np
+
+from kite_mj.aero import AeroKernel
+from kite_mj.flightdata import SAMPLE_TIME, FlightCycle, cycle_metrics, load_cycle
+from kite_mj.tether_chain import chain_forces
+from kite_mj.v3 import V3Geometry, V3Kite
+from kite_mj.windprofile import WindProfile, reference_speed
+
+TURN_SIGN = -1.0  # measured: tests/test_v3.py::test_positive_steering_turns_course_positive
+
+
+@dataclasses.dataclass(frozen=True)
+class ReplayConfig:
+    """How a cycle is replayed (SI)."""
+
+    steer: str = "track"  # 'track' (closed loop on the measured path) or 'measured' (open loop)
+    # The tracker's settings: chosen on cycle 13, 20-60 s (a grid of limit 0.1-1, gain 0.5-1.5, lookahead
+    # 0.5-2 s, damping 0-0.05; docs/v3.md, "Steering"): controller tuning, not the kite's physics.
+    lookahead: float = 1.0  # s, the measured point the tracker aims at
+    gain: float = 0.5  # steering fraction per rad of course error
+    damping: float = 0.0  # steering fraction per rad/s of course rate
+    limit: float = 0.6  # steering fraction: the tracker's command range
+    steering_rate: float = 2.0  # 1/s: the KCU's steering moves at most this fraction of its range per second
+    profile: WindProfile = WindProfile()
+    start_alpha: float = math.radians(8.0)  # rad, the start's angle of attack (module docstring)
+    profile_top: float = 600.0  # m, height of the profile table
+    profile_step: float = 2.0  # m
+
+    def __post_init__(self):
+        if self.steer not in ("track", "measured"):
+            raise ValueError(f"steer must be 'track' or 'measured', got {self.steer!r}")
+        for name in ("lookahead", "gain", "limit", "steering_rate"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+
+
+def _unit(v):
+    return v / np.linalg.norm(v)
+
+
+def start_state(kite: V3Kite, cycle: FlightCycle, wind: np.ndarray, alpha: float
+                ) -> tuple[np.ndarray, np.ndarray, float]:
+    """(qpos, qvel, L0) at the cycle's first sample (module docstring); wind (3,) m/s at the kite, alpha the
+    start's angle of attack (rad)."""
+    g = kite.geometry
+    p, v = cycle.position[0], cycle.velocity[0]
+    radial = _unit(p)
+    # nose along the flight direction through the air, pitched up by alpha in the plane it spans with the radial
+    w = _unit(v - wind)
+    k = _unit(radial - np.dot(radial, w) * w)
+    x = math.cos(alpha) * w + math.sin(alpha) * k
+    z = _unit(radial - np.dot(radial, x) * x)
+    y = np.cross(z, x)
+    body = g.canopy_body()  # origin at the KCU
+    masses = g.canopy_masses()
+    cg = np.einsum("rc,rcd->d", masses, body) / masses.sum()
+    rot = np.stack([x, y, z], axis=1)  # body -> world
+    kcu = p - rot @ cg
+    pos = np.zeros((g.n_particles, 3))
+    vel = np.zeros((g.n_particles, 3))
+    pos[:g.n_canopy] = (body.reshape(-1, 3) @ rot.T) + kcu
+    vel[:g.n_canopy] = v
+    pos[g.kcu_index], vel[g.kcu_index] = kcu, v
+    nodes = kite.chain_nodes
+    n = len(nodes) - 1
+    for k in range(1, n):
+        pos[nodes[k]] = kcu * k / n
+        vel[nodes[k]] = v * k / n
+    straight = float(np.linalg.norm(kcu))
+    length0 = straight / (1.0 + cycle.ground_force[0] / g.tether_stiffness)
+    return (pos - kite.reference_positions).ravel(), vel.ravel(), length0
+
+
+@numba.njit(cache=True, nogil=True)
+def track_command(qpos, qvel, reference, members, masses, target, gain, damping, limit, sign, last_course):
+    """(command, course) of the path tracker for one kite (module docstring); course in rad."""
+    m_total = 0.0
+    p = np.zeros(3)
+    v = np.zeros(3)
+    for j in range(members.shape[0]):
+        k = members[j]
+        m_total += masses[j]
+        for d in range(3):
+            p[d] += masses[j] * (reference[k, d] + qpos[3 * k + d])
+            v[d] += masses[j] * qvel[3 * k + d]
+    p /= m_total
+    v /= m_total
+    r = math.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2)
+    er = p / r
+    vt = v - (v[0] * er[0] + v[1] * er[1] + v[2] * er[2]) * er
+    dt_ = target - (target[0] * er[0] + target[1] * er[1] + target[2] * er[2]) * er  # target dir, tangential
+    # course: vt's angle in the tangent plane from 'up' (towards the zenith), about the outward radial
+    up = np.array([0.0, 0.0, 1.0]) - er[2] * er
+    nu = math.sqrt(up[0] ** 2 + up[1] ** 2 + up[2] ** 2)
+    up /= nu
+    side = np.array([er[1] * up[2] - er[2] * up[1], er[2] * up[0] - er[0] * up[2], er[0] * up[1] - er[1] * up[0]])
+    course = math.atan2(vt[0] * side[0] + vt[1] * side[1] + vt[2] * side[2],
+                        vt[0] * up[0] + vt[1] * up[1] + vt[2] * up[2])
+    want = math.atan2(dt_[0] * side[0] + dt_[1] * side[1] + dt_[2] * side[2],
+                      dt_[0] * up[0] + dt_[1] * up[1] + dt_[2] * up[2])
+    err = (want - course + math.pi) % (2 * math.pi) - math.pi
+    rate = (course - last_course + math.pi) % (2 * math.pi) - math.pi
+    u = sign * (gain * err - damping * rate)
+    return min(limit, max(-limit, u)), course
+
+
+@dataclasses.dataclass
+class Replay:
+    """The result: samples at the cycle's times, the record, the metrics."""
+
+    cycle: FlightCycle
+    samples: dict
+    metrics: dict
+    seconds: float  # wall time of the flight
+    model_hash: str
+
+
+def replay(cycle: FlightCycle, config: ReplayConfig = ReplayConfig(), geometry: V3Geometry = V3Geometry(),
+           seconds: float | None = None) -> Replay:
+    """Fly `cycle` (or its first `seconds`) on the V3 model; see the module docstring."""
+    kite = V3Kite.build(geometry)
+    g, m = geometry, kite.model
+    d = mujoco.MjData(m)
+    dt = kite.timestep
+    n_samples = cycle.n if seconds is None else min(cycle.n, int(round(seconds / SAMPLE_TIME)))
+    per_sample = int(round(SAMPLE_TIME / dt))
+    n_steps = (n_samples - 1) * per_sample + 1
+    t_steps = np.arange(n_steps) * dt
+    interp = lambda x: np.interp(t_steps, cycle.time, x)
+    v_ref = interp(reference_speed(config.profile, cycle))
+    wdir = np.unwrap(cycle.wind_direction_6m)
+    wind_dir = interp(wdir)
+    wind = np.stack([v_ref * np.cos(wind_dir), v_ref * np.sin(wind_dir), np.zeros(n_steps)], axis=1)
+    reel = interp(cycle.reel_speed)
+    depower = interp(cycle.depower)
+    steering_meas = interp(cycle.steering)
+    target_t = np.minimum(t_steps + config.lookahead, cycle.time[-1])
+    target = np.stack([np.interp(target_t, cycle.time, cycle.position[:, k]) for k in range(3)], axis=1)
+    target /= np.linalg.norm(target, axis=1, keepdims=True)
+    zs = np.arange(0.0, config.profile_top + config.profile_step, config.profile_step)
+    profile = np.ascontiguousarray(config.profile.factor(zs))
+
+    z0 = cycle.position[0, 2]
+    qpos0, qvel0, length = start_state(kite, cycle, wind[0] * config.profile.factor(z0), config.start_alpha)
+    d.qpos[:], d.qvel[:] = qpos0, qvel0
+    mujoco.mj_forward(m, d)
+    aero = AeroKernel(kite, 1)
+    reference = kite.reference_positions
+    nodes = kite.chain_nodes
+    tension = np.zeros((1, g.tether_segments))
+    force = np.zeros((1, m.nv))
+    rest = np.array([length])
+    base = kite.bridle_rest_lengths
+    ids = kite.bridle_tendon_ids
+    members = np.arange(g.n_canopy)
+    masses = g.canopy_masses().ravel()
+    seg_bodies = kite.body_ids[g.kcu_index + 1:]
+    kcu_body = kite.body_ids[g.kcu_index]
+    lin = g.tether_mass_per_length
+    qpos = d.qpos[None, :]
+    qvel = d.qvel[None, :]
+    wind1 = np.zeros((1, 3))
+    steer = 0.0
+    course = 0.0
+    max_step = config.steering_rate * dt
+    rec = {k: np.zeros(n_samples) for k in ("ground_force", "steering", "length", "alpha_centre", "kcu_height")}
+    rec["position"] = np.zeros((n_samples, 3))
+    rec["velocity"] = np.zeros((n_samples, 3))
+    rec["particles"] = np.zeros((n_samples, g.n_particles, 3))
+    rec["wind"] = np.zeros((n_samples, 3))
+    bad = crashed = False
+    t0 = _time.perf_counter()
+    for i in range(n_steps):
+        if i % per_sample == 0:
+            if i % (per_sample * 10) == 0:  # the tether's mass follows its length, once a second
+                seg = lin * rest[0] / g.tether_segments
+                m.body_mass[seg_bodies] = seg
+                m.body_mass[kcu_body] = g.kcu_mass + seg / 2
+        # actuation
+        if config.steer == "track":
+            cmd, new_course = track_command(d.qpos, d.qvel, reference, members, masses, target[i], config.gain,
+                                            config.damping * 0 if i == 0 else config.damping / dt,
+                                            config.limit, TURN_SIGN, course)
+            course = new_course
+        else:
+            cmd = steering_meas[i]
+        steer += min(max_step, max(-max_step, cmd - steer))
+        kite.set_bridle(m.tendon_range, depower[i], steer)
+        # forces
+        wind1[0] = wind[i]
+        kite_wind = wind1 * profile[min(int(max(d.qpos[2] + reference[0, 2], 0) / config.profile_step),
+                                        len(profile) - 1)]
+        aero(qpos, qvel, kite_wind, force=force)
+        chain_forces(qpos, qvel, reference, nodes, rest, g.tether_stiffness, g.tether_damping, wind1, profile,
+                     config.profile_step, g.air_density, g.tether_drag_coefficient, g.tether_diameter,
+                     g.kcu_index, g.kcu_drag_area, force, tension)
+        d.qfrc_applied[:] = force[0]
+        if i % per_sample == 0:
+            s = i // per_sample
+            pos = reference + d.qpos.reshape(-1, 3)
+            w = masses / masses.sum()
+            rec["ground_force"][s] = tension[0, 0]
+            rec["position"][s] = w @ pos[:g.n_canopy]
+            rec["velocity"][s] = w @ d.qvel.reshape(-1, 3)[:g.n_canopy]
+            rec["particles"][s] = pos
+            rec["steering"][s] = steer
+            rec["length"][s] = rest[0]
+            rec["alpha_centre"][s] = aero.alpha[0, g.n_slices // 2]
+            rec["kcu_height"][s] = pos[g.kcu_index, 2]
+            rec["wind"][s] = kite_wind[0]
+        if i == n_steps - 1:
+            break
+        mujoco.mj_step(m, d)
+        rest[0] += reel[i] * dt
+        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0 or not np.isfinite(d.qpos).all():
+            bad = True
+            break
+        if i % per_sample == 0 and (reference[:g.n_canopy, 2] + d.qpos[2:3 * g.n_canopy:3]).min() <= 0.0:
+            crashed = True
+            break
+    wall = _time.perf_counter() - t0
+    short = cycle if n_samples == cycle.n else cycle.window(0.0, n_samples * SAMPLE_TIME)
+    if bad or crashed:
+        s = i // per_sample + 1
+        for k in rec:
+            rec[k][s:] = np.nan
+    metrics = cycle_metrics(short, np.nan_to_num(rec["ground_force"]), np.where(
+        np.isfinite(rec["position"]), rec["position"], short.position))
+    metrics.update(diverged=bad, crashed=crashed, wall_seconds=wall, model_hash=kite.model_hash, steer=config.steer,
+                   wind_profile=config.profile.describe(), tether_segments=g.tether_segments)
+    rec["time"] = short.time
+    return Replay(short, rec, metrics, wall, kite.model_hash)
+
+
+def flight_record(result: Replay) -> dict:
+    """The replay as a flight record (the NPZ keys of kite-mj fly, one kite, at the data's 10 Hz) with the
+    measurement beside it (keys measured_*)."""
+    s, c = result.samples, result.cycle
+    flying = np.isfinite(s["ground_force"])
+    n_slices = V3Geometry().n_slices
+    return {
+        "time": s["time"], "positions": s["particles"][:, None], "velocities": np.zeros_like(s["particles"])[:, None],
+        "alpha": np.repeat(s["alpha_centre"][:, None, None], n_slices, axis=2),
+        "line_force": s["ground_force"][:, None], "tensions": s["ground_force"][:, None, None],
+        "wind": s["wind"][:, None], "command": s["steering"][:, None], "motor": s["steering"][:, None],
+        "flying": flying[:, None], "crashed": np.array([result.metrics["crashed"]]),
+        "diverged": np.array([result.metrics["diverged"]]), "timestep": np.array(SAMPLE_TIME),
+        "model_hash": np.array(result.model_hash), "kite_position": s["position"][:, None],
+        "tether_length": s["length"][:, None],
+        "measured_position": c.position, "measured_ground_force": c.ground_force,
+        "measured_reel_speed": c.reel_speed, "measured_phase": c.phase, "measured_steering": c.steering,
+        "measured_depower": c.depower,
+    }
+
+
+def plot_replay(result: Replay, out: pathlib.Path) -> pathlib.Path:
+    """Tether force, winch power, height, elevation and azimuth against time, measured and simulated."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from kite_mj.flightdata import PHASE_NAMES, REEL_IN, REEL_OUT
+
+    s, c = result.samples, result.cycle
+    t = c.time
+    sim_p = s["position"]
+    el = lambda p: np.degrees(np.arctan2(p[:, 2], np.hypot(p[:, 0], p[:, 1])))
+    az = lambda p: np.degrees(np.arctan2(p[:, 1], p[:, 0]))
+    rows = [("tether force at the ground (kN)", c.ground_force / 1e3, s["ground_force"] / 1e3),
+            ("winch power, force x reel speed (kW)", c.ground_force * c.reel_speed / 1e3,
+             s["ground_force"] * c.reel_speed / 1e3),
+            ("kite height (m)", c.position[:, 2], sim_p[:, 2]),
+            ("elevation (deg)", el(c.position), el(sim_p)),
+            ("azimuth, + left looking downwind (deg)", az(c.position), az(sim_p))]
+    fig, axes = plt.subplots(len(rows), 1, figsize=(11, 12), sharex=True)
+    for ax, (label, meas, sim) in zip(axes, rows):
+        for code, color in ((REEL_OUT, "#e8f4e8"), (REEL_IN, "#e8eef8")):
+            m = c.phase == code
+            if m.any():
+                ax.axvspan(t[m][0], t[m][-1], color=color, lw=0)
+        ax.plot(t, meas, "k", lw=1.0, label="measured")
+        ax.plot(t, sim, "tab:red", lw=1.0, label="kite_mj V3 replay")
+        ax.set_ylabel(label, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8)
+    ph = result.metrics["phases"]
+    ro, ri = ph.get(PHASE_NAMES[REEL_OUT], {}), ph.get(PHASE_NAMES[REEL_IN], {})
+    axes[0].set_title(
+        f"{c.name}: reel-out force {ro.get('force_mean_rel_error', float('nan')):+.1%}, "
+        f"energy {ro.get('energy_rel_error', float('nan')):+.1%}, r {ro.get('force_correlation', float('nan')):.2f}; "
+        f"reel-in force {ri.get('force_mean_rel_error', float('nan')):+.1%}, energy "
+        f"{ri.get('energy_rel_error', float('nan')):+.1%}; path {result.metrics['path_distance_mean_deg']:.1f} deg"
+        " (green: reel-out, blue: reel-in)", fontsize=9)
+    axes[-1].set_xlabel("time from the cycle's start (s)")
+    fig.tight_layout()
+    out = pathlib.Path(out)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def write_outputs(result: Replay, out_dir: pathlib.Path) -> dict[str, pathlib.Path]:
+    """<cycle>.npz (flight record), <cycle>.png (figure), <cycle>.json (metrics) in out_dir."""
+    out_dir = pathlib.Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stem = out_dir / result.cycle.name
+    paths = {"record": stem.with_suffix(".npz"), "figure": stem.with_suffix(".png"),
+             "metrics": stem.with_suffix(".json")}
+    np.savez_compressed(paths["record"], **flight_record(result))
+    plot_replay(result, paths["figure"])
+    paths["metrics"].write_text(json.dumps(result.metrics, indent=1) + "\n")
+    return paths
+
+
+def replay_file(path: str | pathlib.Path, out_dir: pathlib.Path, config: ReplayConfig = ReplayConfig(),
+                geometry: V3Geometry = V3Geometry()) -> dict:
+    """Load, replay and write one cycle file; returns its metrics."""
+    result = replay(load_cycle(path), config, geometry)
+    write_outputs(result, out_dir)
+    return result.metrics
