@@ -1,7 +1,7 @@
 """Hand-written pumping controllers: the baselines an evolved one must beat.
 
 Both are rollout Policies on the pumping task: they read its inputs
-(kite_mj.pumping.INPUT_NAMES: the Table 1 readings, then phase, reeled-out
+(kite_mj.tasks.pumping.INPUT_NAMES: the Table 1 readings, then phase, reeled-out
 length, reel speed) and return (N, 2) commands, steering and depower, each
 in [-0.5, 0.5] (depower -0.5 is none, +0.5 the full depower_max).
 
@@ -17,9 +17,9 @@ import dataclasses
 
 import numpy as np
 
-from kite_mj.rollout import COMMAND_LIMIT
+from kite_mj.sim import COMMAND_LIMIT
 
-PHASE_INPUT = 5  # kite_mj.pumping.INPUT_NAMES: 1 while retracting
+PHASE_INPUT = 5  # kite_mj.tasks.pumping.INPUT_NAMES: 1 while retracting
 AZIMUTH_INPUT, ELEVATION_INPUT = 2, 3  # rad, kite_mj.sensors.SENSOR_NAMES
 
 

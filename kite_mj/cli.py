@@ -49,23 +49,16 @@ def _task(args):
     return make_task(name or "figure8", options)
 
 
-def _policy(args, kite, task=None):
-    """The policy of a flight and what it is; on the pumping task a figure-eight
-    steering (5 inputs) flies as the hand-made baseline, and --steer heading is
-    the heading baseline (kite_mj.baselines)."""
-    from kite_mj.baselines import FigureEightBaseline, HeadingBaseline
-
+def _policy(args, kite, task):
+    """The policy of a flight and what it is, as the task flies it (task.adapt: on the pumping
+    task a figure-eight steering flies as the hand-made baseline); --steer heading: the task's
+    hand-written baseline."""
     if getattr(args, "steer", None) == "heading":
-        if task is None or task.name != "pumping" or args.controller:
-            raise ValueError("--steer heading is the pumping task's hand-written baseline: use it with --task "
-                             "pumping and without --controller")
-        return HeadingBaseline(kite.timestep), "the heading baseline (kite_mj.baselines)"
+        if args.controller:
+            raise ValueError("give --controller or --steer heading, not both")
+        return task.baseline("heading", kite)
     policy, what = _steering(args, kite, task)
-    spec = getattr(policy, "spec", None)
-    if task is not None and task.name == "pumping" and (spec is None or spec.n_inputs == 5):
-        return FigureEightBaseline(policy), (f"{what} in traction; neutral steering and full depower in "
-                                             "retraction (the pumping baseline)")
-    return policy, what
+    return task.adapt(policy, what, getattr(policy, "spec", None))
 
 
 def _steering(args, kite, task=None):
@@ -128,19 +121,20 @@ def cmd_fly(args) -> int:
     from kite_mj.rollout import fly
     from kite_mj.wind import parse_wind
 
+    from kite_mj.sim import steps
+
     task = _task(args)
     duration = task.default_seconds if args.duration is None else args.duration
-    if not duration > 0:
-        raise ValueError(f"--duration must be > 0 s, got {duration}")
+    if not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"--duration must be > 0 s and finite, got {duration}")
     wind = parse_wind(args.wind, args.wander)
     kite = _kite(args, task)
+    n_steps = steps(duration, kite.timestep)
     policy, what = _policy(args, kite, task)
     qpos0 = _start(args.start, kite)
-    n_steps = int(round(duration / kite.timestep))
     winds = wind.trace(n_steps, kite.timestep, args.seed)[None]
     progress = _Progress(f"fly {duration:g} s")
-    flight = fly(kite, policy, winds, [args.seed], qpos0=qpos0, record=True, progress=progress,
-                 task=None if task.name == "figure8" else task)
+    flight = fly(kite, policy, winds, [args.seed], qpos0=qpos0, record=True, progress=progress, task=task)
     out = pathlib.Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     record = dict(flight.record, wind_name=np.array(wind.name), steering=np.array(what), seed=np.array(args.seed),
@@ -225,18 +219,8 @@ def cmd_assess(args) -> int:
     task = _task(args)
     duration = task.default_seconds if args.duration is None else args.duration
     kite = _kite(args, task)
-    if task.name == "pumping":
-        from kite_mj.power import assess_pumping, assessment_lines
-
-        if spec.n_inputs != len(task.input_names):
-            raise ValueError(f"{args.controller} is not a pumping controller ({spec.n_inputs} inputs); "
-                             "fly it with kite-mj fly --task pumping for the baseline")
-        result = assess_pumping(kite, spec, genome, task, wind, args.traces, duration,
-                                progress=_Progress(f"assess {args.traces} flights"))
-        lines = assessment_lines(result)
-    else:
-        lines = assess(kite, spec, genome, wind, traces=args.traces, seconds=duration,
-                       progress=_Progress(f"assess {args.traces} flights")).lines()
+    lines = task.assessment_lines(kite, spec, genome, wind, args.traces, duration,
+                                  progress=_Progress(f"assess {args.traces} flights"))
     print(f"{args.controller} ({task.name}) on {args.traces} fresh {wind.name} traces of {duration:g} s:")
     for line in lines:
         print("  " + line)
@@ -261,7 +245,7 @@ def cmd_polar(args) -> int:
 
     from kite_mj.kite import Kite
     from kite_mj.power import kite_area
-    from kite_mj.pumping import loyd_power
+    from kite_mj.tasks.pumping import loyd_power
 
     kite = Kite.build()
     area = kite_area(kite)
@@ -396,50 +380,47 @@ def cmd_view(args) -> int:
     import mujoco
     import mujoco.viewer
 
-    from kite_mj.aero import passive_callback
-    from kite_mj.rollout import Motor
-    from kite_mj.sensors import NOISE_STD, line_readings
+    from kite_mj.rollout import ClosedLoop
+    from kite_mj.sim import KiteSim, sensor_noise, steps
     from kite_mj.wind import parse_wind
 
-    if _task(args).name != "figure8":
-        raise ValueError("the viewer flies the figure8 task only; fly the pumping task with kite-mj fly and "
-                         "watch it with kite-mj render")
-    kite = _kite(args)
-    policy, _ = _policy(args, kite)
-    args.duration = 42.0 if args.duration is None else args.duration
+    task = _task(args)
+    kite = _kite(args, task)
+    policy, _ = _policy(args, kite, task)
+    args.duration = task.default_seconds if args.duration is None else args.duration
     wind = parse_wind(args.wind, args.wander)
-    n_steps = int(round(args.duration / kite.timestep))
+    n_steps = steps(args.duration, kite.timestep)
     trace = wind.trace(n_steps, kite.timestep, args.seed)
     # The scene (ground, sky, light) around the kite when the kite is that of kite.xml, which
     # the scene includes (adding no joint, tendon or sensor, so the kite's ids hold in it).
+    # The viewer shows a copy of the simulated state; KiteSim flies the kite.
     from kite_mj.mjcf import KITE_XML, SCENE_XML
 
     same = kite.xml == KITE_XML.read_text()
     model = mujoco.MjModel.from_xml_path(str(SCENE_XML)) if same else kite.model
     data = mujoco.MjData(model)
+    sim = KiteSim(kite, 1, nthread=1)
+    sim.start(kite.zenith_key[None])
     policy.reset(1)
-    readings, motor, flying = np.zeros((1, 5)), Motor(kite, 1), np.ones(1, bool)
-    rng = np.random.default_rng(args.seed)
+    run = task.start(sim)
+    loop = ClosedLoop(sim, run, policy, sensor_noise(args.seed, n_steps)[:, None], trace[:, None])
     viewer = mujoco.viewer.launch_passive(model, data, show_left_ui=False, show_right_ui=False)
     viewer.cam.lookat[:] = (8.0, 0.0, 14.0)  # from behind the bar, the whole wind window in view
     viewer.cam.distance, viewer.cam.azimuth, viewer.cam.elevation = 42.0, 0.0, -8.0
     flown = 0
     try:
-        with passive_callback(kite):
-            for step in range(n_steps):
-                if not viewer.is_running():
-                    break
-                line_readings(data.qpos[None], data.sensordata[None], kite.reference_positions,
-                              kite.line_tether_particles, kite.line_anchor_positions, kite.tension_sensor_adr,
-                              rng.standard_normal((1, 5)), NOISE_STD, readings)
-                command = np.array(policy(step * kite.timestep, readings), dtype=float)
-                motor.apply(command, flying, model.tendon_range[None])
-                data.userdata[:3] = trace[step]
-                tick = time.perf_counter()
-                mujoco.mj_step(model, data)
-                viewer.sync()
-                flown = step + 1
-                time.sleep(max(0.0, kite.timestep - (time.perf_counter() - tick)))
+        for step in range(n_steps):
+            if not viewer.is_running() or not sim.flying[0]:
+                break
+            tick = time.perf_counter()
+            loop.step(step)
+            sim.advance()
+            data.qpos[:], data.qvel[:] = sim.qpos[0], sim.qvel[0]
+            model.tendon_range[:] = sim.tendon_range[0]
+            mujoco.mj_forward(model, data)
+            viewer.sync()
+            flown = step + 1
+            time.sleep(max(0.0, kite.timestep - (time.perf_counter() - tick)))
     finally:
         viewer.close()
     print(f"viewed {flown * kite.timestep:.1f} s of flight")

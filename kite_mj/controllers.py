@@ -5,7 +5,7 @@ SENSOR_SCALE (so that each is of order 1: unscaled newtons saturate the
 network), and 7 fully connected interneurons (self-connections included,
 weights of either sign). Interneuron OUTPUT_NEURON drives the motor:
 command = sigmoid(its net input) - 0.5, in (-0.5, 0.5). A task with more
-inputs or actuators (kite_mj.pumping) sets n_inputs and n_outputs: output k
+inputs or actuators (kite_mj.tasks.pumping) sets n_inputs and n_outputs: output k
 is read from interneuron k the same way.
 
 DTRNN (Eq. 6), per step:      a_j <- sigmoid(sum_k Win_jk x_k + sum_i W_ji a_i) - theta_j

@@ -193,7 +193,6 @@ def status_lines(grid: Grid, root: pathlib.Path) -> list[str]:
 
 def run_cell(cell: Cell, root: str, nthread: int = 1) -> dict:
     """Evolve (or resume) one cell, then assess it; returns its summary line's fields."""
-    from kite_mj.assess import battery
     from kite_mj.controllers import load_controller
     from kite_mj.evolve import Evolution, EvolutionConfig
     from kite_mj.geometry import kite_geometry
@@ -245,21 +244,14 @@ def run_cell(cell: Cell, root: str, nthread: int = 1) -> dict:
     if status != "done":
         spec, genome, _ = load_controller(d / "champion.json")
         kite = Kite.build(kite_geometry(config.kite))
-        if config.task == "pumping":  # net power on unseen gusty traces of the task's length
-            from kite_mj.power import assess_pumping
-            from kite_mj.wind import parse_wind
-
-            result = assess_pumping(kite, spec, genome, config.task_model, parse_wind("gusty"), cell.test_traces,
-                                    config.trial_seconds, first_seed=4 * 10**9)
-        else:
-            result = battery(kite, spec, genome, cell.test_traces)
+        result = config.task_model.held_out(kite, spec, genome, cell.test_traces, config.trial_seconds)
         atomic_write_text(d / "assessment.json", json.dumps(result, indent=1) + "\n")
     doc = json.loads((d / "champion.json").read_text(encoding="utf-8"))
     assessment = json.loads((d / "assessment.json").read_text(encoding="utf-8"))
-    robust = assessment.get("robust_figure_eights", assessment.get("positive_without_crash"))
+    robust = assessment[config.task_model.verdict_key]
     return {"name": cell.name, "seed": cell.seed, "fitness": doc["champion"]["mean_fitness"],
             "robust": robust, "seconds": time.perf_counter() - start, "was": status,
-            "bar": "positive power, no crash" if config.task == "pumping" else "robust figure-eights"}
+            "bar": config.task_model.bar}
 
 
 def generations_left(cell: Cell, root: pathlib.Path) -> int:

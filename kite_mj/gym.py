@@ -21,9 +21,9 @@ trace and the sensor noise, later resets draw from that seed's generator.
     env = gymnasium.make("kite_mj/Kite-v0", wind="gusty")
     envs = gymnasium.make_vec("kite_mj/Kite-v0", num_envs=64, vectorization_mode="vector_entry_point")
 
-The pumping task (kite_mj.pumping): `kite_mj/KitePumping-v0`, or task="pumping"
+The pumping task (kite_mj.tasks.pumping): `kite_mj/KitePumping-v0`, or task="pumping"
 in either class. Observation Box(8): the readings, phase, reeled-out length
-and reel speed divided by kite_mj.pumping.INPUT_SCALE; action Box(2) (or 3
+and reel speed divided by kite_mj.tasks.pumping.INPUT_SCALE; action Box(2) (or 3
 with the reel-out factor) in [-0.5, 0.5]: steering, depower; reward the
 ground mechanical power of the step (W); 180 s episodes on the pumping kite
 (elastic lines), the same arithmetic as kite_mj.rollout (tested).
@@ -43,11 +43,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 
 from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
-from kite_mj.pumping import LENGTH, POWER
-from kite_mj.rollout import COMMAND_LIMIT, Motor, _account, _BatchStepper
-from kite_mj.sensors import NOISE_STD, line_readings
+from kite_mj.sim import COMMAND_LIMIT, KiteSim, sensor_noise, steps
 from kite_mj.tasks import make_task
-from kite_mj.tether import elastic_line_forces
 from kite_mj.wind import parse_wind
 
 ENV_ID = "kite_mj/Kite-v0"
@@ -55,56 +52,38 @@ PUMPING_ENV_ID = "kite_mj/KitePumping-v0"
 
 
 class KiteBatch:
-    """N kites stepped together; each with its own episode, trace and noise."""
+    """N kites stepped together in one KiteSim; each with its own episode, trace and noise."""
 
     def __init__(self, n: int, wind: str = "gusty", duration: float | None = None, kite: Kite | None = None,
                  nthread: int = 0, task: str = "figure8", options: dict | None = None):
         if n < 1:
             raise ValueError(f"the number of kites must be >= 1, got {n}")
         self.task = make_task(task, options)
-        duration = self.task.default_seconds if duration is None else duration
-        if not duration > 0:
-            raise ValueError(f"duration must be > 0 s, got {duration}")
         self.kite = kite or Kite.build(kite_geometry(self.task.kite))
-        self.pumping = self.task.name == "pumping"
+        if self.kite.geometry.elastic_lines and self.task.name == "figure8":
+            raise ValueError("the figure8 environment flies inextensible lines only; elastic ones: task='pumping'")
+        self.n_steps = steps(self.task.default_seconds if duration is None else duration, self.kite.timestep)
         self.n_inputs, self.n_outputs = len(self.task.input_names), self.task.n_outputs
         self.wind = parse_wind(wind)
         self.n = n
-        self.n_steps = int(round(duration / self.kite.timestep))
-        self.sim = _BatchStepper(self.kite, n, nthread)
+        self.sim = KiteSim(self.kite, n, nthread)
         self.sim.start(np.broadcast_to(self.kite.zenith_key, (n, self.kite.model.nq)))
-        self.motor = Motor(self.kite, n)
+        self.run = self.task.start(self.sim)
         self.winds = np.zeros((n, self.n_steps, 3))
         self.noise = np.zeros((n, self.n_steps + 1, 5))
         self.step_index = np.zeros(n, np.int64)
-        self.flying = np.zeros(n, bool)
-        self.crashed, self.diverged = np.zeros(n, bool), np.zeros(n, bool)
-        self.readings = np.zeros((n, 5))
-        self._steps_flown = np.zeros(n, np.int64)
-        self._sums = np.zeros((n, 2))
-        self._step_force = np.zeros((n, 4))
-        self._wind_now = np.zeros((n, 3))
+        self.flying = np.zeros(n, bool)  # the episode goes on
         self._rows = np.arange(n)
         self._scaled = np.zeros((n, self.n_inputs))
         self._moving = np.zeros(n, bool)
-        k = self.kite
-        self.elastic = k.geometry.elastic_lines
-        self.tensions = np.zeros((n, 4))
-        self._line_force = np.zeros((n, k.model.nv))
-        self._tension_source = (self.tensions, np.arange(4)) if self.elastic else (self.sim.sensordata,
-                                                                                   k.tension_sensor_adr)
-        self._sensor_constants = (k.reference_positions, k.line_tether_particles, k.line_anchor_positions,
-                                  self._tension_source[1])
-        self._line_constants = (k.reference_positions, k.line_tether_particles, k.line_anchor_positions,
-                                k.line_tendon_ids)
-        self._line_coefficients = ((float(k.geometry.line_stiffness), float(k.geometry.line_damping))
-                                   if self.elastic else None)
-        if self.elastic and not self.pumping:
-            raise ValueError("the figure8 environment flies inextensible lines only; elastic ones: task='pumping'")
-        self.run = self.task.start(k, n, self.sim.tendon_range) if self.pumping else None
-        self._lines_fresh = False  # _lines() computed for the current state
-        self._account_constants = (self.kite.reference_positions, self.kite.line_tether_particles,
-                                   self.kite.line_anchor_positions.mean(axis=0))
+
+    @property
+    def crashed(self) -> np.ndarray:
+        return self.sim.crashed
+
+    @property
+    def diverged(self) -> np.ndarray:
+        return self.sim.diverged
 
     def reset(self, ids: np.ndarray, rngs: list[np.random.Generator]) -> None:
         """Start a new episode for kites `ids`, each drawing its trace and noise from its generator."""
@@ -112,74 +91,42 @@ class KiteBatch:
         for i, rng in zip(ids, rngs):
             trace_seed, noise_seed = rng.integers(0, 2**62, size=2)
             self.winds[i] = self.wind.trace(self.n_steps, k.timestep, int(trace_seed))
-            self.noise[i] = np.random.default_rng(int(noise_seed)).standard_normal((self.n_steps + 1, 5))
+            self.noise[i] = sensor_noise(noise_seed, self.n_steps + 1)
         ids = np.asarray(ids)
-        self.sim.batch.reset(ids=ids, stage=0)
-        self.sim.qpos[ids] = k.zenith_key
-        self.sim.qvel[ids] = 0.0
-        self.sim.tendon_range[ids[:, None], k.line_tendon_ids[None, :], 1] = k.line_rest_lengths
-        self.sim.batch.forward(ids=ids)
-        self.motor.position[ids] = 0.0
-        self._lines_fresh = False
-        if self.run is not None:
-            self.run.state[ids] = 0.0
-            self.run.state[ids, LENGTH] = k.geometry.line_length
+        self.sim.reset(ids, k.zenith_key)
+        self.run.motor_position[ids] = 0.0
+        if hasattr(self.run, "reset"):
+            self.run.reset(ids)
         self.step_index[ids] = 0
         self.flying[ids] = True
-        self.crashed[ids] = False
-        self.diverged[ids] = False
-
-    def _lines(self) -> None:
-        """The elastic lines' tensions and forces in the current state (inextensible: MuJoCo's),
-        once per state: observe() and the step after it share them."""
-        if self.elastic and not self._lines_fresh:
-            self._lines_fresh = True
-            elastic_line_forces(self.sim.qpos, self.sim.qvel, *self._line_constants, self.sim.tendon_range,
-                                *self._line_coefficients, self._line_force, self.tensions)
 
     def observe(self) -> np.ndarray:
-        """(N, n_inputs) float32 scaled readings (and winch inputs) at each kite's current step."""
-        noise = self.noise[self._rows, self.step_index]
-        self._lines()
-        line_readings(self.sim.qpos, self._tension_source[0], *self._sensor_constants, noise, NOISE_STD,
-                      self.readings)
-        inputs = self.readings if self.run is None else self.run.inputs(self.readings)
-        np.divide(inputs, self.task.input_scale, out=self._scaled)
+        """(N, n_inputs) float32 scaled inputs at each kite's current step."""
+        readings = self.sim.sense(self.noise[self._rows, self.step_index])
+        np.divide(self.run.inputs(readings), self.task.input_scale, out=self._scaled)
         return self._scaled.astype(np.float32)
 
     def step(self, actions: np.ndarray, ids: np.ndarray) -> np.ndarray:
         """Step kites `ids` (all flying) with commands (N,) or (N, n_outputs); returns the rewards (N,),
-        0 for the others."""
-        command = np.array(actions, dtype=float).reshape((self.n,) if self.run is None else (self.n, self.n_outputs))
+        0 for the others. The tensions are those of the last observe(), as in kite_mj.rollout."""
+        command = np.array(actions, dtype=float).reshape(self.run.command_shape)
         if not np.isfinite(command).all():
             raise ValueError(f"actions must be finite commands in [-0.5, 0.5], got {actions!r}")
         moving = self._moving
         moving[:] = False
         moving[ids] = True
-        self._wind_now[:] = self.winds[self._rows, np.minimum(self.step_index, self.n_steps - 1)]
-        active = None if len(ids) == self.n else ids
-        if self.run is None:
-            self.motor.apply(command, moving, self.sim.tendon_range)
-            self.sim.step(self._wind_now, active)
-        else:  # as kite_mj.rollout's task loop: lines, ground station, aero, line forces, tether drag
-            self._lines()
-            line_tensions = self._tension_source[0][:, self._tension_source[1]]
-            self.run.actuate(command, moving, self._wind_now, line_tensions, self.sim.tendon_range)
-            wind = self.run.wind(self.sim.qpos, self._wind_now)
-            self.sim.kernel(self.sim.qpos, self.sim.qvel, wind, force=self.sim.applied)
-            if self.elastic:
-                self.sim.applied += self._line_force
-            self.run.add_forces(self.sim.qpos, self.sim.qvel, wind, self.sim.applied)
-            self.sim.advance(active)
-            self._lines_fresh = False
-        still = moving.copy()  # _account books the kites stepped and clears those that crashed or diverged
-        _account(self.sim.qpos, self.sim.qvel, self.sim.kernel.slice_force, self.sim.bad_acceleration(),
-                 *self._account_constants, still, self.crashed, self.diverged, self._steps_flown, self._sums,
-                 self._step_force)
-        self.flying[ids] = still[ids]
+        sim, run = self.sim, self.run
+        sim.stepping(moving)
+        wind = self.winds[self._rows, np.minimum(self.step_index, self.n_steps - 1)]
+        run.actuate(command, wind)
+        here = run.wind(wind)
+        sim.push(here)
+        run.add_forces(here)
+        sim.advance()
+        self.flying[ids] = sim.flying[ids]
         self.step_index[ids] += 1
-        reward = self._step_force[:, 3] if self.run is None else self.run.state[:, POWER]
-        return np.where(moving & ~self.diverged, reward, 0.0)
+        reward = run.step_reward
+        return np.where(moving & ~sim.diverged, reward, 0.0)
 
 
 class KiteEnv(gymnasium.Env):

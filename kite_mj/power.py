@@ -3,7 +3,7 @@
 A cycle runs from the start of one traction phase to the start of the next
 (traction, then retraction); the first traction phase starts at launch with
 the kite at zenith and is not counted as a whole cycle. Powers are ground
-mechanical powers (W, kite_mj.pumping): positive while reeling out.
+mechanical powers (W, kite_mj.tasks.pumping): positive while reeling out.
 
   net power       energy over the whole trial / trial time
   cycle power     energy at the end of the last whole cycle (the last return
@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from kite_mj.pumping import loyd_power
+from kite_mj.tasks.pumping import loyd_power
 
 PUMPING_KEYS = ("line_length", "reel_speed", "phase", "power", "winch_tension")
 

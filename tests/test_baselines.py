@@ -8,7 +8,7 @@ import pytest
 from kite_mj.baselines import HeadingBaseline, course_angle, wrap_angle
 from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
-from kite_mj.pumping import INPUT_NAMES
+from kite_mj.tasks.pumping import INPUT_NAMES
 from kite_mj.rollout import fly
 from kite_mj.tasks import make_task
 from kite_mj.wind import parse_wind

@@ -77,7 +77,7 @@ def test_pumping_env_flies_the_rollout_physics():
     slack/taut event the two part as chaotic flights do; compared up to there.)"""
     from kite_mj.geometry import kite_geometry
     from kite_mj.kite import Kite
-    from kite_mj.pumping import INPUT_NAMES
+    from kite_mj.tasks.pumping import INPUT_NAMES
     from kite_mj.rollout import fly
     from kite_mj.tasks import make_task
 

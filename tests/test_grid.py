@@ -188,7 +188,7 @@ def test_a_failing_cell_does_not_stop_the_others(tmp_path):
 
 
 def test_a_pumping_grid_runs_its_stages_and_is_judged_on_power(tmp_path, capsys, monkeypatch):
-    from kite_mj.pumping import PumpingTask
+    from kite_mj.tasks.pumping import PumpingTask
     from kite_mj.stages import StagedRun
 
     monkeypatch.setattr(PumpingTask, "further_stages", ({"generations": 1, "task_options": {"crash_cost": 500.0}},))

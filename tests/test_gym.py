@@ -76,7 +76,7 @@ def test_vector_env_is_n_single_envs_with_autoreset():
 
 def test_pumping_env_flies_as_the_rollout_does():
     """kite_mj/KitePumping-v0 is the rollout's pumping loop: replayed actions give the same power, bit for bit."""
-    from kite_mj.pumping import INPUT_SCALE
+    from kite_mj.tasks.pumping import INPUT_SCALE
     from kite_mj.tasks import make_task
 
     env = gymnasium.make(kite_gym.PUMPING_ENV_ID, wind="gusty", duration=6.0, options={"traction_force": 20.0})

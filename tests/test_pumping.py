@@ -9,8 +9,9 @@ from kite_mj.controllers import NetworkPolicy, NetworkSpec
 from kite_mj.geometry import KiteGeometry, kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.polar import Polar, polar_path
-from kite_mj.pumping import LENGTH, PHASE, POWER, SPEED, PumpingConfig, PumpingTask, loyd_power
+from kite_mj.tasks.pumping import LENGTH, PHASE, POWER, SPEED, PumpingConfig, PumpingTask, loyd_power
 from kite_mj.rollout import fly
+from kite_mj.sim import KiteSim
 from kite_mj.tasks import make_task
 from kite_mj.tether import elastic_line_forces, line_drag_forces
 from kite_mj.wind import parse_wind
@@ -92,13 +93,14 @@ def _station(config, tension, wind_speed=8.0, steps=20_000, dt=0.004, depower=0.
     """Run the ground station alone with a fixed total tension (retraction_tension in retraction, if given);
     returns per-step length, speed, phase, power."""
     kite = Kite.build(kite_geometry("pumping"))
-    run = PumpingTask(config).start(kite, 1, np.zeros((1, 4, 2)))
-    tendon_range = np.zeros((1, kite.model.ntendon, 2))
+    sim = KiteSim(kite, 1, nthread=1)
+    run = PumpingTask(config).start(sim)
+    tendon_range = sim.tendon_range
     out = np.zeros((steps, 4))
     for k in range(steps):
         total = tension if retraction_tension is None or run.state[0, PHASE] == 0 else retraction_tension
-        run.actuate(np.array([[0.0, depower]]), np.ones(1, bool), np.array([[wind_speed, 0.0, 0.0]]),
-                    np.full((1, 4), total / 4), tendon_range)
+        sim.tensions[:] = total / 4
+        run.actuate(np.array([[0.0, depower]]), np.array([[wind_speed, 0.0, 0.0]]))
         out[k] = run.state[0, [LENGTH, SPEED, PHASE, POWER]]
     return out, tendon_range[:, kite.line_tendon_ids]
 
@@ -274,7 +276,7 @@ def test_loyd_limit_of_the_default_polar():
 def test_bad_pumping_settings_are_named(pumping_kite, options, message):
     with pytest.raises(ValueError, match=message):
         task = make_task("pumping", options)
-        task.start(pumping_kite, 1, np.zeros((1, 4, 2)))
+        task.start(KiteSim(pumping_kite, 1, nthread=1))
 
 
 class _Uncompiled:

@@ -3,7 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from kite_mj.rollout import NoSteering, SineSteering, fly, motor_gain, start_positions
+from kite_mj.rollout import NoSteering, SineSteering, fly, start_positions
+from kite_mj.sim import motor_gain
 from kite_mj.wind import parse_wind
 
 DT = 0.004

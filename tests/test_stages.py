@@ -10,7 +10,7 @@ from kite_mj.cli import main
 from kite_mj.controllers import load_controller
 from kite_mj.evolve import Evolution, EvolutionConfig
 from kite_mj.plots import _fitness_unit
-from kite_mj.pumping import PumpingTask
+from kite_mj.tasks.pumping import PumpingTask
 from kite_mj.stages import StagedRun, stage_configs
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent

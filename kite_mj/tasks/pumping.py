@@ -7,7 +7,7 @@ power), then it is depowered and reeled in at low tension, again and again.
 Per step, for each kite still flying (kernel `ground_station`):
   - the network's outputs, each in [-0.5, 0.5]: 0 steering, 1 depower, and
     with `outputs = 3`, 2 the traction reel-out factor. Steering and depower
-    move through the paper's motor lag (kite_mj.rollout.motor_gain);
+    move through the paper's motor lag (kite_mj.sim.motor_gain);
   - the ground station, a two-phase state machine on the measured line length:
       traction   (phase 0): reel out at f * (wind speed at the ground station),
                  f = reel_out_factor (Loyd's optimum 1/3) or the network's,
@@ -40,11 +40,10 @@ import math
 import numba
 import numpy as np
 
-from kite_mj.aero import aero_forces
 from kite_mj.controllers import SENSOR_SCALE, network_outputs, network_step
-from kite_mj.rollout import COMMAND_LIMIT, motor_gain
-from kite_mj.sensors import NOISE_STD, SENSOR_NAMES, line_readings
-from kite_mj.tether import elastic_line_forces, line_drag_forces
+from kite_mj.sensors import SENSOR_NAMES
+from kite_mj.sim import COMMAND_LIMIT, SimState, motor_gain, push, sense
+from kite_mj.tether import line_drag_forces
 
 
 @dataclasses.dataclass(frozen=True)
@@ -296,6 +295,10 @@ def loyd_power(polar, area: float, wind_speed: float, air_density: float) -> dic
             "traction_force_N": float(power / (wind_speed / 3.0)), "wind_speed": wind_speed}
 
 
+# The first seed of the held-out test traces (wind and noise): far above any seed
+# that training or the champion choice draws (kite_mj.evolve).
+TEST_SEED = 4 * 10**9
+
 # The pumping task's inputs: the paper's Table 1 readings, then what the
 # ground station knows of its winch (exact: an encoder, no noise).
 INPUT_NAMES = SENSOR_NAMES + ("phase", "reeled_out_length", "reel_speed")
@@ -341,8 +344,14 @@ class PumpingTask:
     def n_outputs(self) -> int:
         return self.config.outputs
 
-    def start(self, kite, n: int, tendon_range: np.ndarray) -> "PumpingRun":
-        return PumpingRun(self.config, kite, n, tendon_range)
+    @property
+    def options(self) -> dict:
+        """The config's fields that differ from the defaults (what a controller file records)."""
+        default = PumpingConfig()
+        return {k: v for k, v in self.config.to_dict().items() if getattr(default, k) != v}
+
+    def start(self, sim: SimState) -> "PumpingRun":
+        return PumpingRun(self.config, sim)
 
     def fitness(self, flight, kind: str = "power") -> np.ndarray:
         """(N,) W: mean net mechanical power over the trial with the line
@@ -359,6 +368,44 @@ class PumpingTask:
         lost = 1.0 - flight.steps_flown / flight.n_steps
         return power - np.where(failed, c.crash_penalty * lost + c.crash_cost, 0.0)
 
+    # The held-out verdict a grid cell reports (kite_mj.grid) and what it means.
+    verdict_key = "positive_without_crash"
+    bar = "positive power, no crash"
+
+    def held_out(self, kite, spec, genome, traces: int, seconds: float) -> dict:
+        """Net power on unseen gusty traces of the trial's length, seeded from TEST_SEED."""
+        from kite_mj.power import assess_pumping
+        from kite_mj.wind import parse_wind
+
+        return assess_pumping(kite, spec, genome, self, parse_wind("gusty"), traces, seconds, first_seed=TEST_SEED)
+
+    def assessment_lines(self, kite, spec, genome, wind, traces: int, seconds: float, progress=None) -> list[str]:
+        """kite-mj assess: the controller on `traces` fresh traces of `wind`, its power and cycles."""
+        from kite_mj.power import assess_pumping, assessment_lines
+
+        if spec.n_inputs != len(self.input_names):
+            raise ValueError(f"a controller with {spec.n_inputs} inputs is not a pumping controller; "
+                             "fly it with kite-mj fly --task pumping for the baseline")
+        return assessment_lines(assess_pumping(kite, spec, genome, self, wind, traces, seconds, progress=progress))
+
+    def adapt(self, policy, what: str, spec=None):
+        """A figure-eight steering (5 inputs) flies as the hand-made baseline: it steers in traction,
+        neutral steering and full depower in retraction (kite_mj.baselines)."""
+        if spec is not None and spec.n_inputs != 5:
+            return policy, what
+        from kite_mj.baselines import FigureEightBaseline
+
+        return FigureEightBaseline(policy), (f"{what} in traction; neutral steering and full depower in "
+                                             "retraction (the pumping baseline)")
+
+    def baseline(self, name: str, kite):
+        """The hand-written baseline `name` (kite_mj.baselines): 'heading'."""
+        from kite_mj.baselines import HeadingBaseline
+
+        if name != "heading":
+            raise ValueError(f"the pumping task's baseline is 'heading', got {name!r}")
+        return HeadingBaseline(kite.timestep), "the heading baseline (kite_mj.baselines)"
+
     def champion_success(self, flight) -> np.ndarray:
         """(N,) bool: the flight banked positive energy in whole cycles and did
         not crash or diverge (the issue's bar, flight by flight; power.succeeded
@@ -367,14 +414,15 @@ class PumpingTask:
 
 
 class PumpingRun:
-    """One flight's ground stations (N kites): state, hooks for kite_mj.rollout.fly."""
+    """One flight's ground stations (N kites) on a SimState: the task's per-step hooks."""
 
-    def __init__(self, config: PumpingConfig, kite, n: int, tendon_range: np.ndarray):
-        c, g = config, kite.geometry
+    def __init__(self, config: PumpingConfig, sim: SimState):
+        c, kite, n = config, sim.kite, sim.n
+        g = kite.geometry
         if not c.min_length <= g.line_length <= c.max_length:
             raise ValueError(f"the kite's line_length {g.line_length} m must lie in the winch's range "
                              f"[{c.min_length}, {c.max_length}] m")
-        self.config, self.kite = c, kite
+        self.config, self.kite, self.sim = c, kite, sim
         self.command_shape = (n, c.outputs)
         ids, rest = kite.line_tendon_ids, kite.line_rest_lengths
         values = {"dt": kite.timestep, "gain": motor_gain(kite.timestep), "throw": g.steer_length_difference,
@@ -387,30 +435,45 @@ class PumpingRun:
         self.params = np.array([float(values[name]) for name in PARAMS])
         self.front_ids, self.rear_ids = ids[:2].copy(), ids[2:].copy()
         self.state = np.zeros((n, len(STATE)))
-        self.state[:, LENGTH] = g.line_length
         self.x = np.zeros((n, len(INPUT_NAMES)))
         self.sheared = np.zeros((n, 3))
-        self.drag_constants = (kite.reference_positions, kite.line_tether_particles, kite.line_anchor_positions,
-                               float(g.air_density), c.line_drag_coefficient, c.line_diameter)
+        self.reset(np.arange(n))
+        # the kernels' groups: the ground station, the wind shear, the tethers' drag
+        self.station = (self.params, self.front_ids, self.rear_ids, self.state, c.min_length, self.x)
+        self.shear = (c.shear, c.shear_reference_height, self.sheared)
+        self.drag = (c.tether_drag, float(g.air_density), c.line_drag_coefficient, c.line_diameter)
+
+    def reset(self, ids: np.ndarray) -> None:
+        """Ground stations `ids` back at the start: line at the kite's length, nothing banked."""
+        self.state[ids] = 0.0
+        self.state[ids, LENGTH] = self.kite.geometry.line_length
+
+    @property
+    def motor_position(self) -> np.ndarray:
+        return self.state[:, STEER]  # the steering motor is the ground station's here
+
+    @property
+    def step_reward(self) -> np.ndarray:
+        """(N,) W: the ground mechanical power of the last step."""
+        return self.state[:, POWER]
 
     def inputs(self, readings: np.ndarray) -> np.ndarray:
         _inputs(readings, self.state, self.config.min_length, self.x)
         return self.x
 
-    def actuate(self, command, flying, wind, tensions, tendon_range) -> None:
-        ground_station(command, flying, wind, tensions, self.params, self.front_ids, self.rear_ids, self.state,
-                       tendon_range)
+    def actuate(self, command: np.ndarray, wind: np.ndarray) -> None:
+        sim = self.sim
+        ground_station(command, sim.flying, wind, sim.tensions, self.params, self.front_ids, self.rear_ids,
+                       self.state, sim.tendon_range)
 
-    def wind(self, qpos, wind):
+    def wind(self, wind: np.ndarray) -> np.ndarray:
         if self.config.shear == 0.0:
             return wind
-        sheared_wind(qpos, self.kite.reference_positions, wind, self.config.shear,
-                     self.config.shear_reference_height, self.sheared)
+        sheared_wind(self.sim.qpos, self.kite.reference_positions, wind, *self.shear)
         return self.sheared
 
-    def add_forces(self, qpos, qvel, wind, applied) -> None:
-        if self.config.tether_drag:
-            line_drag_forces(qpos, qvel, wind, *self.drag_constants, applied)
+    def add_forces(self, wind: np.ndarray) -> None:
+        _tether_drag(self.sim.state, self.sim.lines, self.drag, wind)
 
     def record_arrays(self, n_steps: int) -> dict:
         return {name: np.zeros((n_steps, len(self.state))) for name in RECORD_FIELDS}
@@ -418,29 +481,23 @@ class PumpingRun:
     def write_record(self, data: dict, step: int) -> None:
         for name, column in RECORD_FIELDS.items():
             data[name][step] = self.state[:, column]
-        data["motor"][step] = self.state[:, STEER]  # the steering motor is the ground station's here
 
-    def bind(self, network: tuple, outputs: np.ndarray, sim, elastic_lines: tuple | None) -> None:
-        """Prepare closed_loop_step for networks (NetworkPolicy.compiled_step(), its outputs array) on
-        a batch stepper; elastic_lines: rollout's (constants, coefficients, line_force, tensions) or None."""
-        kite, n = self.kite, len(self.state)
-        if elastic_lines is None:
-            lines = (False, kite.reference_positions, kite.line_tether_particles, kite.line_anchor_positions,
-                     kite.line_tendon_ids, 0.0, 0.0, np.zeros((n, kite.model.nv)), np.zeros((n, 4)),
-                     kite.tension_sensor_adr)
-        else:
-            constants, coefficients, line_force, tensions = elastic_lines
-            lines = (True, *constants, *coefficients, line_force, tensions, np.arange(4))
-        c = self.config
-        self.outputs = outputs
-        self.loop = (sim.qpos, sim.qvel, sim.sensordata, sim.tendon_range, *lines, NOISE_STD, c.min_length, self.x,
-                     *network, outputs, self.params, self.front_ids, self.rear_ids, self.state, c.shear,
-                     c.shear_reference_height, self.sheared, *sim.kernel.constants, sim.applied, sim.kernel.alpha,
-                     sim.kernel.slice_force, c.tether_drag, c.line_drag_coefficient, c.line_diameter)
+    def compile(self, policy):
+        """A step function for networks (NetworkPolicy.compiled_step): the hooks inputs .. add_forces in
+        one compiled call (the same arithmetic); returns step(noise, wind) -> the outputs. None for
+        other policies."""
+        if not hasattr(policy, "compiled_step"):
+            return None
+        sim = self.sim
+        groups = (sim.state, sim.lines, sim.aero, policy.compiled_step(), policy.outputs, self.station, self.shear,
+                  self.drag, sim.readings, sim.flying)
+        outputs = policy.outputs
 
-    def closed_loop_step(self, noise: np.ndarray, wind: np.ndarray, readings: np.ndarray, flying: np.ndarray):
-        """The hooks inputs .. add_forces of one step in one compiled call (same arithmetic)."""
-        _closed_loop(noise, wind, readings, flying, *self.loop)
+        def step(noise, wind):
+            _closed_loop(*groups, noise, wind)
+            return outputs
+
+        return step
 
     def summary(self) -> dict:
         out = {name: self.state[:, STATE.index(name)].copy() for name in SUMMARY_FIELDS}
@@ -460,36 +517,28 @@ def _inputs(readings, state, min_length, out):
 
 
 @numba.njit(cache=True, nogil=True)
-def _closed_loop(noise, wind, readings, flying, qpos, qvel, sensordata, tendon_range, elastic, reference, tether,
-                 anchors, line_ids, stiffness, damping, line_force, tensions, tension_adr, noise_std, min_length, x,
-                 scale, xs, ctrnn, w_in, w, theta, tau, dt, net_state, scratch, command, outputs, params, front_ids,
-                 rear_ids, state, shear, shear_height, sheared, aero_reference, leading, trailing, members, shares,
-                 areas, air_density, polar, alpha_step, applied, alpha_out, slice_force, drag, drag_coefficient,
-                 diameter):
-    """rollout.fly's task loop for networks on the pumping task, as one compiled call."""
-    if elastic:
-        elastic_line_forces(qpos, qvel, reference, tether, anchors, line_ids, tendon_range, stiffness, damping,
-                            line_force, tensions)
-        line_readings(qpos, tensions, reference, tether, anchors, tension_adr, noise, noise_std, readings)
-    else:
-        for i in range(qpos.shape[0]):
-            for j in range(4):
-                tensions[i, j] = sensordata[i, tension_adr[j]]
-        line_readings(qpos, sensordata, reference, tether, anchors, tension_adr, noise, noise_std, readings)
-    _inputs(readings, state, min_length, x)
+def _tether_drag(state, lines, drag, wind):
+    """Add the tethers' lumped drag (kite_mj.tether) to qfrc_applied, if on."""
+    on, air_density, drag_coefficient, diameter = drag
+    if on:
+        line_drag_forces(state[0], state[1], wind, lines[0], lines[1], lines[2], air_density, drag_coefficient,
+                         diameter, state[2])
+
+
+@numba.njit(cache=True, nogil=True)
+def _closed_loop(state, lines, aero, network, outputs, station, shear, drag, readings, flying, noise, wind):
+    """The run's hooks for networks on the pumping task, as one compiled call."""
+    sense(state, lines, noise, readings)
+    params, front_ids, rear_ids, ground, min_length, x = station
+    _inputs(readings, ground, min_length, x)
+    scale, xs, ctrnn, w_in, w, theta, tau, dt, net_state, scratch, command = network
     network_step(x, scale, xs, ctrnn, w_in, w, theta, tau, dt, net_state, scratch, command)
     network_outputs(ctrnn, net_state, scratch, theta, command, outputs)
-    ground_station(outputs, flying, wind, tensions, params, front_ids, rear_ids, state, tendon_range)
+    ground_station(outputs, flying, wind, state[5], params, front_ids, rear_ids, ground, state[4])
     here = wind
-    if shear != 0.0:
-        sheared_wind(qpos, aero_reference, wind, shear, shear_height, sheared)
+    exponent, height, sheared = shear
+    if exponent != 0.0:
+        sheared_wind(state[0], lines[0], wind, exponent, height, sheared)
         here = sheared
-    aero_forces(qpos, qvel, here, aero_reference, leading, trailing, members, shares, areas, air_density, polar,
-                alpha_step, applied, alpha_out, slice_force)
-    if elastic:
-        for i in range(applied.shape[0]):
-            for j in range(applied.shape[1]):
-                applied[i, j] += line_force[i, j]
-    if drag:
-        line_drag_forces(qpos, qvel, here, aero_reference, tether, anchors, air_density, drag_coefficient, diameter,
-                         applied)
+    push(state, lines, aero, here)
+    _tether_drag(state, lines, drag, here)
