@@ -1,18 +1,43 @@
-"""Every Python example in README.md runs as written (so that none can rot)."""
+"""Every Python example in README.md and docs/*.md runs as written (so that none can rot), and every
+relative link in them points at a file of the repository."""
 
 import pathlib
 import re
 
 import pytest
 
-README = pathlib.Path(__file__).resolve().parent.parent / "README.md"
-EXAMPLES = re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), flags=re.S)
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+EXAMPLES = [(page, code) for page in PAGES
+            for code in re.findall(r"```python\n(.*?)```", page.read_text(encoding="utf-8"), flags=re.S)]
 
 
-def test_readme_has_the_examples():
-    assert len(EXAMPLES) >= 3
+def test_the_pages_have_their_examples():
+    assert len(EXAMPLES) >= 4
+    assert any(page.name == "README.md" for page, _ in EXAMPLES)
 
 
-@pytest.mark.parametrize("code", EXAMPLES, ids=[f"example{i + 1}" for i in range(len(EXAMPLES))])
-def test_readme_example_runs(code):
-    exec(compile(code, "README.md", "exec"), {"__name__": "readme_example"})
+@pytest.mark.parametrize("page,code", EXAMPLES,
+                         ids=[f"{page.relative_to(ROOT)}:{i + 1}" for i, (page, _) in enumerate(EXAMPLES)])
+def test_example_runs(page, code):
+    exec(compile(code, str(page.relative_to(ROOT)), "exec"), {"__name__": "readme_example"})
+
+
+@pytest.mark.parametrize("page", PAGES, ids=[str(p.relative_to(ROOT)) for p in PAGES])
+def test_relative_links_resolve(page):
+    """Markdown links and images ](target) that are not URLs name files that exist, relative to the page."""
+    text = page.read_text(encoding="utf-8")
+    targets = [t.split("#")[0] for t in re.findall(r"\]\(([^)\s]+)\)", text) if "://" not in t]
+    missing = [t for t in targets if t and not (page.parent / t).exists()]
+    assert not missing, f"{page.name} links to missing files: {missing}"
+
+
+def test_readme_cites_nothing_outside_the_repository():
+    for page in PAGES:
+        text = page.read_text(encoding="utf-8")
+        for outside in ("../shared", "EVOLUTION-NOTES", "MUJOCO-NOTES", "paper.md", "the issue's"):
+            assert outside not in text, f"{page.name} mentions {outside!r}"
+
+
+def test_readme_fits_on_a_few_screens():
+    assert len((ROOT / "README.md").read_text(encoding="utf-8").splitlines()) <= 400
