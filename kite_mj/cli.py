@@ -5,21 +5,103 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import os
 import pathlib
+import shlex
+import shutil
 import sys
 import time
 
 import numpy as np
 
 DEFAULT_RUN = "runs/evolve"
+# The longest flight a command takes: a flight record keeps every 4 ms step (about 190 kB of
+# arrays a second of flight for one kite: 94 floats a step), so an hour is about 0.7 GB.
+MAX_SECONDS = 3600.0
+
+
+def _self_command() -> str:
+    """kite-mj as the user can type it again here: the script as it was invoked (by path, or
+    found on PATH), else the kite-mj installed beside this Python, else this Python's -m form."""
+    argv0 = sys.argv[0] if sys.argv else ""
+    if pathlib.Path(argv0).name == "kite-mj":
+        return shlex.quote(argv0) if os.sep in argv0 else "kite-mj"
+    beside = pathlib.Path(sys.executable).parent / "kite-mj"
+    if beside.exists():
+        found = shutil.which("kite-mj")
+        if found and pathlib.Path(found).resolve() == beside.resolve():
+            return "kite-mj"
+        try:
+            return shlex.quote(str(beside.relative_to(pathlib.Path.cwd())))
+        except ValueError:
+            return shlex.quote(str(beside))
+    return f"{shlex.quote(sys.executable)} -m kite_mj.cli"
+
+
+def _hint(*words) -> str:
+    """A kite-mj command line that works as printed: every word shell-quoted."""
+    return " ".join([_self_command(), *(shlex.quote(str(w)) for w in words)])
+
+
+def _seconds(text: str) -> float:
+    """argparse type: a duration in (0, MAX_SECONDS] s."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number of seconds, got {text!r}") from None
+    if not 0 < value <= MAX_SECONDS:
+        raise argparse.ArgumentTypeError(f"must be in (0, {MAX_SECONDS:g}] s, got {text}")
+    return value
+
+
+def _number(minimum: float, kind=float, above: bool = False):
+    """argparse type: a number (float or int) >= minimum (> minimum if `above`)."""
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be {'an integer' if kind is int else 'a number'}, "
+                                             f"got {text!r}") from None
+        if not (value > minimum if above else value >= minimum) or not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be {'>' if above else '>='} {minimum:g}, got {text}")
+        return value
+    parse.__name__ = kind.__name__
+    return parse
+
+
+def _out_path(text: str, default_name: str, suffixes: tuple[str, ...], option: str = "--out") -> pathlib.Path:
+    """An output file: a directory (existing, or written with a trailing /) gets `default_name` in it;
+    the name must end in one of `suffixes`; missing folders are created."""
+    out = pathlib.Path(text)
+    if out.is_dir() or text.endswith(("/", os.sep)):
+        out = out / default_name
+    if out.suffix.lower() not in suffixes:
+        raise ValueError(f"{option} must name a {' or '.join(suffixes)} file, got {text!r} "
+                         f"(e.g. {option} {shlex.quote(str(out.with_suffix(suffixes[0])))})")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _new_run_dir(text: str, force: bool) -> None:
+    """Refuse an --out that is a file, or a folder holding files that are not a kite-mj run
+    (a run writes log.csv, run.json, checkpoint.json, ... into it), unless --force."""
+    out = pathlib.Path(text)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {text} is a file; a run needs a directory (a new or an empty one)")
+    if out.is_dir() and not force and not ((out / "run.json").exists() or (out / "stages.json").exists()):
+        held = sorted(p.name for p in out.iterdir())
+        if held:
+            raise ValueError(f"--out {text} already holds files ({', '.join(held[:4])}{', ...' if len(held) > 4 else ''})"
+                             f" and no kite-mj run: choose a new or empty directory, or add --force to write into it")
 
 
 class _Progress:
     """A tqdm bar on stderr fed as progress(done, total, note); redrawn at most
     every 30 s when stderr is not a terminal (logs stay short)."""
 
-    def __init__(self, label: str):
+    def __init__(self, label: str, initial: int = 0):
         self.label = label
+        self.initial = initial  # done before this call (a resumed run): not counted in the rate and ETA
         self.bar = None
         self.start = time.perf_counter()
 
@@ -27,11 +109,11 @@ class _Progress:
         from tqdm import tqdm
 
         if self.bar is None:
-            self.bar = tqdm(total=total, desc=self.label, file=sys.stderr, dynamic_ncols=True,
-                            mininterval=0.2 if sys.stderr.isatty() else 30.0)
-        self.bar.update(done - self.bar.n)
-        if note:
+            self.bar = tqdm(total=total, initial=self.initial, desc=self.label, file=sys.stderr,
+                            dynamic_ncols=True, mininterval=0.2 if sys.stderr.isatty() else 30.0)
+        if note:  # before the update, which redraws: the note belongs to this `done`
             self.bar.set_postfix_str(note, refresh=False)
+        self.bar.update(done - self.bar.n)
         if done >= total:
             self.bar.close()
 
@@ -121,17 +203,42 @@ def _kite(args, task=None):
             name = under.get("kite")
     if name is None and task is not None:
         name = task.kite
-    return Kite.build(kite_geometry(name or "default"))
+    kite = Kite.build(kite_geometry(name or "default"))
+    if getattr(args, "controller", None):
+        _warn_other_kite(args.controller, kite, name or "default", task)
+    return kite
+
+
+def _warn_other_kite(path: str, kite, name: str, task) -> None:
+    """Say so (stderr) when a controller flies another kite, or another model, than it was evolved on."""
+    from kite_mj.controllers import load_controller
+
+    doc = load_controller(path)[2]
+    under = doc.get("evolved_under", {})
+    if task is not None and under.get("task", "figure8") != task.name:
+        return  # flown on another task on purpose (the pumping baselines)
+    own = under.get("kite", "default")
+    if own != name:
+        print(f"warning: {path} was evolved on the {own} kite; flying it on the {name} kite (--kite {name}) "
+              f"as asked", file=sys.stderr)
+    elif doc.get("model_hash") and doc["model_hash"] != kite.model_hash:
+        print(f"warning: {path} was evolved on another model of the {own} kite (model hash "
+              f"{doc['model_hash'][:8]}..., this one {kite.model_hash[:8]}...)", file=sys.stderr)
 
 
 def cmd_fly(args) -> int:
     from kite_mj.rollout import fly
     from kite_mj.wind import parse_wind
 
+    out = _out_path(args.out, "flight.npz", (".npz",))
+    if out.exists() and not args.force:
+        try:
+            _load_npz(str(out))
+        except ValueError:
+            raise ValueError(f"--out {out} exists and is not a kite-mj flight record: not overwritten "
+                             "(choose another --out, or add --force)") from None
     task = _task(args)
     duration = task.default_seconds if args.duration is None else args.duration
-    if not duration > 0:
-        raise ValueError(f"--duration must be > 0 s, got {duration}")
     wind = parse_wind(args.wind, args.wander)
     kite = _kite(args, task)
     policy, what = _policy(args, kite, task)
@@ -141,8 +248,6 @@ def cmd_fly(args) -> int:
     progress = _Progress(f"fly {duration:g} s")
     flight = fly(kite, policy, winds, [args.seed], qpos0=qpos0, record=True, progress=progress,
                  task=None if task.name == "figure8" else task)
-    out = pathlib.Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     record = dict(flight.record, wind_name=np.array(wind.name), steering=np.array(what), seed=np.array(args.seed),
                   task=np.array(task.name))
     np.savez_compressed(out, **record)
@@ -189,11 +294,12 @@ def cmd_plot(args) -> int:
 
     target = pathlib.Path(args.target)
     if target.is_dir():
-        out = pathlib.Path(args.out or target / "fitness.png")
+        out = _out_path(args.out, "fitness.png", (".png", ".pdf", ".svg")) if args.out else target / "fitness.png"
         plot_log(target, out)
     else:
-        out = pathlib.Path(args.out or target.with_suffix(".png"))
         record = _load_npz(args.target)
+        out = (_out_path(args.out, target.with_suffix(".png").name, (".png", ".pdf", ".svg")) if args.out
+               else target.with_suffix(".png"))
         plot_flight(record, out)
         from kite_mj.power import is_pumping_record
 
@@ -249,7 +355,8 @@ def cmd_render(args) -> int:
     if args.size not in SIZES:
         raise ValueError(f"--size must be one of {', '.join(SIZES)}, got {args.size!r}")
     width, height = SIZES[args.size]
-    out = render_flight(_load_npz(args.flight), pathlib.Path(args.out), camera=args.camera, fps=args.fps,
+    record = _load_npz(args.flight)
+    out = render_flight(record, _out_path(args.out, "flight.mp4", (".mp4", ".gif")), camera=args.camera, fps=args.fps,
                         width=width, height=height)
     print(f"wrote {out}")
     return 0
@@ -275,7 +382,7 @@ def cmd_polar(args) -> int:
         print(f"  Loyd's crosswind limit at 8 m/s for the {area:.2f} m^2 canopy: {loyd['power_W'] / 1e3:.1f} kW "
               f"(P = 4/27 * 0.5 rho A v^3 CL^3 / CD^2 at {loyd['alpha_deg']:.0f} deg: CL {loyd['CL']:.2f}, "
               f"CD {loyd['CD']:.3f}), reel-out factor 1/3, traction {loyd['traction_force_N']:.0f} N")
-    out = plot_polar(polars, pathlib.Path(args.out))
+    out = plot_polar(polars, _out_path(args.out, "polar.png", (".png", ".pdf", ".svg")))
     print(f"wrote {out}")
     return 0
 
@@ -285,6 +392,8 @@ def cmd_grid(args) -> int:
     from kite_mj.grid import Grid, run_grid, status_lines
 
     grid = Grid.load(pathlib.Path(args.grid))
+    if pathlib.Path(args.out).exists() and not pathlib.Path(args.out).is_dir():
+        raise ValueError(f"--out {args.out} is a file; a grid needs a directory (a new one, or the grid's own)")
     if args.status:
         for line in status_lines(grid, pathlib.Path(args.out)):
             print(line)
@@ -296,7 +405,7 @@ def cmd_grid(args) -> int:
         raise ValueError(str(err)) from None
     robust = sum(r["robust"] for r in results)
     print(f"grid {args.out}: {len(results)} runs finished, {robust} with robust figure-eights; "
-          f"this call took {time.perf_counter() - start:.0f} s. Report: kite-mj report {args.out}")
+          f"this call took {time.perf_counter() - start:.0f} s. Report: {_hint('report', args.out)}")
     return 0
 
 
@@ -342,6 +451,13 @@ def cmd_evolve(args) -> int:
             task_defaults = ("kite", "fitness", "trial_seconds", "champion_traces")
             base = {k: v for k, v in base.items() if k not in task_defaults}
         config = EvolutionConfig.from_dict({**base, **overrides}, source="options")
+        _new_run_dir(args.out, args.force)
+        from kite_mj.geometry import kite_geometry
+
+        timestep = kite_geometry(config.kite).timestep
+        if round(config.trial_seconds / timestep) < 1:  # before anything is written: a run of no steps
+            raise ValueError(f"trial_seconds {config.trial_seconds:g} is shorter than one step ({timestep:g} s): "
+                             f"give at least {timestep:g}")
         about = (f"task {config.task}, {config.controller}, population {config.population}, "
                  f"{config.generations} generations of {config.trial_seconds:g} s trials, wind {config.wind}, "
                  f"seed {config.seed}")
@@ -361,12 +477,27 @@ def cmd_evolve(args) -> int:
         if staged is not None:
             print(f"stage {k} of {len(staged.configs)}: {stage_evo.dir}, generation {stage_evo.generation} "
                   f"of {stage_evo.config.generations}")
-        bars.append((_Progress(f"evolve stage {k}" if staged else "evolve"), stage_evo.generation))
+        bars.append((_Progress(f"evolve stage {k}" if staged else "evolve", initial=stage_evo.generation),
+                     stage_evo.generation))
+        timing.clear()
+
+    timing = []  # (generation, perf_counter) of this call's first generations: the measured rate
 
     def progress(row, total):
         bars[-1][0](row["generation"], total, f"best {row['best']:.0f} {unit} mean {row['mean']:.0f} {unit}")
+        if len(timing) < 2:
+            timing.append((row["generation"], time.perf_counter()))
+            if len(timing) == 2 and row["generation"] < total:  # the second: past numba's compilation
+                (g0, t0), (g1, t1) = timing
+                each = (t1 - t0) / max(1, g1 - g0)
+                from tqdm import tqdm
+
+                tqdm.write(f"measured {each:.1f} s a generation: about {each * (total - g1) / 60:.0f} min for the "
+                           f"{total - g1} left (it depends on the cores free)", file=sys.stderr)
 
     start = time.perf_counter()
+    print("the first generation includes numba compiling the simulation's kernels (about 40 s on a first run, "
+          "cached after)", file=sys.stderr)
     try:
         if staged is None:
             announce(1, evo)
@@ -377,13 +508,13 @@ def cmd_evolve(args) -> int:
             ran, champion = f"{len(bars)} stage(s)", staged.dir / "champion.json"
     except KeyboardInterrupt:
         where = staged.dir if staged else evo.dir
-        print(f"\ninterrupted: the last generation is checkpointed; continue with: kite-mj evolve --resume {where}",
+        print(f"\ninterrupted: the last generation is checkpointed; continue with: {_hint('evolve', '--resume', where)}",
               file=sys.stderr)
         return 130
     print(f"{ran} in {time.perf_counter() - start:.0f} s; champion: population member {summary['index']}, mean "
           f"fitness {summary['mean_fitness']:.1f} {unit}, crashed on {summary['crashes']} of {summary['traces']} "
           f"fresh traces -> {champion}")
-    print(f"fly it: kite-mj fly --controller {champion} --out flight.npz")
+    print(f"fly it: {_hint('fly', '--controller', champion, '--out', 'flight.npz')}")
     return 0
 
 
@@ -392,7 +523,7 @@ def cmd_view(args) -> int:
 
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise ValueError("the viewer needs a screen (no DISPLAY is set); "
-                         "kite-mj fly then kite-mj render makes an offscreen GIF instead")
+                         "kite-mj fly, then kite-mj render, writes an offscreen MP4 video instead")
     import mujoco
     import mujoco.viewer
 
@@ -457,29 +588,41 @@ def _add_flight_options(p):
     p.add_argument("--controller", help="a controller JSON (e.g. a run's champion.json)")
     p.add_argument("--wind", default="gusty", help="constant, gusty, storm, fig5, phases like "
                    "constant:40,storm:40,constant, or a CSV of time,speed[,direction_deg]")
-    p.add_argument("--wander", type=float, default=0.0, help="lateral wind direction wander, std in degrees")
+    p.add_argument("--wander", type=_number(0.0), default=0.0,
+                   help="lateral wind direction wander, std in degrees (gust presets only)")
     p.add_argument("--seed", type=int, default=1, help="seed of the wind trace and the sensor noise")
-    p.add_argument("--duration", type=float, help="seconds (default: the task's, figure8 42 as the paper, "
-                   "pumping 180)")
+    p.add_argument("--duration", type=_seconds, help="seconds (default: the task's, figure8 42 as the paper, "
+                   f"pumping 180; at most {MAX_SECONDS:g})")
     p.add_argument("--kite", help="a kite variant: default, flat-plate or pumping (default: the controller's own, "
                    "else the task's)")
     p.add_argument("--task", choices=("figure8", "pumping"), help="default: the controller's own, else figure8")
 
 
+class _UsageError(Exception):
+    """A bad command line, said in one line (argparse prints its whole usage and exits)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise _UsageError(f"{self.prog}: error: {message} (see {self.prog} --help)")
+
+
 def parser() -> argparse.ArgumentParser:
-    top = argparse.ArgumentParser(prog="kite-mj", description="Fly and evolve controllers for a MuJoCo kite.")
+    top = _Parser(prog="kite-mj", description="Fly and evolve controllers for a MuJoCo kite.")
     sub = top.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("fly", help="fly one kite and write its record as NPZ")
     _add_flight_options(p)
     p.add_argument("--start", help="AZIMUTH,ELEVATION in degrees (default: zenith)")
-    p.add_argument("--out", default="flight.npz")
+    p.add_argument("--out", default="flight.npz", help="an .npz path (a directory gets flight.npz in it)")
+    p.add_argument("--force", action="store_true", help="overwrite --out even if it is not a flight record")
     p.set_defaults(func=cmd_fly)
 
     p = sub.add_parser("plot", help="plot a flight NPZ, or a run directory's fitness per generation")
     p.add_argument("target")
     p.add_argument("--out", help="PNG path (default beside the input)")
-    p.add_argument("--phases", type=float, help="also draw the path in stretches of this many seconds (Fig. 5)")
+    p.add_argument("--phases", type=_number(0.0, above=True),
+                   help="also draw the path in stretches of this many seconds (Fig. 5; at most 12 of them)")
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("analyze", help="figure-eight analysis of a flight NPZ")
@@ -489,9 +632,10 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("assess", help="fly a controller on many fresh wind traces: crash rate, cycles, force")
     p.add_argument("--controller", required=True, help="a controller JSON")
     p.add_argument("--wind", default="gusty", help="as for fly")
-    p.add_argument("--wander", type=float, default=0.0, help="lateral wind direction wander, std in degrees")
-    p.add_argument("--traces", type=int, default=20)
-    p.add_argument("--duration", type=float, help="seconds per flight (default: the task's, 42 or 180)")
+    p.add_argument("--wander", type=_number(0.0), default=0.0,
+                   help="lateral wind direction wander, std in degrees (gust presets only)")
+    p.add_argument("--traces", type=_number(1, int), default=20)
+    p.add_argument("--duration", type=_seconds, help="seconds per flight (default: the task's, 42 or 180)")
     p.add_argument("--kite", help="a kite variant: default, flat-plate or pumping (default: the controller's own, "
                    "else the task's)")
     p.set_defaults(func=cmd_assess)
@@ -500,7 +644,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("flight")
     p.add_argument("--out", default="flight.mp4", help="an .mp4 (default flight.mp4) or .gif path")
     p.add_argument("--camera", default="bar", help="a camera of models/scene.xml: bar (default) or side")
-    p.add_argument("--fps", type=float, default=25.0)
+    p.add_argument("--fps", type=_number(0.0, above=True), default=25.0)
     p.add_argument("--size", default="480p", help="480p (640x480, default) or 720p (1280x720)")
     p.set_defaults(func=cmd_render)
 
@@ -511,7 +655,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="polar.png")
     p.set_defaults(func=cmd_polar)
 
-    p = sub.add_parser("evolve", help="evolve controllers with the microbial GA")
+    p = sub.add_parser("evolve", help="evolve controllers with the microbial GA (or CMA-ES)")
     p.add_argument("--config", help="a TOML file of the settings below (options override it)")
     p.add_argument("--out", default=DEFAULT_RUN, help=f"run directory (default {DEFAULT_RUN})")
     p.add_argument("--resume", metavar="RUNDIR", help="continue a run from its checkpoint")
@@ -524,7 +668,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int)
     p.add_argument("--population", type=int)
     p.add_argument("--generations", type=int)
-    p.add_argument("--trial-seconds", dest="trial_seconds", type=float)
+    p.add_argument("--trial-seconds", dest="trial_seconds", type=_seconds)
     p.add_argument("--mutation", type=float)
     p.add_argument("--recombination", type=float, help="REC: probability a loser gene is copied")
     p.add_argument("--deme", type=int)
@@ -543,7 +687,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--single-stage", dest="single_stage", action="store_true",
                    help="run the first stage only of a task that evolves in stages (pumping: 200 generations "
                    "without the second stage's crash cost; kite_mj/stages.py)")
-    p.add_argument("--threads", type=int, default=0, help="batch threads (0: all cores); results do not depend on it")
+    p.add_argument("--threads", type=_number(0, int), default=0,
+                   help="batch threads (0: all cores); results do not depend on it")
+    p.add_argument("--force", action="store_true",
+                   help="write the run into an --out folder that holds other files (files of a run's names are replaced)")
     p.set_defaults(func=cmd_evolve)
 
     p = sub.add_parser("grid", help="run an experiment grid (conditions x seeds) on Ray; resumable")
@@ -567,7 +714,11 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    args = parser().parse_args(argv)
+    try:
+        args = parser().parse_args(argv)
+    except _UsageError as err:
+        print(err, file=sys.stderr)
+        return 2
     if args.command == "render":
         import kite_mj.render  # noqa: F401  before anything imports mujoco
     try:

@@ -283,4 +283,10 @@ def load_controller(path: pathlib.Path | str) -> tuple[NetworkSpec, np.ndarray, 
         raise ValueError(f"{path} is not a kite_mj controller file ({type(err).__name__}: {err})") from None
     if genome.shape != (spec.genome_size,) or not np.all(np.isfinite(genome)) or np.any(np.abs(genome) > 1):
         raise ValueError(f"{path}: genome must be {spec.genome_size} finite genes in [-1, 1]")
+    under = doc.get("evolved_under", {})  # read by the CLI for the controller's kite and task
+    if not isinstance(under, dict):
+        raise ValueError(f"{path}: evolved_under must be a table of the run's settings, got {under!r}")
+    for key, kind in (("kite", str), ("task", str), ("task_options", dict)):
+        if key in under and not isinstance(under[key], kind):
+            raise ValueError(f"{path}: evolved_under.{key} must be a {kind.__name__}, got {under[key]!r}")
     return spec, genome, doc

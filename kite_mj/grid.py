@@ -45,13 +45,17 @@ import dataclasses
 import json
 import os
 import pathlib
+import re
 import shutil
+import socket
 import time
 import tomllib
 
 from kite_mj.checkpoint import CheckpointError, atomic_write_text
 
 GRID_FILE = "GRID.toml"
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")  # a condition's name is one folder of DIR, never a path
+CONNECT_TIMEOUT = 10.0  # s: --address is refused if nothing answers by then (Ray itself retries for minutes)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,6 +110,11 @@ class Grid:
         base = data.get("base", {})
         if "seed" in base or any("seed" in c for c in conditions.values() if isinstance(c, dict)):
             raise ValueError(f"{source}: seeds come from the top-level seeds list, not from 'seed' keys")
+        continuations = data.get("continuations", {})
+        for name in [*conditions, *(continuations if isinstance(continuations, dict) else ())]:
+            if not NAME.fullmatch(name):
+                raise ValueError(f"{source}: name {name!r} must be letters, digits, '.', '_' and '-' (not starting "
+                                 "with '.' or '-'): it is a folder of the grid's directory")
         grid = cls(text, data)
         for cell in grid.cells():  # validates every key of every cell
             EvolutionConfig.from_dict(cell.config, source=f"{source}, {cell.name}")
@@ -374,5 +383,31 @@ def _ray(address: str | None):
             ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
                      configure_logging=False)
         else:
-            ray.init(address=address, log_to_driver=False)
+            _check_address(address)
+            try:
+                ray.init(address=address, log_to_driver=False)
+            except ConnectionError as err:
+                raise ValueError(f"no Ray cluster at --address {address} ({str(err).splitlines()[0][:200]}); start "
+                                 "one with `ray start --head`, or leave --address out for a local instance") from None
     return ray
+
+
+def _check_address(address: str) -> None:
+    """Refuse within CONNECT_TIMEOUT an --address that is malformed, needs a missing Ray Client, or at
+    which nothing listens ('auto' is left to Ray, which raises ConnectionError at once without a cluster)."""
+    if address == "auto":
+        return
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not (sep and host and port.isdigit()):
+        raise ValueError(f"--address must be auto, HOST:PORT or ray://HOST:PORT, got {address!r}")
+    if address.startswith("ray://"):
+        try:
+            import grpc  # noqa: F401  Ray Client's transport: the ray[client] extra
+        except ImportError:
+            raise ValueError(f"--address {address} needs Ray Client: pip install 'ray[client]' "
+                             "(the [grid] extra installs it)") from None
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT).close()
+    except OSError as err:
+        raise ValueError(f"nothing answers at --address {address} within {CONNECT_TIMEOUT:g} s "
+                         f"({err.strerror or err}); is the cluster up?") from None

@@ -14,6 +14,8 @@ import numpy as np  # noqa: E402
 
 from kite_mj.analysis import path_angles  # noqa: E402
 
+MAX_PHASES = 12  # plot_phases: panels side by side
+
 
 def _wingtips(record: dict, kite_index: int) -> np.ndarray:
     """(T, 2, 3) m: the leading-edge wingtips (particles of row 0, first and last column)."""
@@ -81,6 +83,9 @@ def plot_phases(record: dict, out: pathlib.Path, seconds: float, kite_index: int
     t = np.asarray(record["time"])[:steps]
     az, el = path_angles(np.asarray(record["positions"])[:steps, kite_index])
     n = max(1, int(np.ceil(t[-1] / seconds - 1e-9))) if steps else 1
+    if n > MAX_PHASES:  # one panel each: thousands would take minutes and be unreadable
+        raise ValueError(f"phases of {seconds:g} s cut this {t[-1]:g} s flight into {n} panels; at most "
+                         f"{MAX_PHASES}: give at least {t[-1] / MAX_PHASES:.3g} s")
     fig, axes = plt.subplots(1, n, figsize=(4.5 * n, 4), squeeze=False)
     for k, ax in enumerate(axes[0]):
         sel = (t > k * seconds) & (t <= (k + 1) * seconds)

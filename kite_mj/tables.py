@@ -28,6 +28,11 @@ def read_numeric_csv(path: pathlib.Path, what: str, columns: tuple[str, ...], op
         raise ValueError(f"cannot read {what} {path}: every row must be numbers: {expect}") from None
     if not data or any(len(r) < need for r in data):
         raise ValueError(f"cannot read {what} {path}: needs rows of {expect}")
+    widths = [len(r) for r in data]
+    if len(set(widths)) > 1:  # an optional column missing from some rows only would read as 0
+        k = next(i for i, w in enumerate(widths) if w != widths[0])
+        raise ValueError(f"cannot read {what} {path}: data row {k + 1} has {widths[k]} values, the first "
+                         f"{widths[0]}: every row needs the same columns ({expect})")
     return np.array([r + [0.0] * (len(columns) - len(r)) for r in data], dtype=float)
 
 

@@ -176,6 +176,9 @@ def parse_wind(text: str, wander_deg: float = 0.0) -> Wind:
     if text.lower().endswith(".csv"):
         if not pathlib.Path(text).is_file():
             raise ValueError(f"wind file {text} does not exist")
+        if wander_deg:  # a recorded trace carries its own direction (the CSV's third column)
+            raise ValueError(f"--wander {wander_deg:g} applies to the gust presets; a .csv trace ({text}) gives "
+                             "its own direction column: drop --wander")
         return Wind(phases=(), csv_path=text, name=text)
     if not wander_deg >= 0:
         raise ValueError(f"wind wander must be >= 0 degrees, got {wander_deg}")

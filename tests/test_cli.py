@@ -85,7 +85,26 @@ def test_evolve_then_resume_then_fly_the_champion(tmp_path, capsys):
     (["fly", "--steer", "zigzag"], "--steer must be none, sine"),
     (["fly", "--steer", "sine:0.9:5"], "amplitude must be in"),
     (["fly", "--wind", "tornado"], "unknown wind 'tornado'"),
-    (["fly", "--duration", "-1"], "--duration must be > 0"),
+    (["fly", "--duration", "-1"], "argument --duration: must be in (0, 3600] s, got -1"),
+    (["fly", "--duration", "inf"], "argument --duration: must be in (0, 3600] s, got inf"),
+    (["fly", "--duration", "1e12"], "must be in (0, 3600] s, got 1e12"),
+    (["assess", "--controller", "c.json", "--duration", "inf"], "must be in (0, 3600] s"),
+    (["evolve", "--threads", "-3"], "argument --threads: must be >= 0, got -3"),
+    (["evolve", "--trial-seconds", "0.001", "--out", "r"], "shorter than one step (0.004 s)"),
+    (["evolve", "--out", "notes.txt"], "--out notes.txt is a file"),
+    (["grid", "g.toml", "--out", "notes.txt"], "--out notes.txt is a file"),
+    (["grid", "escape.toml", "--out", "g", "--no-ray"], "name '../escape' must be letters"),
+    (["grid", "g.toml", "--out", "g", "--address", "127.0.0.1:1"], "nothing answers at --address 127.0.0.1:1"),
+    (["grid", "g.toml", "--out", "g", "--address", "nowhere"], "--address must be auto, HOST:PORT"),
+    (["fly", "--controller", "under.json"], "evolved_under must be a table"),
+    (["fly", "--wind", "w.csv", "--wander", "20"], "--wander 20 applies to the gust presets"),
+    (["fly", "--wind", "short_row.csv"], "data row 2 has 2 values, the first 3"),
+    (["fly", "--out", "myflight"], "--out must name a .npz file, got 'myflight'"),
+    (["fly", "--out", "notes.npz"], "exists and is not a kite-mj flight record: not overwritten"),
+    (["plot", "f.npz", "--phases", "0"], "argument --phases: must be > 0, got 0"),
+    (["plot", "f.npz", "--phases", "0.01"], "at most 12: give at least"),
+    (["plot", "f.npz", "--out", "f.txt"], "--out must name a .png or .pdf or .svg file"),
+    (["fly", "--dureation", "3"], "unrecognized arguments: --dureation 3 (see kite-mj --help)"),
     (["fly", "--controller", "missing.json"], "cannot read controller"),
     (["fly", "--start", "10"], "start must be zenith, random or AZIMUTH,ELEVATION"),
     (["fly", "--start", "random"], "--start for one flight must be"),
@@ -103,14 +122,108 @@ def test_evolve_then_resume_then_fly_the_champion(tmp_path, capsys):
     (["evolve", "--resume", "x", "--seed", "3"], "--resume takes its settings from the run"),
     (["view"], "the viewer needs a screen"),
 ])
-def test_bad_input_is_one_clear_line(argv, message, capsys, tmp_path, monkeypatch):
+def test_bad_input_is_one_clear_line(argv, message, capsys, tmp_path, monkeypatch, small_flight):
+    import json
+
+    from kite_mj.controllers import NetworkSpec, save_controller
+
     monkeypatch.chdir(tmp_path)
     (tmp_path / "notes.txt").write_text("not a flight\n")
+    (tmp_path / "notes.npz").write_text("the user's own file\n")
+    shutil.copy(small_flight, tmp_path / "f.npz")
+    spec = NetworkSpec()
+    save_controller(tmp_path / "c.json", spec, np.zeros(spec.genome_size))
+    doc = json.loads((tmp_path / "c.json").read_text())
+    (tmp_path / "under.json").write_text(json.dumps({**doc, "evolved_under": "flat-plate"}))
+    (tmp_path / "g.toml").write_text("seeds = [1]\n[base]\ngenerations = 1\n[conditions.a]\n")
+    (tmp_path / "escape.toml").write_text('seeds = [1]\n[conditions."../escape"]\n')
+    (tmp_path / "w.csv").write_text("time,speed,direction\n0,8,0\n100,8,10\n")
+    (tmp_path / "short_row.csv").write_text("time,speed,direction\n0,8,0\n100,8\n")
     monkeypatch.delenv("DISPLAY", raising=False)  # so that `view` has no screen here
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert (tmp_path / "notes.npz").read_text() == "the user's own file\n"
+    assert not (tmp_path / "r").exists()  # a refused run leaves no directory behind
+
+
+@pytest.fixture(scope="module")
+def small_flight(tmp_path_factory):
+    out = tmp_path_factory.mktemp("flight") / "f.npz"
+    assert main(["fly", "--duration", "2", "--out", str(out)]) == 0
+    return out
+
+
+def test_outputs_go_where_asked_and_no_user_file_is_overwritten(tmp_path, capsys, monkeypatch, small_flight):
+    """--out FOLDER/ and missing folders are what the user meant; a user's files are kept unless --force."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["fly", "--duration", "0.2", "--out", "new/"]) == 0
+    assert "wrote new/flight.npz" in capsys.readouterr().out and (tmp_path / "new" / "flight.npz").is_file()
+    assert main(["fly", "--duration", "0.2", "--out", "new"]) == 0  # an existing folder: flight.npz in it
+    assert main(["fly", "--duration", "0.2", "--out", "new/flight.npz"]) == 0  # a flight record is replaced
+    (tmp_path / "mine.npz").write_text("mine")
+    assert main(["fly", "--duration", "0.2", "--out", "mine.npz"]) == 2
+    assert (tmp_path / "mine.npz").read_text() == "mine"
+    assert main(["fly", "--duration", "0.2", "--out", "mine.npz", "--force"]) == 0
+    assert main(["plot", str(small_flight), "--out", "a/b/x.png", "--phases", "1"]) == 0
+    assert (tmp_path / "a/b/x.png").is_file() and (tmp_path / "a/b/x_phases.png").is_file()
+    assert main(["polar", "--out", "c/p.png"]) == 0 and (tmp_path / "c/p.png").is_file()
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    (folder / "log.csv").write_text("my own log\n")
+    assert main(["evolve", "--out", "folder", "--population", "4", "--generations", "1"]) == 2
+    assert "already holds files (log.csv) and no kite-mj run" in capsys.readouterr().err
+    assert (folder / "log.csv").read_text() == "my own log\n" and sorted(os.listdir(folder)) == ["log.csv"]
+
+
+def test_render_makes_missing_folders(tmp_path, small_flight):
+    assert main(["render", str(small_flight), "--out", str(tmp_path / "no" / "dir" / "x.gif"), "--fps", "2"]) == 0
+    assert (tmp_path / "no" / "dir" / "x.gif").stat().st_size > 0
+
+
+def test_hints_are_commands_that_run_as_printed(tmp_path, capsys, monkeypatch):
+    """The hint names kite-mj as it was invoked (.venv/bin/kite-mj after README's install) and quotes paths."""
+    import shlex
+
+    from kite_mj import cli
+
+    monkeypatch.setattr(sys, "argv", [".venv/bin/kite-mj", "evolve"])
+    assert cli._hint("evolve", "--resume", "runs/my run") == ".venv/bin/kite-mj evolve --resume 'runs/my run'"
+    monkeypatch.setattr(sys, "argv", ["kite-mj"])
+    assert cli._hint("fly") == "kite-mj fly"  # found on PATH
+    monkeypatch.setattr(sys, "argv", ["/usr/lib/python3/pytest"])
+    words = shlex.split(cli._hint("report", "a b"))
+    assert words[-2:] == ["report", "a b"] and (words[0].endswith("kite-mj") or words[1:3] == ["-m", "kite_mj.cli"])
+    run = tmp_path / "my run"
+    assert main(["evolve", "--out", str(run), "--population", "4", "--generations", "3", "--trial-seconds", "0.2",
+                 "--champion-traces", "1"]) == 0
+    out, err = capsys.readouterr()
+    hint = next(line for line in out.splitlines() if line.startswith("fly it: ")).removeprefix("fly it: ")
+    assert shlex.split(hint)[-4:] == ["--controller", str(run / "champion.json"), "--out", "flight.npz"]
+    assert "numba compiling" in err and "measured" in err and "s a generation" in err
+
+
+def test_resumed_progress_counts_only_its_own_generations(monkeypatch):
+    """The ETA after --resume: the generations done before are tqdm's `initial`, not a burst of speed;
+    the best/mean note is the generation's own, set before the bar redraws."""
+    from kite_mj.cli import _Progress
+
+    bar = _Progress("evolve", initial=150)
+    bar(151, 200, "best 7 N mean 3 N")
+    assert bar.bar.format_dict["initial"] == 150 and bar.bar.n == 151
+    assert "best 7 N" in bar.bar.format_dict["postfix"]
+    bar.bar.close()
+
+
+def test_a_controller_flown_on_another_kite_is_said(tmp_path, capsys):
+    models = pathlib.Path(__file__).resolve().parent.parent / "models" / "controllers"
+    assert main(["fly", "--controller", str(models / "flat_plate_dtrnn_seed4.json"), "--kite", "default",
+                 "--duration", "0.2", "--out", str(tmp_path / "f.npz")]) == 0
+    assert "was evolved on the flat-plate kite; flying it on the default kite" in capsys.readouterr().err
+    assert main(["fly", "--controller", str(models / "flat_plate_dtrnn_seed4.json"), "--duration", "0.2",
+                 "--out", str(tmp_path / "f.npz")]) == 0
+    assert "warning" not in capsys.readouterr().err
 
 
 def test_polar_plot(tmp_path):

@@ -235,3 +235,25 @@ def test_generations_left_count_what_each_cell_has_still_to_run(tmp_path):
 
     shutil.rmtree(root / "longer" / "seed1")  # not started: it will carry its finished source on
     assert generations_left(cells["longer"], root) == 2
+
+
+def test_an_address_without_a_cluster_is_one_clear_error_not_a_wait(monkeypatch):
+    """--address auto with no cluster (Ray raises ConnectionError) and an address nothing listens at
+    (Ray would retry for minutes) are refused at once, naming the address."""
+    import time
+
+    import ray
+
+    from kite_mj import grid as grid_module
+
+    def no_cluster(*args, **kwargs):
+        raise ConnectionError("Could not find any running Ray instance. Please specify the one to connect to.")
+
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)
+    monkeypatch.setattr(ray, "init", no_cluster)
+    with pytest.raises(ValueError, match="no Ray cluster at --address auto"):
+        grid_module._ray("auto")
+    start = time.perf_counter()
+    with pytest.raises(ValueError, match="nothing answers at --address 127.0.0.1:1"):
+        grid_module._ray("127.0.0.1:1")
+    assert time.perf_counter() - start < 30
