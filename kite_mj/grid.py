@@ -45,13 +45,17 @@ import dataclasses
 import json
 import os
 import pathlib
+import re
 import shutil
+import socket
 import time
 import tomllib
 
 from kite_mj.checkpoint import CheckpointError, atomic_write_text
 
 GRID_FILE = "GRID.toml"
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")  # a condition's name is one folder of DIR, never a path
+CONNECT_TIMEOUT = 10.0  # s: --address is refused if nothing answers by then (Ray itself retries for minutes)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,6 +110,11 @@ class Grid:
         base = data.get("base", {})
         if "seed" in base or any("seed" in c for c in conditions.values() if isinstance(c, dict)):
             raise ValueError(f"{source}: seeds come from the top-level seeds list, not from 'seed' keys")
+        continuations = data.get("continuations", {})
+        for name in [*conditions, *(continuations if isinstance(continuations, dict) else ())]:
+            if not NAME.fullmatch(name):
+                raise ValueError(f"{source}: name {name!r} must be letters, digits, '.', '_' and '-' (not starting "
+                                 "with '.' or '-'): it is a folder of the grid's directory")
         grid = cls(text, data)
         for cell in grid.cells():  # validates every key of every cell
             EvolutionConfig.from_dict(cell.config, source=f"{source}, {cell.name}")
@@ -193,7 +202,6 @@ def status_lines(grid: Grid, root: pathlib.Path) -> list[str]:
 
 def run_cell(cell: Cell, root: str, nthread: int = 1) -> dict:
     """Evolve (or resume) one cell, then assess it; returns its summary line's fields."""
-    from kite_mj.assess import battery
     from kite_mj.controllers import load_controller
     from kite_mj.evolve import Evolution, EvolutionConfig
     from kite_mj.geometry import kite_geometry
@@ -245,21 +253,14 @@ def run_cell(cell: Cell, root: str, nthread: int = 1) -> dict:
     if status != "done":
         spec, genome, _ = load_controller(d / "champion.json")
         kite = Kite.build(kite_geometry(config.kite))
-        if config.task == "pumping":  # net power on unseen gusty traces of the task's length
-            from kite_mj.power import assess_pumping
-            from kite_mj.wind import parse_wind
-
-            result = assess_pumping(kite, spec, genome, config.task_model, parse_wind("gusty"), cell.test_traces,
-                                    config.trial_seconds, first_seed=4 * 10**9)
-        else:
-            result = battery(kite, spec, genome, cell.test_traces)
+        result = config.task_model.held_out(kite, spec, genome, cell.test_traces, config.trial_seconds)
         atomic_write_text(d / "assessment.json", json.dumps(result, indent=1) + "\n")
     doc = json.loads((d / "champion.json").read_text(encoding="utf-8"))
     assessment = json.loads((d / "assessment.json").read_text(encoding="utf-8"))
-    robust = assessment.get("robust_figure_eights", assessment.get("positive_without_crash"))
+    robust = assessment[config.task_model.verdict_key]
     return {"name": cell.name, "seed": cell.seed, "fitness": doc["champion"]["mean_fitness"],
             "robust": robust, "seconds": time.perf_counter() - start, "was": status,
-            "bar": "positive power, no crash" if config.task == "pumping" else "robust figure-eights"}
+            "bar": config.task_model.bar}
 
 
 def generations_left(cell: Cell, root: pathlib.Path) -> int:
@@ -374,5 +375,31 @@ def _ray(address: str | None):
             ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
                      configure_logging=False)
         else:
-            ray.init(address=address, log_to_driver=False)
+            _check_address(address)
+            try:
+                ray.init(address=address, log_to_driver=False)
+            except ConnectionError as err:
+                raise ValueError(f"no Ray cluster at --address {address} ({str(err).splitlines()[0][:200]}); start "
+                                 "one with `ray start --head`, or leave --address out for a local instance") from None
     return ray
+
+
+def _check_address(address: str) -> None:
+    """Refuse within CONNECT_TIMEOUT an --address that is malformed, needs a missing Ray Client, or at
+    which nothing listens ('auto' is left to Ray, which raises ConnectionError at once without a cluster)."""
+    if address == "auto":
+        return
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not (sep and host and port.isdigit()):
+        raise ValueError(f"--address must be auto, HOST:PORT or ray://HOST:PORT, got {address!r}")
+    if address.startswith("ray://"):
+        try:
+            import grpc  # noqa: F401  Ray Client's transport: the ray[client] extra
+        except ImportError:
+            raise ValueError(f"--address {address} needs Ray Client: pip install 'ray[client]' "
+                             "(the [grid] extra installs it)") from None
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT).close()
+    except OSError as err:
+        raise ValueError(f"nothing answers at --address {address} within {CONNECT_TIMEOUT:g} s "
+                         f"({err.strerror or err}); is the cluster up?") from None
