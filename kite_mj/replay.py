@@ -28,13 +28,11 @@ import math
 import pathlib
 import time as _time
 
-import mujoco
-import numba
 import numpy as np
 
-from kite_mj.aero import AeroKernel
 from kite_mj.flightdata import SAMPLE_TIME, FlightCycle, cycle_metrics, load_cycle
-from kite_mj.tether_chain import chain_forces
+from kite_mj.sim import KiteSim
+from kite_mj.tasks.replay import ReplayRun
 from kite_mj.v3 import V3Geometry, V3Kite
 from kite_mj.windprofile import WindProfile, reference_speed
 
@@ -103,39 +101,6 @@ def start_state(kite: V3Kite, cycle: FlightCycle, wind: np.ndarray, alpha: float
     return (pos - kite.reference_positions).ravel(), vel.ravel(), length0
 
 
-@numba.njit(cache=True, nogil=True)
-def track_command(qpos, qvel, reference, members, masses, target, gain, damping, limit, sign, last_course):
-    """(command, course) of the path tracker for one kite (module docstring); course in rad."""
-    m_total = 0.0
-    p = np.zeros(3)
-    v = np.zeros(3)
-    for j in range(members.shape[0]):
-        k = members[j]
-        m_total += masses[j]
-        for d in range(3):
-            p[d] += masses[j] * (reference[k, d] + qpos[3 * k + d])
-            v[d] += masses[j] * qvel[3 * k + d]
-    p /= m_total
-    v /= m_total
-    r = math.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2)
-    er = p / r
-    vt = v - (v[0] * er[0] + v[1] * er[1] + v[2] * er[2]) * er
-    dt_ = target - (target[0] * er[0] + target[1] * er[1] + target[2] * er[2]) * er  # target dir, tangential
-    # course: vt's angle in the tangent plane from 'up' (towards the zenith), about the outward radial
-    up = np.array([0.0, 0.0, 1.0]) - er[2] * er
-    nu = math.sqrt(up[0] ** 2 + up[1] ** 2 + up[2] ** 2)
-    up /= nu
-    side = np.array([er[1] * up[2] - er[2] * up[1], er[2] * up[0] - er[0] * up[2], er[0] * up[1] - er[1] * up[0]])
-    course = math.atan2(vt[0] * side[0] + vt[1] * side[1] + vt[2] * side[2],
-                        vt[0] * up[0] + vt[1] * up[1] + vt[2] * up[2])
-    want = math.atan2(dt_[0] * side[0] + dt_[1] * side[1] + dt_[2] * side[2],
-                      dt_[0] * up[0] + dt_[1] * up[1] + dt_[2] * up[2])
-    err = (want - course + math.pi) % (2 * math.pi) - math.pi
-    rate = (course - last_course + math.pi) % (2 * math.pi) - math.pi
-    u = sign * (gain * err - damping * rate)
-    return min(limit, max(-limit, u)), course
-
-
 @dataclasses.dataclass
 class Replay:
     """The result: samples at the cycle's times, the record, the metrics."""
@@ -149,117 +114,75 @@ class Replay:
 
 def replay(cycle: FlightCycle, config: ReplayConfig = ReplayConfig(), geometry: V3Geometry = V3Geometry(),
            seconds: float | None = None) -> Replay:
-    """Fly `cycle` (or its first `seconds`) on the V3 model; see the module docstring."""
+    """Fly `cycle` (or its first `seconds`) on the V3 model through KiteSim; see the module docstring."""
     kite = V3Kite.build(geometry)
-    g, m = geometry, kite.model
-    d = mujoco.MjData(m)
+    g = geometry
     dt = kite.timestep
-    n_samples = cycle.n if seconds is None else min(cycle.n, int(round(seconds / SAMPLE_TIME)))
+    n_samples = cycle.n if seconds is None else min(cycle.n, max(int(round(seconds / SAMPLE_TIME)), 2))
     per_sample = int(round(SAMPLE_TIME / dt))
     n_steps = (n_samples - 1) * per_sample + 1
     t_steps = np.arange(n_steps) * dt
     interp = lambda x: np.interp(t_steps, cycle.time, x)
     v_ref = interp(reference_speed(config.profile, cycle))
-    wdir = np.unwrap(cycle.wind_direction_6m)
-    wind_dir = interp(wdir)
-    wind = np.stack([v_ref * np.cos(wind_dir), v_ref * np.sin(wind_dir), np.zeros(n_steps)], axis=1)
-    reel = interp(cycle.reel_speed)
-    depower = interp(cycle.depower)
-    steering_meas = interp(cycle.steering)
+    wind_dir = interp(np.unwrap(cycle.wind_direction_6m))
+    wind_ref = np.stack([v_ref * np.cos(wind_dir), v_ref * np.sin(wind_dir), np.zeros(n_steps)], axis=1)
     target_t = np.minimum(t_steps + config.lookahead, cycle.time[-1])
     target = np.stack([np.interp(target_t, cycle.time, cycle.position[:, k]) for k in range(3)], axis=1)
     target /= np.linalg.norm(target, axis=1, keepdims=True)
-    zs = np.arange(0.0, config.profile_top + config.profile_step, config.profile_step)
-    profile = np.ascontiguousarray(config.profile.factor(zs))
+    qpos0, qvel0, length0 = start_state(kite, cycle, wind_ref[0] * config.profile.factor(cycle.position[0, 2]),
+                                        config.start_alpha)
+    # the unstretched tether: L(0) plus the measured reel-out, integrated at the physics step
+    length = length0 + np.concatenate([[0.0], np.cumsum(interp(cycle.reel_speed)[:-1]) * dt])
+    inputs = {"wind_ref": wind_ref, "length": length, "depower": interp(cycle.depower),
+              "steering": interp(cycle.steering), "target": target}
 
-    z0 = cycle.position[0, 2]
-    qpos0, qvel0, length = start_state(kite, cycle, wind[0] * config.profile.factor(z0), config.start_alpha)
-    d.qpos[:], d.qvel[:] = qpos0, qvel0
-    mujoco.mj_forward(m, d)
-    aero = AeroKernel(kite, 1)
-    reference = kite.reference_positions
-    nodes = kite.chain_nodes
-    tension = np.zeros((1, g.tether_segments))
-    force = np.zeros((1, m.nv))
-    rest = np.array([length])
-    base = kite.bridle_rest_lengths
-    ids = kite.bridle_tendon_ids
-    members = np.arange(g.n_canopy)
+    sim = KiteSim(kite, 1, nthread=1)
+    sim.start(qpos0[None])
+    sim.qvel[:] = qvel0  # KiteSim.start leaves the kites at rest: the cycle starts in flight
+    sim.batch.forward()
+    run = ReplayRun(sim, inputs, config, TURN_SIGN)
+    body_mass = sim.batch.expand("body_mass")
+    seg_bodies, kcu_body = kite.body_ids[g.kcu_index + 1:], kite.body_ids[g.kcu_index]
     masses = g.canopy_masses().ravel()
-    seg_bodies = kite.body_ids[g.kcu_index + 1:]
-    kcu_body = kite.body_ids[g.kcu_index]
-    lin = g.tether_mass_per_length
-    qpos = d.qpos[None, :]
-    qvel = d.qvel[None, :]
-    wind1 = np.zeros((1, 3))
-    steer = 0.0
-    course = 0.0
-    max_step = config.steering_rate * dt
-    rec = {k: np.zeros(n_samples) for k in ("ground_force", "steering", "length", "alpha_centre", "kcu_height")}
-    rec["position"] = np.zeros((n_samples, 3))
-    rec["velocity"] = np.zeros((n_samples, 3))
-    rec["particles"] = np.zeros((n_samples, g.n_particles, 3))
-    rec["wind"] = np.zeros((n_samples, 3))
-    bad = crashed = False
+    weights = masses / masses.sum()
+    rec = {k: np.full(n_samples, np.nan) for k in ("ground_force", "steering", "length", "alpha_centre")}
+    for k, shape in (("position", (3,)), ("velocity", (3,)), ("wind", (3,)), ("particles", (g.n_particles, 3))):
+        rec[k] = np.full((n_samples,) + shape, np.nan)
+    reference = kite.reference_positions
     t0 = _time.perf_counter()
     for i in range(n_steps):
-        if i % per_sample == 0:
-            if i % (per_sample * 10) == 0:  # the tether's mass follows its length, once a second
-                seg = lin * rest[0] / g.tether_segments
-                m.body_mass[seg_bodies] = seg
-                m.body_mass[kcu_body] = g.kcu_mass + seg / 2
-        # actuation
-        if config.steer == "track":
-            cmd, new_course = track_command(d.qpos, d.qvel, reference, members, masses, target[i], config.gain,
-                                            config.damping * 0 if i == 0 else config.damping / dt,
-                                            config.limit, TURN_SIGN, course)
-            course = new_course
-        else:
-            cmd = steering_meas[i]
-        steer += min(max_step, max(-max_step, cmd - steer))
-        kite.set_bridle(m.tendon_range, depower[i], steer)
-        # forces
-        wind1[0] = wind[i]
-        kite_wind = wind1 * profile[min(int(max(d.qpos[2] + reference[0, 2], 0) / config.profile_step),
-                                        len(profile) - 1)]
-        aero(qpos, qvel, kite_wind, force=force)
-        chain_forces(qpos, qvel, reference, nodes, rest, g.tether_stiffness, g.tether_damping, wind1, profile,
-                     config.profile_step, g.air_density, g.tether_drag_coefficient, g.tether_diameter,
-                     g.kcu_index, g.kcu_drag_area, force, tension)
-        d.qfrc_applied[:] = force[0]
+        if i % (10 * per_sample) == 0:  # the tether's mass follows its length, once a second
+            seg = g.tether_mass_per_length * length[i] / g.tether_segments
+            body_mass[0, seg_bodies] = seg
+            body_mass[0, kcu_body] = g.kcu_mass + seg / 2
+            sim.batch.set_const()
+        run.step(i)
         if i % per_sample == 0:
             s = i // per_sample
-            pos = reference + d.qpos.reshape(-1, 3)
-            w = masses / masses.sum()
-            rec["ground_force"][s] = tension[0, 0]
-            rec["position"][s] = w @ pos[:g.n_canopy]
-            rec["velocity"][s] = w @ d.qvel.reshape(-1, 3)[:g.n_canopy]
+            pos = reference + sim.qpos[0].reshape(-1, 3)
+            rec["ground_force"][s] = run.ground_force
+            rec["position"][s] = weights @ pos[:g.n_canopy]
+            rec["velocity"][s] = weights @ sim.qvel[0].reshape(-1, 3)[:g.n_canopy]
             rec["particles"][s] = pos
-            rec["steering"][s] = steer
-            rec["length"][s] = rest[0]
-            rec["alpha_centre"][s] = aero.alpha[0, g.n_slices // 2]
-            rec["kcu_height"][s] = pos[g.kcu_index, 2]
-            rec["wind"][s] = kite_wind[0]
-        if i == n_steps - 1:
-            break
-        mujoco.mj_step(m, d)
-        rest[0] += reel[i] * dt
-        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0 or not np.isfinite(d.qpos).all():
-            bad = True
-            break
-        if i % per_sample == 0 and (reference[:g.n_canopy, 2] + d.qpos[2:3 * g.n_canopy:3]).min() <= 0.0:
-            crashed = True
+            rec["steering"][s] = run.steering
+            rec["length"][s] = length[i]
+            rec["alpha_centre"][s] = sim.alpha[0, g.n_slices // 2]
+            rec["wind"][s] = run.kite_wind[0]
+        if i == n_steps - 1 or sim.advance():
             break
     wall = _time.perf_counter() - t0
+    crashed, diverged = bool(sim.crashed[0]), bool(sim.diverged[0])
     short = cycle if n_samples == cycle.n else cycle.window(0.0, n_samples * SAMPLE_TIME)
-    if bad or crashed:
-        s = i // per_sample + 1
-        for k in rec:
-            rec[k][s:] = np.nan
-    metrics = cycle_metrics(short, np.nan_to_num(rec["ground_force"]), np.where(
-        np.isfinite(rec["position"]), rec["position"], short.position))
-    metrics.update(diverged=bad, crashed=crashed, wall_seconds=wall, model_hash=kite.model_hash, steer=config.steer,
-                   wind_profile=config.profile.describe(), tether_segments=g.tether_segments)
+    flown = np.isfinite(rec["ground_force"])
+    # a stopped flight scores as zero force from the stop on, its path as the measured one's last flown point
+    force = np.where(flown, rec["ground_force"], 0.0)
+    last = rec["position"][np.flatnonzero(flown)[-1]]
+    position = np.where(flown[:, None], rec["position"], last)
+    metrics = cycle_metrics(short, force, position)
+    metrics.update(crashed=crashed, diverged=diverged, seconds_flown=float(flown.sum() * SAMPLE_TIME),
+                   wall_seconds=wall, model_hash=kite.model_hash, steer=config.steer,
+                   wind_profile=config.profile.describe(), tether_segments=g.tether_segments,
+                   wind_at_kite_mean=float(np.nanmean(np.linalg.norm(rec["wind"], axis=1))))
     rec["time"] = short.time
     return Replay(short, rec, metrics, wall, kite.model_hash)
 

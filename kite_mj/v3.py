@@ -144,6 +144,12 @@ class V3Geometry:
         if problems:
             raise ValueError("invalid V3Geometry: " + "; ".join(problems))
 
+    # --- what KiteSim reads (KiteGeometry's names): the bridle is inextensible (MuJoCo's one-way limits);
+    # the tether's elasticity is kite_mj.tether_chain's, outside KiteSim's four 'lines'
+    elastic_lines = False
+    line_stiffness = None
+    line_damping = 0.0
+
     # --- what the aero kernel reads (KiteGeometry's names)
     @property
     def n_rows(self) -> int:
@@ -366,6 +372,36 @@ class V3Kite:
         span = p[le[:, 1]] - p[le[:, 0]]
         chord = 0.5 * (p[te[:, 0]] + p[te[:, 1]] - p[le[:, 0]] - p[le[:, 1]])
         return np.linalg.norm(np.cross(span, chord), axis=1)
+
+    # --- KiteSim's four 'lines' (kite_mj.sim.LineConstants, kite_mj.kite.LINES order: front left, front right,
+    # rear left, rear right): the outermost bridle lines of each group, seen from the ground station. KiteSim
+    # reads their tensions and angles (its readings, unused by the replay) and books the aero force along
+    # the direction from the ground station to them.
+    @functools.cached_property
+    def line_tendon_ids(self) -> np.ndarray:
+        g = self.geometry
+        names = (f"front_c{g.front_columns[0]}", f"front_c{g.front_columns[-1]}",
+                 f"rear_left_c{g.rear_left_columns[0]}", f"rear_right_c{g.rear_right_columns[-1]}")
+        return np.array([self.model.tendon(n).id for n in names])
+
+    @functools.cached_property
+    def line_tether_particles(self) -> np.ndarray:
+        g = self.geometry
+        return np.array([g.particle_index(0, g.front_columns[0]), g.particle_index(0, g.front_columns[-1]),
+                         g.particle_index(1, g.rear_left_columns[0]), g.particle_index(1, g.rear_right_columns[-1])])
+
+    @functools.cached_property
+    def line_anchor_positions(self) -> np.ndarray:
+        return np.zeros((4, 3))  # the ground station
+
+    @functools.cached_property
+    def line_rest_lengths(self) -> np.ndarray:
+        return self.model.tendon_range[self.line_tendon_ids, 1].copy()
+
+    @functools.cached_property
+    def tension_sensor_adr(self) -> np.ndarray:
+        names = [self.model.tendon(int(t)).name for t in self.line_tendon_ids]
+        return np.array([self.model.sensor_adr[self.model.sensor(f"tension_{n}").id] for n in names])
 
     @functools.cached_property
     def chain_nodes(self) -> np.ndarray:

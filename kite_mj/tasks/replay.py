@@ -1,0 +1,141 @@
+"""The V3 replay as a task on KiteSim: a measured cycle's winch, depower and wind drive the kite, and a path
+tracker steers it (kite_mj.replay is the door: loading, start state, records, metrics).
+
+Per physics step i (one kite, world frame, SI), `ReplayRun.step(i)`, one compiled call:
+  1. steering: the tracker's command (closed loop on the measured path, kite_mj.replay's docstring) or the
+     measured steering (open loop), then the KCU's rate limit;
+  2. bridle: the rear lines' (and with roll steering the front lines') length limits from depower and
+     steering (kite_mj.v3.V3Kite.set_bridle, the same arithmetic) into tendon_range;
+  3. forces into qfrc_applied: the aero (kite_mj.sim.push, in the wind at the canopy's height) plus the
+     tether chain and the KCU's drag (kite_mj.tether_chain), with the tether's unstretched length L(t).
+KiteSim.advance() then steps MuJoCo and keeps the books.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from kite_mj.sim import push
+from kite_mj.tether_chain import _profile, chain_forces
+
+
+@numba.njit(cache=True, nogil=True)
+def track_command(qpos, reference, members, masses, qvel, target, gain, damping, limit, sign, last_course, dt):
+    """(command, course) of the path tracker for kite 0: turn the course towards the target direction.
+
+    qpos, qvel (3P,); target (3,) unit vector, the measured direction ahead. Course: the velocity's angle in
+    the tangent plane from 'up' (towards the zenith), about the outward radial. The command is
+    sign * (gain * (wanted - course) - damping * course rate), clipped to +-limit.
+    """
+    m_total = 0.0
+    p = np.zeros(3)
+    v = np.zeros(3)
+    for j in range(members.shape[0]):
+        k = members[j]
+        m_total += masses[j]
+        for d in range(3):
+            p[d] += masses[j] * (reference[k, d] + qpos[3 * k + d])
+            v[d] += masses[j] * qvel[3 * k + d]
+    p /= m_total
+    v /= m_total
+    r = math.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2)
+    er = p / r
+    up = np.array([0.0, 0.0, 1.0]) - er[2] * er
+    up /= math.sqrt(up[0] ** 2 + up[1] ** 2 + up[2] ** 2)
+    side = np.array([er[1] * up[2] - er[2] * up[1], er[2] * up[0] - er[0] * up[2], er[0] * up[1] - er[1] * up[0]])
+    course = math.atan2(v[0] * side[0] + v[1] * side[1] + v[2] * side[2], v[0] * up[0] + v[1] * up[1] + v[2] * up[2])
+    want = math.atan2(target[0] * side[0] + target[1] * side[1] + target[2] * side[2],
+                      target[0] * up[0] + target[1] * up[1] + target[2] * up[2])
+    err = (want - course + math.pi) % (2 * math.pi) - math.pi
+    rate = ((course - last_course + math.pi) % (2 * math.pi) - math.pi) / dt
+    u = sign * (gain * err - damping * rate)
+    return min(limit, max(-limit, u)), course
+
+
+@numba.njit(cache=True, nogil=True)
+def _set_bridle(tendon_range, base, groups, depower, steering, tapes):
+    """V3Kite.set_bridle's arithmetic for kite 0 (kite_mj.v3)."""
+    fl, fr, rl, rr = groups
+    design, tape_range, pulley, trim, steer_range, roll = tapes
+    d = (depower - design) * tape_range * pulley + trim
+    s = steering * steer_range
+    for t in rl:
+        tendon_range[0, t, 1] = base[t] + d + s
+    for t in rr:
+        tendon_range[0, t, 1] = base[t] + d - s
+    if roll:
+        for t in fl:
+            tendon_range[0, t, 1] = base[t] + s
+        for t in fr:
+            tendon_range[0, t, 1] = base[t] - s
+
+
+@numba.njit(cache=True, nogil=True)
+def replay_step(i, state, lines, aero, chain, bridle, tracker, inputs, kite_wind):
+    """One step's actuation and forces (module docstring). Writes state's tendon_range and qfrc_applied."""
+    qpos, qvel, applied, sensordata, tendon_range = state[0], state[1], state[2], state[3], state[4]
+    reference, nodes, rest, stiffness, damping, air_density, cd_t, d_t, kcu, kcu_cda, tension, dz, profile = chain
+    base, groups, tapes = bridle
+    track, gain, damp, limit, sign, max_step, members, masses, memory, dt = tracker
+    wind_ref, length, depower, steer_meas, target = inputs
+    if track:
+        # no course history at the first step: no damping term there
+        cmd, course = track_command(qpos[0], reference, members, masses, qvel[0], target[i], gain,
+                                    damp if i > 0 else 0.0, limit, sign, memory[1], dt)
+        memory[1] = course
+    else:
+        cmd = steer_meas[i]
+    memory[0] += min(max_step, max(-max_step, cmd - memory[0]))
+    _set_bridle(tendon_range, base, groups, depower[i], memory[0], tapes)
+    f = _profile(profile, dz, reference[0, 2] + qpos[0, 2])
+    for k in range(3):
+        kite_wind[0, k] = wind_ref[i, k] * f
+    push(state, lines, aero, kite_wind)
+    rest[0] = length[i]
+    chain_forces(qpos, qvel, reference, nodes, rest, stiffness, damping, wind_ref[i:i + 1], profile, dz,
+                 air_density, cd_t, d_t, kcu, kcu_cda, applied, tension)
+
+
+class ReplayRun:
+    """One replay's inputs per physics step, bound to a KiteSim of the V3 (one kite)."""
+
+    def __init__(self, sim, inputs: dict, config, turn_sign: float):
+        kite = sim.kite
+        g = kite.geometry
+        self.sim, self.kite = sim, kite
+        self.tension = np.zeros((1, g.tether_segments))
+        self.kite_wind = np.zeros((1, 3))
+        self.memory = np.zeros(2)  # the steering's position (fraction) and the last course (rad)
+        self.rest = np.zeros(1)
+        zs = np.arange(0.0, config.profile_top + config.profile_step, config.profile_step)
+        self.profile = np.ascontiguousarray(config.profile.factor(zs))
+        self.chain = (kite.reference_positions, kite.chain_nodes, self.rest, g.tether_stiffness, g.tether_damping,
+                      float(g.air_density), g.tether_drag_coefficient, g.tether_diameter, g.kcu_index,
+                      g.kcu_drag_area, self.tension, float(config.profile_step), self.profile)
+        groups = tuple(np.ascontiguousarray(a, dtype=np.int64) for a in kite._bridle_groups)
+        self.bridle = (kite.bridle_rest_lengths, groups,
+                       (g.design_depower, g.depower_tape_range, g.depower_pulley_ratio, g.rig_trim,
+                        g.steering_tape_range, g.steering_mode == "roll"))
+        dt = kite.timestep
+        self.tracker = (config.steer == "track", config.gain, config.damping, config.limit, float(turn_sign),
+                        config.steering_rate * dt, np.arange(g.n_canopy), g.canopy_masses().ravel(), self.memory,
+                        dt)
+        self.inputs = tuple(np.ascontiguousarray(inputs[k], dtype=float)
+                            for k in ("wind_ref", "length", "depower", "steering", "target"))
+        self.groups = (sim.state, sim.lines, sim.aero, self.chain, self.bridle, self.tracker, self.inputs,
+                       self.kite_wind)
+
+    def step(self, i: int) -> None:
+        replay_step(i, *self.groups)
+
+    @property
+    def ground_force(self) -> float:
+        """N: the tension of the lowest tether segment, the force the ground station measures."""
+        return float(self.tension[0, 0])
+
+    @property
+    def steering(self) -> float:
+        return float(self.memory[0])
