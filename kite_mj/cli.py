@@ -588,6 +588,31 @@ class _Parser(argparse.ArgumentParser):
         raise _UsageError(f"{self.prog}: error: {message} (see {self.prog} --help)")
 
 
+def cmd_replay(args) -> int:
+    """kite-mj replay: fly measured V3 pumping cycles (kite_mj.replay); issue 19."""
+    from kite_mj.replay import ReplayConfig, replay_file, summarize
+    from kite_mj.windprofile import WindProfile
+
+    config = ReplayConfig(steer=args.steer, profile=WindProfile(source=args.wind))
+    out = pathlib.Path(args.out)
+    if args.summary:
+        result = summarize(args.summary, out, config, processes=args.processes)
+        for key, value in result["headline"].items():
+            print(f"{key}: {value:.3f}" if isinstance(value, float) else f"{key}: {value}")
+        print(f"wrote {out / 'summary.csv'} and the cycles' records, figures and metrics")
+        return 0
+    if not args.cycle:
+        raise ValueError("give a cycle file (CYCLE.csv or CYCLE.csv.gz) or --summary DIR")
+    m = replay_file(args.cycle, out, config)
+    for phase, e in m["phases"].items():
+        print(f"{phase:15s} force {e['force_mean_sim_N']:7.0f} N (measured {e['force_mean_measured_N']:7.0f}, "
+              f"{e['force_mean_rel_error']:+.1%}), energy {e['energy_rel_error']:+.1%}, "
+              f"r {e['force_correlation']:+.2f}, path {e['path_distance_mean_deg']:.1f} deg")
+    print(f"flown {m['seconds_flown']:.1f} of {m['duration_s']:.1f} s in {m['wall_seconds']:.1f} s"
+          f"{', CRASHED' if m['crashed'] else ''}{', DIVERGED' if m['diverged'] else ''}; wrote {out}/")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     top = _Parser(prog="kite-mj", description="Fly and evolve controllers for a MuJoCo kite.")
     sub = top.add_subparsers(dest="command", required=True)
@@ -691,6 +716,18 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("view", help="watch a flight in the MuJoCo viewer (needs a screen)")
     _add_flight_options(p)
     p.set_defaults(func=cmd_view)
+
+    p = sub.add_parser("replay", help="fly a measured Kitepower V3 pumping cycle (docs/v3.md)")
+    p.add_argument("cycle", nargs="?", help="a cycle file, CYCLE.csv or CYCLE.csv.gz (the flight data's format)")
+    p.add_argument("--summary", metavar="DIR", help="replay every cycle file in DIR and write one table")
+    p.add_argument("--out", default="replay", help="output directory (default: replay)")
+    p.add_argument("--steer", choices=("track", "measured"), default="track",
+                   help="track: steer closed loop on the measured path (default); measured: open loop")
+    p.add_argument("--wind", choices=("kite", "6m"), default="kite",
+                   help="wind at the kite: kite (from its airspeed and velocity, default) or 6m (the ground "
+                   "anemometer with the cited log profile)")
+    p.add_argument("--processes", type=int, default=2, help="parallel replays with --summary (default 2)")
+    p.set_defaults(func=cmd_replay)
     return top
 
 

@@ -274,3 +274,74 @@ def replay_file(path: str | pathlib.Path, out_dir: pathlib.Path, config: ReplayC
     result = replay(load_cycle(path), config, geometry)
     write_outputs(result, out_dir)
     return result.metrics
+
+
+# ---------------------------------------------------------------- many cycles
+
+# The issue's targets ("Done when"), each a share of the cycles or the median cycle
+TARGETS = {"reel_out_force": 0.10, "reel_out_energy": 0.10, "reel_in_energy": 0.15, "share": 0.80,
+           "correlation": 0.8, "path_deg": 5.0}
+SUMMARY_COLUMNS = ("cycle", "reel_out_force_err", "reel_in_force_err", "reel_out_energy_err", "reel_in_energy_err",
+                   "reel_out_correlation", "reel_out_rms_N", "path_deg", "wind_at_kite", "crashed", "wall_s")
+
+
+def _row(m: dict) -> dict:
+    ro, ri = m["phases"].get("reel-out", {}), m["phases"].get("reel-in", {})
+    nan = float("nan")
+    return {"cycle": m["cycle"], "reel_out_force_err": ro.get("force_mean_rel_error", nan),
+            "reel_in_force_err": ri.get("force_mean_rel_error", nan),
+            "reel_out_energy_err": ro.get("energy_rel_error", nan), "reel_in_energy_err": ri.get("energy_rel_error", nan),
+            "reel_out_correlation": ro.get("force_correlation", nan), "reel_out_rms_N": ro.get("force_rms_error_N", nan),
+            "path_deg": m["path_distance_mean_deg"], "wind_at_kite": m.get("wind_at_kite_mean", nan),
+            "crashed": bool(m["crashed"] or m["diverged"]), "wall_s": m["wall_seconds"]}
+
+
+def headline(rows: list[dict]) -> dict:
+    """The targets' measures over the rows (_row): shares within tolerance and medians."""
+    share = lambda key, tol: float(np.mean([abs(r[key]) <= tol for r in rows]))
+    return {
+        "cycles": len(rows),
+        "reel_out_force_within_10pct": share("reel_out_force_err", TARGETS["reel_out_force"]),
+        "reel_out_energy_within_10pct": share("reel_out_energy_err", TARGETS["reel_out_energy"]),
+        "reel_in_energy_within_15pct": share("reel_in_energy_err", TARGETS["reel_in_energy"]),
+        "reel_in_force_within_15pct": share("reel_in_force_err", 0.15),
+        "median_reel_out_correlation": float(np.nanmedian([r["reel_out_correlation"] for r in rows])),
+        "median_path_deg": float(np.nanmedian([r["path_deg"] for r in rows])),
+        "median_abs_reel_out_force_err": float(np.nanmedian([abs(r["reel_out_force_err"]) for r in rows])),
+        "median_abs_reel_in_force_err": float(np.nanmedian([abs(r["reel_in_force_err"]) for r in rows])),
+        "crashed": int(sum(r["crashed"] for r in rows)),
+        "median_wall_s": float(np.median([r["wall_s"] for r in rows])),
+    }
+
+
+def _replay_job(job):
+    path, out_dir, config, geometry = job
+    return replay_file(path, out_dir, config, geometry)
+
+
+def summarize(folder: str | pathlib.Path, out_dir: pathlib.Path, config: ReplayConfig = ReplayConfig(),
+              geometry: V3Geometry = V3Geometry(), processes: int = 2) -> dict:
+    """Replay every cycle file in `folder` (in parallel over `processes`), each one's outputs in out_dir, and
+    write out_dir/summary.csv (one row a cycle), summary.json (the rows and the headline). Returns the latter."""
+    from kite_mj.flightdata import cycle_files
+
+    files = cycle_files(folder)
+    out_dir = pathlib.Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    jobs = [(p, out_dir, config, geometry) for p in files]
+    if processes > 1:
+        import multiprocessing
+
+        with multiprocessing.get_context("spawn").Pool(processes) as pool:
+            metrics = pool.map(_replay_job, jobs, chunksize=1)
+    else:
+        metrics = [_replay_job(j) for j in jobs]
+    rows = [_row(m) for m in metrics]
+    with open(out_dir / "summary.csv", "w") as f:
+        f.write(",".join(SUMMARY_COLUMNS) + "\n")
+        for r in rows:
+            f.write(",".join(f"{r[k]:.4f}" if isinstance(r[k], float) else str(r[k]) for k in SUMMARY_COLUMNS) + "\n")
+    result = {"headline": headline(rows), "targets": TARGETS, "rows": rows, "steer": config.steer,
+              "wind_profile": config.profile.describe(), "model_hash": metrics[0]["model_hash"]}
+    (out_dir / "summary.json").write_text(json.dumps(result, indent=1) + "\n")
+    return result

@@ -96,9 +96,11 @@ class V3Geometry:
     # turned the kite fast enough to follow the measured path (docs/v3.md, "Steering").
     steering_mode: str = "roll"
     design_depower: float = 0.236
-    # Rig trim (m): added to every rear line's design length, positive pitching the wing down. The one
-    # number of the model set against the flight: see docs/v3.md ("Trim"); 0 is the Surfplan shape.
-    rig_trim: float = 0.0
+    # Rig trim (m): added to every rear line's design length, positive pitching the wing down. FITTED: the one
+    # number of the model set against the flight. 0 (the Surfplan shape at 23.6 % depower) flew cycle 13 at
+    # 36 deg (stalled); of 0.1, 0.15, 0.175, 0.2 m, 0.2 gave the smallest reel-in and reel-out force errors
+    # on cycles 13 and 43 (docs/v3.md, "What was fitted"). The 27 other cycles did not see it.
+    rig_trim: float = 0.2
     # Tether: 10 mm Dyneema SK78, 724 kg/m^3, E = 0.85 GPa (flight data README; EKF-AWE). Damping per unit
     # length: KiteModels.jl's 473 N s for its 4 mm tether, scaled by the cross-section (10/4)^2.
     # CD 0.958 (KiteModels.jl's cd_tether).

@@ -1,20 +1,20 @@
-"""Write models/v3/polar_v3.csv (the default), polar_v3_cfd.csv and polar_v3_tunnel.csv: V3 slice polars.
+"""Write models/v3/polar_v3.csv (the default, CFD), polar_v3_tunnel.csv and polar_v3_blend.csv: V3 slice polars.
 
 Data (models/v3/, TUDELFT_V3_KITE, MIT): whole-kite CL, CD of the V3 shape against the angle of attack, on the
 projected area 19.75 m^2 (properties.yaml):
-  - wind tunnel, TU Delft Open Jet Facility, Re 5e5 (Poland 2025): the default, polar_v3.csv;
-  - RANS CFD of the rigid shape at Re 3e6 (Vire 2022, corrected by Poland 2025), polar_v3_cfd.csv. Re 3e6 is
-    the flight's Reynolds number (18 m/s x 2.6 m chord / 1.5e-5 m^2/s), but the rigid RANS shape has about
-    half the measured drag at 12 deg (CD 0.11 against 0.19-0.21): L/D 9.6 against 4.9.
-The default (polar_v3.csv) takes the shape of both curves from the CFD and the drag level from the wind tunnel:
-CD_cfd(alpha) + (CD_tunnel - CD_cfd) at 12 deg (+0.084), the flight's mean flow-vane angle in traction.
-Why: the flight says the kite flies at an effective L/D near 4 (airspeed 18 m/s in about 7 m/s of wind at
-36 deg elevation, reel-out 1.1 m/s); with the CFD polar the replayed kite flew 24-30 m/s airspeed and 2.4 times
-the measured force on cycle 13; with the wind tunnel's polar it stalled within seconds at every trim that
-did not fly at 8 deg: its drag jumps between 9.4 and 11.5 deg (0.10 to 0.18, a Re 5e5 separation), which makes
-d(CD/CL)/d(alpha) > 1, and a kite hung rigidly from its bridle point is then unstable in pitch (its
-equilibrium needs alpha - atan(CD/CL) to grow with alpha; docs/v3.md). This choice was made after seeing cycle
-13, so it is reported as a choice, not as an independent prediction.
+  - RANS CFD of the rigid shape at Re 3e6 (Vire 2022, corrected by Poland 2025): the default, polar_v3.csv.
+    Re 3e6 is the flight's Reynolds number (18 m/s x 2.6 m chord / 1.5e-5 m^2/s);
+  - wind tunnel, TU Delft Open Jet Facility, Re 5e5 (Poland 2025), polar_v3_tunnel.csv: about twice the CFD's
+    drag at 12 deg (0.19 against 0.11), with a jump between 9.4 and 11.5 deg (0.10 to 0.18, a low-Reynolds
+    separation);
+  - a blend, polar_v3_blend.csv: the CFD's curves, the drag raised by the tunnel's excess at 12 deg (+0.084).
+What the replays said (docs/v3.md): with the tunnel's polar the kite stalled within seconds at every rig trim
+that did not fly at 8 deg: with d(CD/CL)/d(alpha) > 1 at the drag jump, a kite hung rigidly from its bridle
+point is unstable in pitch (its equilibrium needs alpha - atan(CD/CL) to grow with alpha). With the blend the
+kite flew, but slower than measured at the angles that gave the measured force (its L/D at CL 0.7 is 3.3, the
+flight's about 4.5). With the CFD polar and the rig trim of kite_mj.v3.V3Geometry the replayed airspeed
+matched the measured one (19.6 against 18.8 m/s on cycle 13's reel-out). The choice was made after seeing
+cycles 13 and 43, so it is reported as a choice, not as an independent prediction.
 
 From kite to slice. kite_mj's aero kernel (kite_mj/aero.py) gives each slice the table's CL, CD at the slice's
 own angle of attack, on the slice's flat area, lift normal to the slice's span: the arc is resolved by the
@@ -64,10 +64,9 @@ def blended_sweep():
     return a, cl, cd + excess
 
 
-OUTPUTS = {"blend": (blended_sweep, POLAR_FILE, "the CFD of Vire (2022) corrected by Poland (2025), Re 3e6, "
-                     "its drag raised by the wind tunnel's (Poland 2025, Re 5e5) excess at 12 deg"),
-           "cfd": (lambda: read_sweep(CFD), V3_DIR / "polar_v3_cfd.csv",
-                   "the CFD of Vire (2022) corrected by Poland (2025), Re 3e6"),
+OUTPUTS = {"cfd": (lambda: read_sweep(CFD), POLAR_FILE, "the CFD of Vire (2022) corrected by Poland (2025), Re 3e6"),
+           "blend": (blended_sweep, V3_DIR / "polar_v3_blend.csv", "the CFD of Vire (2022) corrected by Poland "
+                     "(2025), Re 3e6, its drag raised by the wind tunnel's (Poland 2025, Re 5e5) excess at 12 deg"),
            "tunnel": (lambda: read_sweep(TUNNEL), V3_DIR / "polar_v3_tunnel.csv",
                       "the wind tunnel of Poland (2025), Re 5e5")}
 REFERENCE_AREA = 19.753  # m^2, projected (properties.yaml)
