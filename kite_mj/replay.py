@@ -123,9 +123,8 @@ def replay(cycle: FlightCycle, config: ReplayConfig = ReplayConfig(), geometry: 
     n_steps = (n_samples - 1) * per_sample + 1
     t_steps = np.arange(n_steps) * dt
     interp = lambda x: np.interp(t_steps, cycle.time, x)
-    v_ref = interp(reference_speed(config.profile, cycle))
-    wind_dir = interp(np.unwrap(cycle.wind_direction_6m))
-    wind_ref = np.stack([v_ref * np.cos(wind_dir), v_ref * np.sin(wind_dir), np.zeros(n_steps)], axis=1)
+    ref = reference_speed(config.profile, cycle)
+    wind_ref = np.stack([interp(ref[:, 0]), interp(ref[:, 1]), np.zeros(n_steps)], axis=1)
     target_t = np.minimum(t_steps + config.lookahead, cycle.time[-1])
     target = np.stack([np.interp(target_t, cycle.time, cycle.position[:, k]) for k in range(3)], axis=1)
     target /= np.linalg.norm(target, axis=1, keepdims=True)

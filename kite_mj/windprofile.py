@@ -19,9 +19,10 @@ Sources of v_ref(t), `reference_speed`:
   '6m'    the anemometer at 6 m, smoothed by a centred running mean of `smoothing` seconds (a gust at 6 m
           is not the gust at 170 m; the kite sees the mean shear);
   'kite'  the wind at the kite reconstructed from the kite's own measurements (an in-flight sensor, not a
-          fit): with the kite's velocity v_k and the Pitot airspeed |v_a|, and the wind along the frame's x
-          (W x - v_k has length |v_a|): W = v_k.x + sqrt((v_k.x)^2 - |v_k|^2 + |v_a|^2), where real and
-          well-conditioned; then v_ref = W / f(z_kite), one median per cycle (`reference_speed`). Schelbergen & Schmehl reconstruct the wind at the
+          fit to the force): the one horizontal wind W for which |W - v_k| matches the Pitot airspeed |v_a|
+          over the reel-out phase in least squares (`fitted_kite_wind`), carried to the reference height by
+          the profile. Single samples (the wind along x alone: W = v_k.x + sqrt((v_k.x)^2 - |v_k|^2 +
+          |v_a|^2), `kite_wind_estimate`) scatter by several m/s and blow up near the zenith. Schelbergen & Schmehl reconstruct the wind at the
           kite from the same flow measurement (Wind Energy Science 2024, "Swinging motion of a kite with
           suspended control unit", and the PhD thesis of Schelbergen 2024).
 """
@@ -111,22 +112,44 @@ def running_median(x: np.ndarray, samples: int) -> np.ndarray:
     return np.array([np.nanmedian(x[max(i - half, 0):i + half + 1]) for i in range(len(x))])
 
 
-def reference_speed(profile: WindProfile, cycle, sample_time: float = 0.1) -> np.ndarray:
-    """(n,) m/s: v_ref at each sample of a FlightCycle (kite_mj.flightdata).
+def fitted_kite_wind(velocity: np.ndarray, airspeed: np.ndarray, iterations: int = 30) -> np.ndarray:
+    """(2,) m/s: the one horizontal wind W (x, y) for which |W - v_k| best matches the Pitot airspeed over the
+    samples given, in least squares (Gauss-Newton from W = (median single-sample estimate, 0)). Over a
+    traction phase the kite flies every direction of its figure-eights, so W's speed and direction are both
+    determined where a single sample's (the wind along x alone, `kite_wind_estimate`) is not."""
+    first = kite_wind_estimate(velocity, airspeed)
+    w = np.array([float(np.nanmedian(first)) if np.isfinite(first).any() else 5.0, 0.0])
+    vk, vz = velocity[:, :2], velocity[:, 2]
+    for _ in range(iterations):
+        rel = w[None, :] - vk
+        norm = np.sqrt(np.sum(rel * rel, axis=1) + vz * vz)
+        step = np.linalg.lstsq(rel / norm[:, None], airspeed - norm, rcond=None)[0]
+        w = w + step
+        if np.abs(step).max() < 1e-4:
+            break
+    return w
 
-    '6m': the 6 m reading, centred running mean of `smoothing` s. 'kite': one value for the cycle, the median
-    over its reel-out phase (the whole cycle if it has none) of the kite's well-conditioned estimates, each
-    carried down to the reference height by the profile: single estimates scatter by several m/s (the Pitot
-    sits off-centre at the bridle, the wind is not exactly along x) and blow up near the zenith.
+
+def reference_speed(profile: WindProfile, cycle, sample_time: float = 0.1) -> np.ndarray:
+    """(n, 2) m/s: the horizontal wind (x, y) at the reference height at each sample of a FlightCycle.
+
+    '6m': the 6 m reading along its measured direction, centred running means of `smoothing` s. 'kite': one
+    wind for the cycle, `fitted_kite_wind` over its reel-out phase (the whole cycle if it has none), carried
+    down to the reference height by the profile at the kite's median height there: the wind at the kite
+    from the kite's own measurements, not a fit to the force.
     """
     if profile.source == "6m":
-        return running_mean(cycle.wind_speed_6m, max(int(round(profile.smoothing / sample_time)), 1))
-    w = kite_wind_estimate(cycle.velocity, cycle.airspeed) / profile.factor(cycle.position[:, 2])
-    traction = cycle.phase == 1  # kite_mj.flightdata.REEL_OUT (not imported: no upward import)
-    use = w[traction] if np.isfinite(w[traction]).sum() >= 10 else w
-    if np.isfinite(use).sum() < 10:
-        raise ValueError(f"{cycle.name}: the kite's airspeed and velocity give no wind estimate")
-    return np.full(cycle.n, float(np.nanmedian(use)))
+        n = max(int(round(profile.smoothing / sample_time)), 1)
+        speed = running_mean(cycle.wind_speed_6m, n)
+        d = np.unwrap(cycle.wind_direction_6m)
+        d = np.arctan2(running_mean(np.sin(d), n), running_mean(np.cos(d), n))
+        return np.stack([speed * np.cos(d), speed * np.sin(d)], axis=1)
+    use = cycle.phase == 1  # kite_mj.flightdata.REEL_OUT (not imported: no upward import)
+    if use.sum() < 50:
+        use = np.ones(cycle.n, bool)
+    w = fitted_kite_wind(cycle.velocity[use], cycle.airspeed[use])
+    w = w / float(profile.factor(np.median(cycle.position[use, 2])))
+    return np.tile(w, (cycle.n, 1))
 
 
 def fit_log_roughness(heights: np.ndarray, ratios: np.ndarray) -> float:

@@ -1,0 +1,73 @@
+"""kite_mj.replay: the V3 flies a stretch cut from a measured cycle (tests/data, see test_flightdata.py)."""
+
+import dataclasses
+import json
+import math
+import pathlib
+
+import numpy as np
+import pytest
+
+from kite_mj.cli import main
+from kite_mj.flightdata import load_cycle
+from kite_mj.replay import TURN_SIGN, ReplayConfig, replay, write_outputs
+
+DATA = pathlib.Path(__file__).parent / "data" / "v3_20191008_0019_30-45s.csv.gz"
+# The stated tolerance: the replayed reel-out mean force within 25 % of the measured one on this 15 s stretch
+# (measured: +9.6 % at commit time; the whole-cycle reel-out errors are in docs/v3.md).
+FORCE_TOLERANCE = 0.25
+
+
+@pytest.fixture(scope="module")
+def stretch():
+    cycle = load_cycle(DATA)
+    return cycle, replay(cycle)
+
+
+def test_replayed_force_matches_the_measurement(stretch):
+    cycle, result = stretch
+    ro = result.metrics["phases"]["reel-out"]
+    assert not result.metrics["crashed"] and not result.metrics["diverged"]
+    assert abs(ro["force_mean_rel_error"]) <= FORCE_TOLERANCE, ro
+    assert result.metrics["path_distance_mean_deg"] < 5.0
+    assert np.isfinite(result.samples["ground_force"]).all()
+
+
+def test_outputs_record_figure_metrics(stretch, tmp_path):
+    _, result = stretch
+    paths = write_outputs(result, tmp_path)
+    record = np.load(paths["record"])
+    assert record["line_force"].shape == (result.cycle.n, 1)
+    assert record["positions"].shape[1:] == (1, result.samples["particles"].shape[1], 3)
+    assert str(record["model_hash"]) == result.model_hash
+    assert json.loads(paths["metrics"].read_text())["phases"]["reel-out"]["seconds"] == pytest.approx(15.0)
+    assert paths["figure"].stat().st_size > 10_000
+
+
+def _course_after(cycle, steering, seconds=2.0):
+    c = dataclasses.replace(cycle, steering=np.full(cycle.n, steering))
+    r = replay(c, ReplayConfig(steer="measured"), seconds=seconds)
+    p, v = r.samples["position"][-1], r.samples["velocity"][-1]
+    er = p / np.linalg.norm(p)
+    up = np.array([0.0, 0.0, 1.0]) - er[2] * er
+    up /= np.linalg.norm(up)
+    side = np.cross(er, up)
+    return math.atan2(v @ side, v @ up)
+
+
+def test_turn_sign(stretch):
+    """TURN_SIGN is the sign of the tracker's course law: positive model steering turns the course by
+    -TURN_SIGN (kite_mj.replay's docstring)."""
+    cycle, _ = stretch
+    delta = _course_after(cycle, +0.2) - _course_after(cycle, -0.2)
+    delta = (delta + math.pi) % (2 * math.pi) - math.pi
+    assert np.sign(delta) == -TURN_SIGN and abs(delta) > math.radians(5)
+
+
+def test_cli_replay_and_bad_input(tmp_path, capsys):
+    assert main(["replay", str(DATA), "--out", str(tmp_path)]) == 0
+    assert "reel-out" in capsys.readouterr().out
+    assert (tmp_path / "v3_20191008_0019_30-45s.json").is_file()
+    assert main(["replay", str(tmp_path / "nope.csv"), "--out", str(tmp_path)]) == 2
+    assert "no flight cycle file" in capsys.readouterr().err
+    assert main(["replay", "--out", str(tmp_path)]) == 2

@@ -1,0 +1,141 @@
+"""The V3 model (kite_mj.v3), its tether chain (kite_mj.tether_chain) and wind profile (kite_mj.windprofile)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from kite_mj.kite import Kite
+from kite_mj.tether_chain import chain_forces
+from kite_mj.v3 import V3Geometry, V3Kite, read_ribs
+from kite_mj.windprofile import WindProfile, kite_wind_estimate
+
+
+@pytest.fixture(scope="module")
+def kite():
+    return V3Kite.build()
+
+
+def test_ribs_read_in_the_body_frame():
+    le, te = read_ribs()
+    assert le.shape == te.shape == (24, 3)
+    assert np.all(le[:, 0] > te[:, 0])  # leading edge forward (body x)
+    assert le[0, 1] > 0 > le[-1, 1]  # rib 0 on the kite's left (body +y)
+    assert le[11, 2] > le[0, 2]  # the arc: the centre is higher than the tips
+
+
+def test_masses_areas_and_layout(kite):
+    g = kite.geometry
+    m = kite.model
+    masses = m.body_mass[kite.body_ids]
+    assert masses[:g.n_canopy].sum() == pytest.approx(14.2)  # the wing
+    seg = g.tether_mass_per_length * g.build_tether_length / g.tether_segments
+    assert masses[g.kcu_index] == pytest.approx(22.0 + seg / 2)  # KCU and half the top segment
+    assert g.tether_stiffness == pytest.approx(0.85e9 * math.pi * 0.005**2)
+    assert g.tether_mass_per_length == pytest.approx(724 * math.pi * 0.005**2)
+    # published: 25 m^2 flat, 19.75 m^2 projected; the particle canopy's slices within 2 %
+    assert kite.slice_areas.sum() == pytest.approx(25.0, rel=0.02)
+    assert kite.projected_area() == pytest.approx(19.75, rel=0.02)
+    assert m.nq == m.nv == 3 * g.n_particles
+    assert len(kite.chain_nodes) == g.tether_segments + 1 and kite.chain_nodes[-1] == g.kcu_index
+
+
+def test_kcu_below_the_wing_centre_of_mass():
+    g = V3Geometry()
+    pos = g.canopy_body()
+    mass = g.canopy_masses()
+    cg = np.einsum("rc,rcd->d", mass, pos) / mass.sum()
+    assert cg[2] == pytest.approx(10.3)  # the bridle point 10.3 m below (EKF-AWE)
+    assert cg[0] == pytest.approx(0.0413)
+
+
+def test_slice_normals_point_away_from_the_lines(kite):
+    p = kite.reference_positions
+    le, te = kite.slice_leading_edge, kite.slice_trailing_edge
+    e = p[le[:, 1]] - p[le[:, 0]]
+    c = 0.5 * (p[te[:, 0]] + p[te[:, 1]] - p[le[:, 0]] - p[le[:, 1]])
+    n = np.cross(c, e)
+    centre = len(n) // 2
+    assert n[centre, 2] > 0  # build pose: the KCU below, the suction side up
+
+
+def test_depower_and_steering_move_the_right_lines(kite):
+    r = kite.model.tendon_range.copy()
+    g = kite.geometry
+    kite.set_bridle(r, g.design_depower + 0.1, 0.0)
+    rear = np.concatenate([kite.bridle_tendon_ids["rear_left"], kite.bridle_tendon_ids["rear_right"]])
+    front = kite.bridle_tendon_ids["front"]
+    expect = 0.1 * g.depower_tape_range * g.depower_pulley_ratio + g.rig_trim
+    assert np.allclose(r[rear, 1] - kite.bridle_rest_lengths[rear], expect)
+    assert np.allclose(r[front, 1], kite.bridle_rest_lengths[front])
+    kite.set_bridle(r, g.design_depower, 0.2)
+    left = kite.bridle_tendon_ids["rear_left"]
+    right = kite.bridle_tendon_ids["rear_right"]
+    assert np.all(r[left, 1] - r[right, 1] == pytest.approx(2 * 0.2 * g.steering_tape_range))
+
+
+def test_default_kite_model_hash_unchanged():
+    # the study's kite: its hash at main a0dc235 (measured there); the V3 work must not touch it
+    assert Kite.build().model_hash == "fdb0eb0d1bfc6f5a4c31ca04908feb08c6f3ecee7bc25ce52c74eb9db91f7ee0"
+    assert V3Kite.build().model_hash != Kite.build().model_hash
+
+
+def test_chain_hangs_with_the_right_tension():
+    """A vertical chain of n segments holding a mass M: the lowest segment carries (M + chain) g."""
+    n, length = 4, 100.0
+    nodes = np.array([-1, 1, 2, 3, 0])  # particle 0 the top mass, 1..3 the nodes
+    ea = 1e5
+    tension_top = 100.0
+    l0 = length / n
+    stretched = l0 * (1 + tension_top / ea)
+    reference = np.array([[0, 0, 4 * stretched], [0, 0, stretched], [0, 0, 2 * stretched], [0, 0, 3 * stretched]])
+    q = np.zeros((1, 12))
+    force = np.zeros((1, 12))
+    tension = np.zeros((1, n))
+    profile = np.ones(10)
+    chain_forces(q, q, reference, nodes, np.array([length]), ea, 0.0, np.zeros((1, 3)), profile, 100.0, 1.225,
+                 1.0, 0.01, 0, 0.0, force, tension)
+    assert np.allclose(tension, tension_top)
+    assert force[0, 2] == pytest.approx(-tension_top)  # the top mass is pulled down
+    assert np.allclose(force[0, 5::3], 0.0)  # inner nodes: equal pulls both ways
+    slack = np.zeros((1, n))
+    chain_forces(q, q, reference, nodes, np.array([2 * length]), ea, 0.0, np.zeros((1, 3)), profile, 100.0, 1.225,
+                 1.0, 0.01, 0, 0.0, force, slack)
+    assert np.all(slack == 0.0)  # a slack tether pulls nothing
+
+
+def test_chain_drag_is_normal_to_the_segment():
+    nodes = np.array([-1, 0])
+    reference = np.array([[0.0, 0.0, 100.0]])
+    q = np.zeros((1, 3))
+    force = np.zeros((1, 3))
+    tension = np.zeros((1, 1))
+    wind = np.array([[10.0, 0.0, 0.0]])
+    chain_forces(q, q, reference, nodes, np.array([200.0]), 1e5, 0.0, wind, np.ones(400), 1.0, 1.225, 1.0,
+                 0.01, 0, 0.0, force, tension)
+    # half of 0.5 rho CD d l |w| w on the top end (the anchor's half is lost)
+    assert force[0, 0] == pytest.approx(0.5 * 0.5 * 1.225 * 1.0 * 0.01 * 100.0 * 10.0 * 10.0)
+    assert force[0, 2] == pytest.approx(0.0)
+
+
+def test_log_profile_cited_and_monotone():
+    p = WindProfile()
+    assert p.roughness == 0.03 and not p.fitted
+    assert p.factor(6.0) == pytest.approx(1.0)
+    z = np.array([10.0, 50.0, 150.0, 300.0])
+    f = p.factor(z)
+    assert np.all(np.diff(f) > 0)
+    assert f[2] == pytest.approx(math.log(150 / 0.03) / math.log(6 / 0.03))
+    with pytest.raises(ValueError, match="roughness"):
+        WindProfile(roughness=-1.0)
+
+
+def test_kite_wind_estimate_recovers_a_known_wind():
+    rng = np.random.default_rng(1)
+    v = rng.normal(0, 15, (200, 3))
+    wind = np.array([7.0, 0.0, 0.0])
+    va = np.linalg.norm(wind - v, axis=1)
+    w = kite_wind_estimate(v, va)
+    ok = np.isfinite(w)
+    assert ok.mean() > 0.5
+    assert np.allclose(w[ok], 7.0)
