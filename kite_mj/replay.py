@@ -3,19 +3,20 @@
 Inputs taken from the measurement (kite_mj.flightdata, at the 4 ms physics step, linearly interpolated
 between the 10 Hz samples):
   - reel speed: the tether's unstretched length L(t) = L(0) + integral of the measured reel-out speed;
-  - depower: the power tape (kite_mj.v3.V3Kite.tape_offsets);
-  - wind: the reference speed of a profile (kite_mj.windprofile) along the measured 6 m direction;
+  - depower: the power tape (kite_mj.v3.V3Kite.set_bridle);
+  - wind: a profile's reference wind (kite_mj.windprofile.reference_speed): from the kite's airspeed or the 6 m
+    anemometer;
   - steering: closed loop on the measured flight path (default), or the measured steering open loop.
 Path tracking (`steer='track'`): the target is the measured kite's direction `lookahead` seconds ahead; the
 command turns the simulated kite's course (its velocity in the tangent plane) towards it:
   u = clip(TURN_SIGN * (gain * angle(v_t, d) - damping * course rate), +-limit)
 with d the direction to the target in the tangent plane at the simulated kite and angle the signed turn
 from v_t to d about the outward radial (TURN_SIGN: the sign with which the model's positive steering
-turns the course, measured in tests/test_v3.py). `steer='measured'`: u = the measured steering.
+turns the course, measured in tests/test_replay.py). `steer='measured'`: u = the measured steering.
 Start: the canopy at the measured position (taken as the wing's centre of mass) with the measured velocity,
 its nose along the flight direction through the air pitched up by `start_alpha` (so the start is not
-stalled), its z axis as near the radial as that allows; the KCU 10.3 m below the wing along z; the tether straight, its nodes moving with a share of the kite's velocity in proportion to their
-height along it; L(0) = straight length / (1 + F(0) / EA), so the start's tension is the measured one.
+stalled), its z axis as near the radial as that allows; the KCU 10.3 m below the wing along z; the tether straight,
+its nodes moving with a share of the kite's velocity in proportion to their height along it; L(0) = straight length / (1 + F(0) / EA), so the start's tension is the measured one.
 Output: samples at the data's 10 Hz: ground force (tension of the lowest segment), the canopy's centre of
 mass, etc.; `metrics` compares them (kite_mj.flightdata.cycle_metrics).
 """
@@ -36,7 +37,7 @@ from kite_mj.tasks.replay import ReplayRun
 from kite_mj.v3 import V3Geometry, V3Kite
 from kite_mj.windprofile import WindProfile, reference_speed
 
-TURN_SIGN = -1.0  # measured: tests/test_v3.py::test_positive_steering_turns_course_positive
+TURN_SIGN = -1.0  # measured: tests/test_replay.py::test_turn_sign
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,7 +51,10 @@ class ReplayConfig:
     gain: float = 0.5  # steering fraction per rad of course error
     damping: float = 0.0  # steering fraction per rad/s of course rate
     limit: float = 0.6  # steering fraction: the tracker's command range
-    steering_rate: float = 2.0  # 1/s: the KCU's steering moves at most this fraction of its range per second
+    # 1/s: the steering moves at most this fraction of its range per second. The flight's KCU moved at most
+    # 0.32/s (99th percentile 0.23/s, cycles 1-85 every 12th); at 0.3/s the tracker followed cycle 13 at
+    # 6.4 deg instead of 2-4 deg, so the model's actuator is faster than the real one (docs/v3.md).
+    steering_rate: float = 2.0
     profile: WindProfile = WindProfile()
     start_alpha: float = math.radians(8.0)  # rad, the start's angle of attack (module docstring)
     profile_top: float = 600.0  # m, height of the profile table

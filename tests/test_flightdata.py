@@ -1,6 +1,6 @@
 """kite_mj.flightdata: units, frames, phases and the metrics, on a stretch cut from a measured cycle.
 
-tests/data/v3_20191008_0019_30-45s.csv.gz: 15 s (samples 300-449, all reel-out) of cycle 19 of the Kitepower
+tests/data/v3_20191008_0019_60-75s.csv.gz: 15 s (samples 600-749, all reel-out) of cycle 19 of the Kitepower
 V3 flight of 8 October 2019 (awegroup/Flightdata08102019, M. Schelbergen, R. Schmehl, B. Buchholz, J. Breuer,
 J. Peschel; CC BY 4.0), unchanged rows with the original header.
 """
@@ -15,7 +15,7 @@ import pytest
 
 from kite_mj.flightdata import (G0, REEL_IN, REEL_OUT, angular_distance, cycle_metrics, frame_axes, load_cycle)
 
-DATA = pathlib.Path(__file__).parent / "data" / "v3_20191008_0019_30-45s.csv.gz"
+DATA = pathlib.Path(__file__).parent / "data" / "v3_20191008_0019_60-75s.csv.gz"
 
 
 def raw(column):

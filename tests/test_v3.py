@@ -8,7 +8,7 @@ import pytest
 from kite_mj.kite import Kite
 from kite_mj.tether_chain import chain_forces
 from kite_mj.v3 import V3Geometry, V3Kite, read_ribs
-from kite_mj.windprofile import WindProfile, kite_wind_estimate
+from kite_mj.windprofile import WindProfile, fitted_kite_wind, kite_wind_estimate
 
 
 @pytest.fixture(scope="module")
@@ -69,9 +69,15 @@ def test_depower_and_steering_move_the_right_lines(kite):
     assert np.allclose(r[rear, 1] - kite.bridle_rest_lengths[rear], expect)
     assert np.allclose(r[front, 1], kite.bridle_rest_lengths[front])
     kite.set_bridle(r, g.design_depower, 0.2)
+    base = kite.bridle_rest_lengths
     left = kite.bridle_tendon_ids["rear_left"]
     right = kite.bridle_tendon_ids["rear_right"]
-    assert np.all(r[left, 1] - r[right, 1] == pytest.approx(2 * 0.2 * g.steering_tape_range))
+    assert np.allclose(r[left, 1] - base[left], g.rig_trim + 0.2 * g.steering_tape_range)
+    assert np.allclose(r[right, 1] - base[right], g.rig_trim - 0.2 * g.steering_tape_range)
+    # roll steering (the default) moves each side's front lines with its rear lines
+    assert g.steering_mode == "roll"
+    front_left = [t for t in front if kite.model.tendon(int(t)).name in ("front_c1", "front_c3")]
+    assert np.allclose(r[front_left, 1] - base[front_left], 0.2 * g.steering_tape_range)
 
 
 def test_default_kite_model_hash_unchanged():
@@ -130,12 +136,17 @@ def test_log_profile_cited_and_monotone():
         WindProfile(roughness=-1.0)
 
 
-def test_kite_wind_estimate_recovers_a_known_wind():
+def test_kite_wind_estimates_recover_a_known_wind():
     rng = np.random.default_rng(1)
-    v = rng.normal(0, 15, (200, 3))
+    # crosswind flight: the kite's downwind speed below the wind's, every direction across it
+    v = np.stack([rng.uniform(-3, 3, 400), rng.normal(0, 15, 400), rng.normal(0, 8, 400)], axis=1)
     wind = np.array([7.0, 0.0, 0.0])
     va = np.linalg.norm(wind - v, axis=1)
     w = kite_wind_estimate(v, va)
     ok = np.isfinite(w)
     assert ok.mean() > 0.5
     assert np.allclose(w[ok], 7.0)
+    # the least-squares wind gets the direction too, from noisy airspeeds
+    veered = np.array([6.5, 1.2, 0.0])
+    va = np.linalg.norm(veered - v, axis=1) + rng.normal(0, 0.5, 400)
+    assert np.allclose(fitted_kite_wind(v, va), veered[:2], atol=0.15)
