@@ -55,7 +55,7 @@ class ReplayConfig:
     # 0.32/s (99th percentile 0.23/s, cycles 1-85 every 12th); at 0.3/s the tracker followed cycle 13 at
     # 6.4 deg instead of 2-4 deg, so the model's actuator is faster than the real one (docs/v3.md).
     steering_rate: float = 2.0
-    profile: WindProfile = WindProfile()
+    profile: WindProfile = WindProfile(source="kite")  # the wind at the kite from its airspeed (kite-mj replay's default)
     start_alpha: float = math.radians(8.0)  # rad, the start's angle of attack (module docstring)
     profile_top: float = 600.0  # m, height of the profile table
     profile_step: float = 2.0  # m

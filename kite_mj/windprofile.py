@@ -77,7 +77,9 @@ class WindProfile:
         shape = (f"log law, z0 = {self.roughness:g} m" if self.law == "log"
                  else f"power law, alpha = {self.exponent:g}")
         how = "FITTED to flight data (tuning)" if self.fitted else "cited"
-        return f"{shape} ({how}) from the {self.source} reference, {self.smoothing:g} s running mean"
+        if self.source == "kite":
+            return f"{shape} ({how}), the wind at the kite fitted to its airspeed over the reel-out"
+        return f"{shape} ({how}) from the 6 m anemometer, {self.smoothing:g} s running mean"
 
 
 def running_mean(x: np.ndarray, samples: int) -> np.ndarray:
