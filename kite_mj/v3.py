@@ -81,12 +81,13 @@ class V3Geometry:
     rear_right_columns: tuple = (5, 7)
     # Tapes (SymbolicAWEModels.jl, V3 KCU calibration constants, J. Poland and B. van de Lint 2025, from
     # the KCU documentation): the depower tape runs 5.0 m over 0-100 %, each steering tape +-1.4 m at
-    # +-100 % (the flight data's convention). The depower tape acts on the rear lines through a pulley,
-    # so they lengthen by half of it (the factor 0.5 in KiteViewer's KCU_Sim, U. Fechner). The design
-    # shape (the Surfplan export) is taken as the fully powered kite at 23.6 % depower (KiteModels.jl's
-    # settings: depower_offset 23.6, "the kite is fully powered").
+    # +-100 % (the flight data's convention). How much of the depower tape reaches the rear lines: FITTED,
+    # 0.75, between the two readings of the sources: through a pulley, half (KiteViewer's KCU_Sim, U.
+    # Fechner), or all of it (SymbolicAWEModels.jl's tape segment). The design shape (the Surfplan export)
+    # is taken as the kite at 23.6 % depower (KiteModels.jl's settings: depower_offset 23.6, "the kite is
+    # fully powered").
     depower_tape_range: float = 5.0
-    depower_pulley_ratio: float = 0.5
+    depower_pulley_ratio: float = 0.75
     steering_tape_range: float = 1.4
     # Which lines a steering input moves. 'rear': the tapes as built, the rear lines of each side (+- the
     # tape). 'roll': each side's front and rear lines together (+- the tape), a sideways shift of the bridle
@@ -96,11 +97,11 @@ class V3Geometry:
     # turned the kite fast enough to follow the measured path (docs/v3.md, "Steering").
     steering_mode: str = "roll"
     design_depower: float = 0.236
-    # Rig trim (m): added to every rear line's design length, positive pitching the wing down. FITTED: the one
-    # number of the model set against the flight. 0 (the Surfplan shape at 23.6 % depower) flew cycle 13 at
-    # 36 deg (stalled); of 0.1, 0.15, 0.175, 0.2 m, 0.2 gave the smallest reel-in and reel-out force errors
-    # on cycles 13 and 43 (docs/v3.md, "What was fitted"). The 27 other cycles did not see it.
-    rig_trim: float = 0.2
+    # Rig trim (m): added to every rear line's design length, positive pitching the wing down. FITTED with the
+    # depower ratio above: 0 (the Surfplan shape at 23.6 % depower) flew cycle 13 at 36 deg (stalled); of
+    # trims 0.1-0.225 m x ratios 0.5, 0.75, 1.0, (0.175, 0.75) gave the smallest sum of the reel-out and
+    # reel-in force errors on cycles 13 and 43 (docs/v3.md, "What was fitted"). The 27 other cycles did not.
+    rig_trim: float = 0.175
     # Tether: 10 mm Dyneema SK78, 724 kg/m^3, E = 0.85 GPa (flight data README; EKF-AWE). Damping per unit
     # length: KiteModels.jl's 473 N s for its 4 mm tether, scaled by the cross-section (10/4)^2.
     # CD 0.958 (KiteModels.jl's cd_tether).

@@ -14,9 +14,9 @@ from kite_mj.replay import TURN_SIGN, ReplayConfig, replay, write_outputs
 
 DATA = pathlib.Path(__file__).parent / "data" / "v3_20191008_0019_60-75s.csv.gz"
 # The stated tolerance: the replayed mean force within 25 % of the measured one on this 15 s stretch of cycle 19
-# (measured at commit time: -0.8 %, the wind from the kite's airspeed over the stretch). Other 15 s stretches
-# started mid-traction, measured the same way: cycle 19 at 30 s +16 %, cycle 67 at 10 s -23 %, at 40 s +16 %,
-# cycle 73 at 20 s -13 %; the whole-cycle errors are in docs/v3.md.
+# (measured at commit time: +13.4 %, the wind from the kite's airspeed over the stretch). Other 15 s stretches
+# started mid-traction, measured the same way: cycle 19 at 30 s +24 %, cycle 67 at 10 s -10 %, at 40 s +31 %,
+# cycle 73 at 20 s +1 %; the whole-cycle errors are in docs/v3.md.
 FORCE_TOLERANCE = 0.25
 
 
