@@ -84,8 +84,8 @@ class V3Geometry:
     # +-100 % (the flight data's convention). How much of the depower tape reaches the rear lines: FITTED,
     # 0.75, between the two readings of the sources: through a pulley, half (KiteViewer's KCU_Sim, U.
     # Fechner), or all of it (SymbolicAWEModels.jl's tape segment). The design shape (the Surfplan export)
-    # is taken as the kite at 23.6 % depower (KiteModels.jl's settings: depower_offset 23.6, "the kite is
-    # fully powered").
+    # is taken as the kite at 23.6 % depower (KiteModels.jl's default settings, depower_offset 23.6, "the kite
+    # is fully powered": its 10.2 m^2 kite on Kitepower's KCU1; the snapshot read has no V3 settings).
     depower_tape_range: float = 5.0
     depower_pulley_ratio: float = 0.75
     steering_tape_range: float = 1.4
