@@ -68,28 +68,74 @@ def canopy_triangles(n_rows: int, n_cols: int) -> list[tuple[int, int, int]]:
     return tris
 
 
+class Scene:
+    """scene.xml with the kite drawn at given particle positions: canopy, lines, a fading trail and a
+    line of text; one offscreen MuJoCo Renderer of width x height on `camera`. kite-mj render and the
+    Gymnasium env's render_mode="rgb_array" draw through it, so both show the same scene."""
+
+    def __init__(self, width: int = 640, height: int = 480, camera: str = "bar", n_rows: int = 2):
+        model = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+        model.tendon_width[:] *= 4  # drawn thicker: a 25 m line of 8 mm vanishes at this size
+        model.geom_size[:, 0] = np.where(model.geom_type == mujoco.mjtGeom.mjGEOM_SPHERE, 0.08,
+                                         model.geom_size[:, 0])
+        model.vis.quality.offsamples = 0
+        model.light_castshadow[:] = 0
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+        try:
+            model.camera(camera)
+        except KeyError:
+            names = [model.camera(i).name for i in range(model.ncam)]
+            raise ValueError(f"unknown camera {camera!r}; scene.xml has {', '.join(names)}") from None
+        self.model, self.camera = model, camera
+        self.data = mujoco.MjData(model)
+        self.reference = np.array([model.body(i).pos for i in range(1, model.nbody)])  # (P, 3) m
+        self.triangles = canopy_triangles(n_rows, len(self.reference) // n_rows)
+        try:
+            self.renderer = mujoco.Renderer(model, height, width)
+        except mujoco.FatalError as err:
+            raise ValueError(f"no offscreen OpenGL ({err}); set MUJOCO_GL=egl or osmesa before starting "
+                             "Python") from None
+
+    def frame(self, positions: np.ndarray, trail: np.ndarray | None = None, text: str = "") -> np.ndarray:
+        """(height, width, 3) uint8 RGB: the kite with particles at `positions` (P, 3) m, world frame,
+        a trail through the points `trail` (K, 3) m (oldest first, fading out), `text` at the top left."""
+        positions = np.asarray(positions, dtype=float)
+        self.data.qpos[:] = (positions - self.reference).ravel()
+        mujoco.mj_forward(self.model, self.data)
+        self.renderer.update_scene(self.data, camera=self.camera)
+        scene = self.renderer.scene
+        for a, b, c in self.triangles:
+            _triangle(scene, positions[a], positions[b], positions[c], CANOPY_RGBA)
+        if trail is not None:
+            for k in range(len(trail) - 1):
+                fade = TRAIL_RGBA.copy()
+                fade[3] *= (k + 1) / len(trail)
+                _segment(scene, trail[k], trail[k + 1], 2.0, fade)
+        image = Image.fromarray(self.renderer.render())
+        if text:
+            ImageDraw.Draw(image).text((8, 6), text, fill=(255, 255, 255))
+        return np.ascontiguousarray(np.asarray(image))
+
+    def close(self) -> None:
+        self.renderer.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
 def render_flight(record: dict, out: pathlib.Path, camera: str = "bar", fps: float = 25.0, width: int = 640,
                   height: int = 480, kite_index: int = 0, max_frames: int | None = None,
                   n_rows: int = 2, progress: bool = True) -> pathlib.Path:
     """Write the flight as MP4 (or GIF if `out` ends in .gif), one frame every 1/fps s of flight."""
     out = pathlib.Path(out)
-    model = mujoco.MjModel.from_xml_path(str(SCENE_XML))
-    model.tendon_width[:] *= 4  # drawn thicker: a 25 m line of 8 mm vanishes at this size
-    model.geom_size[:, 0] = np.where(model.geom_type == mujoco.mjtGeom.mjGEOM_SPHERE, 0.08, model.geom_size[:, 0])
-    model.vis.quality.offsamples = 0
-    model.light_castshadow[:] = 0
-    model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
-    model.vis.global_.offheight = max(model.vis.global_.offheight, height)
-    try:
-        model.camera(camera)
-    except KeyError:
-        names = [model.camera(i).name for i in range(model.ncam)]
-        raise ValueError(f"unknown camera {camera!r}; scene.xml has {', '.join(names)}") from None
     if not fps > 0:
         raise ValueError(f"fps must be > 0, got {fps}")
     if out.suffix.lower() not in (".mp4", ".gif"):
         raise ValueError(f"--out must end in .mp4 or .gif, got {out.name}")
-    data = mujoco.MjData(model)
     dt = float(record["timestep"])
     steps = int(np.asarray(record["flying"])[:, kite_index].sum())
     if steps == 0:
@@ -97,19 +143,13 @@ def render_flight(record: dict, out: pathlib.Path, camera: str = "bar", fps: flo
     positions = np.asarray(record["positions"])[:steps, kite_index]
     wind = np.linalg.norm(np.asarray(record["wind"])[:steps, kite_index], axis=1)
     line_force = np.asarray(record["line_force"])[:steps, kite_index]
-    reference = np.array([model.body(i).pos for i in range(1, model.nbody)])
-    n_cols = positions.shape[1] // n_rows
-    triangles = canopy_triangles(n_rows, n_cols)
     centroid = positions.mean(axis=1)
     every = max(1, int(round(1.0 / (fps * dt))))
     frames = range(0, steps, every)
     if max_frames is not None:
         frames = frames[:max_frames]
     trail_steps = int(TRAIL_SECONDS / dt)
-    try:
-        renderer = mujoco.Renderer(model, height, width)
-    except mujoco.FatalError as err:
-        raise ValueError(f"no offscreen OpenGL ({err}); set MUJOCO_GL=egl or osmesa before starting Python") from None
+    scene = Scene(width, height, camera, n_rows)
     writer = None
     gif_frames = []
     if out.suffix.lower() == ".mp4":
@@ -124,29 +164,16 @@ def render_flight(record: dict, out: pathlib.Path, camera: str = "bar", fps: flo
 
         bar = tqdm(total=len(frames), desc=f"render {out.name}", unit="frame")
     try:
-        with renderer:
+        with scene:
             for step in frames:
-                data.qpos[:] = (positions[step] - reference).ravel()
-                mujoco.mj_forward(model, data)
-                renderer.update_scene(data, camera=camera)
-                scene = renderer.scene
-                p = positions[step]
-                for a, b, c in triangles:
-                    _triangle(scene, p[a], p[b], p[c], CANOPY_RGBA)
                 start = max(0, step - trail_steps)
-                trail = centroid[start:step + 1:max(1, every // 2)]
-                for k in range(len(trail) - 1):
-                    fade = TRAIL_RGBA.copy()
-                    fade[3] *= (k + 1) / len(trail)
-                    _segment(scene, trail[k], trail[k + 1], 2.0, fade)
-                image = Image.fromarray(renderer.render())
-                draw = ImageDraw.Draw(image)
-                draw.text((8, 6), f"t {step * dt:5.1f} s   wind {wind[step]:4.1f} m/s   "
-                          f"line force {line_force[step]:6.0f} N", fill=(255, 255, 255))
+                image = scene.frame(positions[step], centroid[start:step + 1:max(1, every // 2)],
+                                    f"t {step * dt:5.1f} s   wind {wind[step]:4.1f} m/s   "
+                                    f"line force {line_force[step]:6.0f} N")
                 if writer is not None:
-                    writer.send(np.ascontiguousarray(np.asarray(image)))
+                    writer.send(image)
                 else:
-                    gif_frames.append(image)
+                    gif_frames.append(Image.fromarray(image))
                 if bar is not None:
                     bar.update(1)
     finally:

@@ -120,3 +120,86 @@ def test_pumping_vector_env_steps_many_kites():
         ended |= terminated | truncated
         assert reward.shape == (4,) and np.isfinite(obs).all()
     assert ended.all()
+
+
+def test_checker_is_clean_through_make_with_rendering():
+    """check_env with every warning an error: finite observation bounds, render_mode, the spec."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = gymnasium.make(kite_gym.ENV_ID, duration=0.5, render_mode="rgb_array", width=64, height=48)
+        check_env(env.unwrapped)
+    assert env.spec.max_episode_steps == 10_500 == round(42.0 / env.unwrapped.sim.kite.timestep)
+    assert gymnasium.spec(kite_gym.PUMPING_ENV_ID).max_episode_steps == round(180.0 / 0.004)
+    assert np.all(np.isfinite(env.observation_space.low)) and np.all(np.isfinite(env.observation_space.high))
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.std() > 0  # a scene, not a blank
+    env.close()
+    with pytest.raises(ValueError, match="render_mode must be None or 'rgb_array'"):
+        kite_gym.KiteEnv(render_mode="human")
+
+
+def test_wrong_action_shapes_and_scales_are_clear_errors():
+    env = kite_gym.KiteEnv(duration=0.5)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action must have shape \(1,\).*got shape \(2,\)"):
+        env.step(np.zeros(2))
+    with pytest.raises(ValueError, match="reward_scale must be a number > 0"):
+        kite_gym.KiteEnv(reward_scale=0)
+    envs = kite_gym.KiteVectorEnv(num_envs=3, duration=0.5)
+    envs.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions must have shape \(3, 1\)"):
+        envs.step(np.zeros(2))
+
+
+def test_reward_scale_scales_the_reward_only():
+    raw, scaled = kite_gym.KiteEnv(duration=0.5), kite_gym.KiteEnv(duration=0.5, reward_scale=kite_gym.REWARD_SCALE)
+    o1, _ = raw.reset(seed=4)
+    o2, _ = scaled.reset(seed=4)
+    for _ in range(50):
+        o1, r1, *_ = raw.step(np.array([0.1], np.float32))
+        o2, r2, *_ = scaled.step(np.array([0.1], np.float32))
+    np.testing.assert_array_equal(o1, o2)
+    assert r1 > 0 and r2 == pytest.approx(r1 * 1e-3, rel=1e-12)
+
+
+def test_vector_env_ends_episodes_at_the_specs_step_limit():
+    envs = gymnasium.make_vec(kite_gym.ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", duration=1.0,
+                              max_episode_steps=10)
+    envs.reset(seed=0)
+    for step in range(10):
+        _, _, terminated, truncated, _ = envs.step(np.zeros((2, 1), np.float32))
+    assert truncated.all() and not terminated.any()
+
+
+def test_record_video_writes_a_video(tmp_path):
+    """Gymnasium's RecordVideo wrapper (moviepy: the test extra) on render_mode="rgb_array"."""
+    from gymnasium.wrappers import RecordVideo
+
+    env = RecordVideo(gymnasium.make(kite_gym.ENV_ID, duration=0.2, render_mode="rgb_array", width=64, height=48),
+                      str(tmp_path / "videos"), episode_trigger=lambda episode: True, disable_logger=True)
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        done = terminated or truncated
+    env.close()
+    videos = list((tmp_path / "videos").glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000
+    import imageio_ffmpeg
+
+    frames = imageio_ffmpeg.read_frames(str(videos[0]))
+    assert next(frames)["size"] == (64, 48) and sum(1 for _ in frames) >= 40  # 50 steps of 4 ms
+
+
+def test_the_id_works_in_a_fresh_interpreter_through_its_module():
+    """Gymnasium 1.x has no entry-point plugins: "kite_mj.gym:kite_mj/Kite-v0" imports the module first."""
+    import subprocess
+    import sys
+
+    code = ('import gymnasium; env = gymnasium.make("kite_mj.gym:kite_mj/Kite-v0", duration=0.1); '
+            'print(env.reset(seed=0)[0].shape, env.spec.max_episode_steps)')
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.split() == ["(5,)", "10500"], out.stderr[-1500:]
