@@ -15,6 +15,18 @@ import numpy as np  # noqa: E402
 from kite_mj.analysis import path_angles  # noqa: E402
 
 MAX_PHASES = 12  # plot_phases: panels side by side
+SMOOTH_SECONDS = 0.1  # plot_flight: the means that tame line chatter and bang-bang commands
+
+
+def _running_mean(x: np.ndarray, n: int) -> np.ndarray:
+    """Centred running mean of `n` samples along axis 0 (shorter windows at the ends)."""
+    if n <= 1 or len(x) == 0:
+        return np.asarray(x, dtype=float)
+    kernel = np.ones(n)
+    flat = np.asarray(x, dtype=float).reshape(len(x), -1)
+    sums = np.stack([np.convolve(col, kernel, mode="same") for col in flat.T], axis=1)
+    counts = np.convolve(np.ones(len(x)), kernel, mode="same")[:, None]
+    return (sums / counts).reshape(np.shape(x))
 
 
 def _wingtips(record: dict, kite_index: int) -> np.ndarray:
@@ -51,19 +63,35 @@ def plot_flight(record: dict, out: pathlib.Path, kite_index: int = 0) -> pathlib
     ax.set(ylabel="N")
     ax.legend(fontsize=8)
     ax = fig.add_subplot(4, 2, 6)
-    tensions = np.asarray(record["tensions"])[:steps, kite_index]
-    for j, name in enumerate(("front left", "front right", "rear left", "rear right")):
-        ax.plot(t, tensions[:, j], lw=0.6, label=name)
-    ax.set(ylabel="line tension (N)")
-    ax.legend(fontsize=7, ncol=2)
+    # The lines chatter step to step (a one-way line goes slack and taut within 4 ms): means over
+    # SMOOTH_SECONDS show the tension the kite pulls. The left lines are wide pale bands under the right
+    # ones' thin lines, so that a left line equal to its right one still shows.
+    n_mean = max(1, int(round(SMOOTH_SECONDS / float(record["timestep"]))))
+    tensions = _running_mean(np.asarray(record["tensions"])[:steps, kite_index], n_mean)
+    for j, (name, colour, width, alpha) in enumerate((("front left", "tab:blue", 3.5, 0.45),
+                                                      ("front right", "navy", 0.8, 1.0),
+                                                      ("rear left", "tab:orange", 3.5, 0.45),
+                                                      ("rear right", "darkred", 0.8, 1.0))):
+        ax.plot(t, tensions[:, j], lw=width, color=colour, alpha=alpha, label=name)
+    top = float(np.nanmax(tensions)) if steps else 1.0
+    ax.set(ylabel="line tension (N)", title=f"line tensions, means over {SMOOTH_SECONDS:g} s",
+           ylim=(0, 1.35 * max(top, 1.0)))  # headroom for the legend
+    ax.title.set_fontsize(9)
+    ax.legend(fontsize=7, ncol=4, loc="upper left")
     ax = fig.add_subplot(4, 2, 7)
     ax.plot(t, np.linalg.norm(np.asarray(record["wind"])[:steps, kite_index], axis=1), lw=0.8)
     ax.set(xlabel="time (s)", ylabel="wind (m/s)")
     ax = fig.add_subplot(4, 2, 8)
-    ax.plot(t, np.asarray(record["command"])[:steps, kite_index], lw=0.6, label="command")
-    ax.plot(t, np.asarray(record["motor"])[:steps, kite_index], lw=0.9, label="motor")
-    ax.set(xlabel="time (s)", ylabel="steering", ylim=(-0.55, 0.55))
-    ax.legend(fontsize=8)
+    # An evolved DTRNN's command is nearly bang-bang (+-0.5 from one step to the next): drawn as is it
+    # is a solid block. Its mean over SMOOTH_SECONDS is what the lagged motor follows; the raw command
+    # stays as a faint band behind, the motor on top.
+    command = np.asarray(record["command"])[:steps, kite_index]
+    ax.plot(t, command, lw=0.3, color="tab:blue", alpha=0.15, label="command, each step")
+    ax.plot(t, _running_mean(command, n_mean), lw=2.5, color="tab:blue", alpha=0.55,
+            label=f"command, {SMOOTH_SECONDS:g} s mean")
+    ax.plot(t, np.asarray(record["motor"])[:steps, kite_index], lw=0.9, color="black", label="motor")
+    ax.set(xlabel="time (s)", ylabel="steering", ylim=(-0.55, 0.75))  # headroom for the legend
+    ax.legend(fontsize=7, ncol=3, loc="upper right")
     crashed = bool(np.asarray(record["crashed"])[kite_index])
     diverged = bool(np.asarray(record["diverged"])[kite_index])
     fig.suptitle(f"{t[-1] if steps else 0:.1f} s flown" + (" - DIVERGED" if diverged else " - crashed" if crashed else ""))
@@ -96,6 +124,9 @@ def plot_phases(record: dict, out: pathlib.Path, seconds: float, kite_index: int
             label += f", wind {speed.min():.1f}-{speed.max():.1f} m/s"
         ax.set(title=label, xlabel="azimuth (deg, + left)", xlim=(90, -90), ylim=(0, 90))
     axes[0, 0].set_ylabel("elevation (deg)")
+    if bool(np.asarray(record["crashed"])[kite_index]) or bool(np.asarray(record["diverged"])[kite_index]):
+        end = "diverged" if bool(np.asarray(record["diverged"])[kite_index]) else "crashed"
+        fig.suptitle(f"{end} at {t[-1] if steps else 0:.1f} s", color="darkred")  # the phases after it are empty
     fig.tight_layout()
     out = pathlib.Path(out)
     fig.savefig(out, dpi=110)
@@ -109,15 +140,23 @@ def plot_polar(polars, out: pathlib.Path) -> pathlib.Path:
     polars = list(polars)
     alpha = np.radians(np.linspace(-180, 180, 1441))
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), gridspec_kw={"width_ratios": [3, 2]})
+    zoom = (-10, 40)  # deg: the right panel, attached flow and stall
+    inside = (np.degrees(alpha) >= zoom[0]) & (np.degrees(alpha) <= zoom[1])
+    low, high = 0.0, 0.0
     for k, polar in enumerate(polars):
         cl, cd = polar.coefficients(alpha)
         name, style = pathlib.Path(polar.source).name, "-" if k == 0 else "--"
         for ax in axes:
             ax.plot(np.degrees(alpha), cl, style, c="C0", label=f"CL {name}")
             ax.plot(np.degrees(alpha), cd, style, c="C3", label=f"CD {name}")
-    for ax, lim in zip(axes, [(-180, 180), (-10, 40)]):
+        low = min(low, cl[inside].min(), cd[inside].min())
+        high = max(high, cl[inside].max(), cd[inside].max())
+    for ax, lim in zip(axes, [(-180, 180), zoom]):
         ax.axhline(0, c="k", lw=0.5)
         ax.set(xlabel="angle of attack (deg)", ylabel="coefficient", xlim=lim)
+    margin = 0.05 * (high - low)
+    axes[1].set_ylim(low - margin, high + margin)  # its own range: the full circle's wastes half the panel
+    axes[1].grid(alpha=0.3)
     axes[0].set_title("Kite polars, full circle")
     axes[1].set_title("attached flow and stall")
     axes[0].legend(fontsize=8)

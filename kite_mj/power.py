@@ -55,14 +55,18 @@ class PowerAnalysis:
         end = ("crashed" if self.crashed else "diverged" if self.diverged else "flew to the end")
         return [
             f"flight              {self.seconds_flown:.1f} of {self.seconds:.0f} s, {end}",
-            f"net power           {self.net_power:.0f} W (mean over the trial); {self.cycle_power:.0f} W of whole "
-            "cycles",
+            f"net power           {self.net_power:.0f} W (mean over the trial)",
+            f"whole-cycle power   {self.cycle_power:.0f} W: the energy up to the last return to the shortest line, "
+            "launch cycle included, over the trial",
             f"traction power      {self.traction_power:.0f} W = {100 * self.loyd_fraction:.0f} % of Loyd's limit "
             f"({self.loyd_power:.0f} W)",
             f"retraction power    {self.retraction_power:.0f} W",
-            f"cycles              {self.cycles} whole, {self.cycle_time:.1f} s each, "
-            f"{self.energy_per_cycle / 1e3:.2f} kJ each",
-            f"duty cycle          {self.duty_cycle:.2f} (traction time / cycle time)",
+            (f"cycles              {self.cycles} after the launch cycle, {self.cycle_time:.1f} s and "
+             f"{self.energy_per_cycle / 1e3:.2f} kJ each (mean)" if self.cycles else
+             "cycles              none after the launch cycle (which counts in the power above, not here: "
+             "it starts at zenith, not at the shortest line)"),
+            f"duty cycle          {self.duty_cycle:.2f} (traction time / cycle time)" if self.cycles else
+            "duty cycle          - (no cycle after the launch cycle)",
             f"reel-out factor     {self.reel_out_factor:.2f} (Loyd's optimum 1/3)",
             f"peak line tension   {self.peak_tension:.0f} N (four lines)",
         ]
