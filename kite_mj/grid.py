@@ -377,7 +377,7 @@ def _ray(address: str | None):
     try:
         import ray
     except ImportError:
-        raise ValueError("kite-mj grid runs on Ray: pip install -e '.[grid]', or give --no-ray") from None
+        raise ValueError(f"kite-mj grid runs on Ray: {_pip_install_ray()}, or give --no-ray") from None
     if not ray.is_initialized():
         if address is None:
             ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
@@ -392,6 +392,14 @@ def _ray(address: str | None):
     return ray
 
 
+def _pip_install_ray() -> str:
+    """The command that installs the grid extra's Ray into this Python, as it can be typed."""
+    import shlex
+    import sys
+
+    return f"{shlex.quote(sys.executable)} -m pip install 'ray[client]>=2.40'"
+
+
 def _check_address(address: str) -> None:
     """Refuse within CONNECT_TIMEOUT an --address that is malformed, needs a missing Ray Client, or at
     which nothing listens ('auto' is left to Ray, which raises ConnectionError at once without a cluster)."""
@@ -404,8 +412,7 @@ def _check_address(address: str) -> None:
         try:
             import grpc  # noqa: F401  Ray Client's transport: the ray[client] extra
         except ImportError:
-            raise ValueError(f"--address {address} needs Ray Client: pip install 'ray[client]' "
-                             "(the [grid] extra installs it)") from None
+            raise ValueError(f"--address {address} needs Ray Client: {_pip_install_ray()}") from None
     try:
         socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT).close()
     except OSError as err:
