@@ -481,19 +481,21 @@ def cmd_evolve(args) -> int:
                      stage_evo.generation))
         timing.clear()
 
-    timing = []  # (generation, perf_counter) of this call's first generations: the measured rate
+    timing = []  # wall seconds of this call's generations: the measured rate
 
     def progress(row, total):
         bars[-1][0](row["generation"], total, f"best {row['best']:.0f} {unit} mean {row['mean']:.0f} {unit}")
-        if len(timing) < 2:
-            timing.append((row["generation"], time.perf_counter()))
-            if len(timing) == 2 and row["generation"] < total:  # the second: past numba's compilation
-                (g0, t0), (g1, t1) = timing
-                each = (t1 - t0) / max(1, g1 - g0)
-                from tqdm import tqdm
+        timing.append(float(row.get("wall_seconds", 0.0)))
+        left = total - row["generation"]
+        if left > 0 and len(timing) in (2, 21):  # the first generation includes numba's compilation
+            each = sum(timing[1:]) / (len(timing) - 1)
+            crashed, trials = row.get("crashes", 0), row.get("trials", 0)
+            caveat = (f"; {crashed} of {trials} trials crashed early, and generations that fly longer take longer"
+                      if trials and crashed > trials / 2 else "")
+            from tqdm import tqdm
 
-                tqdm.write(f"measured {each:.1f} s a generation: about {each * (total - g1) / 60:.0f} min for the "
-                           f"{total - g1} left (it depends on the cores free)", file=sys.stderr)
+            tqdm.write(f"measured {each:.1f} s a generation over {len(timing) - 1}: about {each * left / 60:.0f} min "
+                       f"for the {left} left at that rate (it depends on the cores free{caveat})", file=sys.stderr)
 
     start = time.perf_counter()
     print("the first generation includes numba compiling the simulation's kernels (about 40 s on a first run, "
