@@ -82,19 +82,6 @@ def _out_path(text: str, default_name: str, suffixes: tuple[str, ...], option: s
     return out
 
 
-def _new_run_dir(text: str, force: bool) -> None:
-    """Refuse an --out that is a file, or a folder holding files that are not a kite-mj run
-    (a run writes log.csv, run.json, checkpoint.json, ... into it), unless --force."""
-    out = pathlib.Path(text)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {text} is a file; a run needs a directory (a new or an empty one)")
-    if out.is_dir() and not force and not ((out / "run.json").exists() or (out / "stages.json").exists()):
-        held = sorted(p.name for p in out.iterdir())
-        if held:
-            raise ValueError(f"--out {text} already holds files ({', '.join(held[:4])}{', ...' if len(held) > 4 else ''})"
-                             f" and no kite-mj run: choose a new or empty directory, or add --force to write into it")
-
-
 class _Progress:
     """A tqdm bar on stderr fed as progress(done, total, note); redrawn at most
     every 30 s when stderr is not a terminal (logs stay short)."""
@@ -401,41 +388,36 @@ def cmd_report(args) -> int:
 
 
 def cmd_evolve(args) -> int:
+    from kite_mj import rundir
     from kite_mj.checkpoint import CheckpointError
-    from kite_mj.evolve import Evolution, EvolutionConfig
-    from kite_mj.stages import StagedRun, describe, is_staged
+    from kite_mj.evolve import EvolutionConfig
+    from kite_mj.stages import StagedRun, describe
 
     overrides = {f.name: getattr(args, f.name) for f in dataclasses.fields(EvolutionConfig)
                  if getattr(args, f.name, None) is not None}
-    staged = None
     if args.resume:
         extra = set(overrides) - {"generations", "champion_traces"}
         if extra or args.config or args.single_stage:
             raise ValueError(f"--resume takes its settings from the run (but --generations and --champion-traces); "
                              f"drop {', '.join(sorted(extra)) or ('--config' if args.config else '--single-stage')}")
         try:
-            if is_staged(pathlib.Path(args.resume)):
-                if overrides:
-                    raise ValueError(f"{args.resume} is a staged run: it resumes as its stages.json says; to change "
-                                     f"{', '.join('--' + k.replace('_', '-') for k in overrides)}, resume one stage's "
-                                     f"directory ({args.resume}/stageK)")
-                staged = StagedRun.open(pathlib.Path(args.resume))
-                k, n = staged.current(), len(staged.configs)
-                print(f"resuming {args.resume} at stage {k} of {n}" if k <= n else
-                      f"{args.resume}: all {n} stages have finished")
-            else:
-                evo = Evolution.resume(pathlib.Path(args.resume), overrides.get("generations"), nthread=args.threads,
-                                       champion_traces=overrides.get("champion_traces"))
-                print(f"resuming {args.resume} at generation {evo.generation} of {evo.config.generations}")
+            run = rundir.open_run(pathlib.Path(args.resume), args.threads, overrides.get("generations"),
+                                  overrides.get("champion_traces"))
         except CheckpointError as err:
             raise ValueError(str(err)) from None
+        if isinstance(run, StagedRun):
+            k, n = run.current(), len(run.configs)
+            print(f"resuming {args.resume} at stage {k} of {n}" if k <= n else
+                  f"{args.resume}: all {n} stages have finished")
+        else:
+            print(f"resuming {args.resume} at generation {run.generation} of {run.config.generations}")
     else:
         base = EvolutionConfig.from_toml(pathlib.Path(args.config)).to_dict() if args.config else {}
         if "task" in overrides and overrides["task"] != base.get("task", "figure8"):
             task_defaults = ("kite", "fitness", "trial_seconds", "champion_traces")
             base = {k: v for k, v in base.items() if k not in task_defaults}
         config = EvolutionConfig.from_dict({**base, **overrides}, source="options")
-        _new_run_dir(args.out, args.force)
+        rundir.check_new(pathlib.Path(args.out), args.force)
         from kite_mj.geometry import kite_geometry
 
         timestep = kite_geometry(config.kite).timestep
@@ -445,14 +427,13 @@ def cmd_evolve(args) -> int:
         about = (f"task {config.task}, {config.controller}, population {config.population}, "
                  f"{config.generations} generations of {config.trial_seconds:g} s trials, wind {config.wind}, "
                  f"seed {config.seed}")
-        if config.task_model.further_stages and not args.single_stage:
-            staged = StagedRun.create(config, pathlib.Path(args.out))
-            print(f"evolving into {args.out}: {about}; the {config.task} task evolves in {len(staged.configs)} "
-                  f"stages (--single-stage: the first only):\n{describe(staged.configs)}")
+        run = rundir.create(config, pathlib.Path(args.out), args.threads, args.single_stage)
+        if isinstance(run, StagedRun):
+            print(f"evolving into {args.out}: {about}; the {config.task} task evolves in {len(run.configs)} "
+                  f"stages (--single-stage: the first only):\n{describe(run.configs)}")
         else:
-            evo = Evolution(config, pathlib.Path(args.out), nthread=args.threads)
-            evo.start()
             print(f"evolving into {args.out}: {about}")
+    staged, evo = (run, None) if isinstance(run, StagedRun) else (None, run)
     final = staged.configs[-1] if staged else evo.config
     unit = "W" if final.fitness == "power" else "N"
     bars = []  # (bar, the generation it started at), one per stage run
@@ -486,10 +467,10 @@ def cmd_evolve(args) -> int:
         if staged is None:
             announce(1, evo)
             summary = evo.run(progress)
-            ran, champion = f"{evo.generation - bars[0][1]} generations", evo.dir / "champion.json"
+            ran, champion = f"{evo.generation - bars[0][1]} generations", evo.dir / rundir.CHAMPION
         else:
-            summary = staged.run(args.threads, progress, announce)
-            ran, champion = f"{len(bars)} stage(s)", staged.dir / "champion.json"
+            summary = staged.run(progress, announce)
+            ran, champion = f"{len(bars)} stage(s)", staged.dir / rundir.CHAMPION
     except KeyboardInterrupt:
         where = staged.dir if staged else evo.dir
         print(f"\ninterrupted: the last generation is checkpointed; continue with: {_hint('evolve', '--resume', where)}",

@@ -33,7 +33,7 @@ import tomllib
 
 import numpy as np
 
-from kite_mj import __version__
+from kite_mj import __version__, rundir
 from kite_mj.checkpoint import CheckpointError, atomic_write_text, read_checkpoint, write_checkpoint
 from kite_mj.controllers import NetworkPolicy, NetworkSpec, save_controller
 from kite_mj.ga import GAParams
@@ -41,6 +41,8 @@ from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.optimizers import CMA_SIGMA0, CMAES, MicrobialGA
 from kite_mj.rollout import fly, parse_start, start_positions
+from kite_mj.sim import steps
+from kite_mj.rundir import BEST, CHAMPION, CHECKPOINT, INIT_POPULATION, LOG, RUN
 from kite_mj.tasks import make_task
 from kite_mj.wind import parse_wind
 
@@ -48,17 +50,16 @@ RANDOM_START_AZIMUTH = (-45.0, 45.0)  # degrees
 RANDOM_START_ELEVATION = (30.0, 80.0)
 
 
-INIT_POPULATION = "init_population.json"  # a warm-started run's first population (EvolutionConfig.init_from)
 
 
 def read_population(path: pathlib.Path) -> tuple[np.ndarray, dict]:
     """(P, G) genomes to start from, and where they came from: a run
     directory's checkpoint (its population at its last generation) or a
     population file ({"population": [[...], ...]}, as INIT_POPULATION)."""
-    file = path / "checkpoint.json" if path.is_dir() else path
+    file = path / CHECKPOINT if path.is_dir() else path
     try:
         payload = read_checkpoint(file) if path.is_dir() else json.loads(file.read_text(encoding="utf-8"))
-        population = np.array(payload["population"], dtype=float)
+        population = np.array(payload.get("optimizer", payload)["population"], dtype=float)  # or the GA's old layout
     except (FileNotFoundError, CheckpointError) as err:
         raise ValueError(f"init_from {path}: no population file or readable run checkpoint there ({err})") from None
     except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
@@ -224,7 +225,7 @@ class Evolution:
         self.spec = config.spec
         self.task = config.task_model
         self.wind = parse_wind(config.wind)
-        self.n_steps = int(round(config.trial_seconds / self.kite.timestep))
+        self.n_steps = steps(config.trial_seconds, self.kite.timestep)
         self.rng = np.random.default_rng(config.seed)
         initial = self.spec.random_genomes(self.rng, config.population, config.centre_crossing)
         if config.optimizer == "cmaes":
@@ -247,7 +248,7 @@ class Evolution:
 
     def start(self) -> None:
         """Create the run directory; refuse one that already holds a run."""
-        if (self.dir / "run.json").exists() or (self.dir / "stages.json").exists():  # a run, or staged (kite_mj.stages)
+        if rundir.holds_run(self.dir):
             raise ValueError(f"{self.dir} already holds a run: resume it with --resume {self.dir}, or choose another --out")
         if self.config.init_from:
             population, source = read_population(pathlib.Path(self.config.init_from))
@@ -256,7 +257,7 @@ class Evolution:
                                  f"this run's genomes need {self.population.shape} (population, genes)")
             self.optimizer = self._ga(population)
         self.dir.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(self.dir / "run.json", json.dumps(self.run_info(), indent=1) + "\n")
+        atomic_write_text(self.dir / RUN, json.dumps(self.run_info(), indent=1) + "\n")
         if self.config.init_from:  # the run's own copy: it reruns without the source's checkpoint
             atomic_write_text(self.dir / INIT_POPULATION, json.dumps(
                 {**source, "population": self.population.tolist()}) + "\n")
@@ -270,13 +271,13 @@ class Evolution:
         that many traces instead (the evolution itself never reads it)."""
         directory = pathlib.Path(directory)
         try:
-            info = json.loads((directory / "run.json").read_text(encoding="utf-8"))
-            config = EvolutionConfig.from_dict(info["config"], source=str(directory / "run.json"))
+            info = json.loads((directory / RUN).read_text(encoding="utf-8"))
+            config = EvolutionConfig.from_dict(info["config"], source=str(directory / RUN))
         except FileNotFoundError:
-            raise CheckpointError(f"{directory} is not a run directory (no run.json)") from None
+            raise CheckpointError(f"{directory} is not a run directory (no {RUN})") from None
         except (OSError, json.JSONDecodeError, KeyError, TypeError) as err:
-            raise CheckpointError(f"{directory}/run.json is unreadable ({err})") from None
-        payload = read_checkpoint(directory / "checkpoint.json")
+            raise CheckpointError(f"{directory}/{RUN} is unreadable ({err})") from None
+        payload = read_checkpoint(directory / CHECKPOINT)
         if payload.get("config") != info["config"]:
             raise CheckpointError(f"{directory}: checkpoint.json belongs to another config than run.json; left as it is")
         evo = cls(config, directory, nthread=nthread)
@@ -321,20 +322,16 @@ class Evolution:
             "log": self.log,
             "best": {"fitness": self.best["fitness"], "generation": self.best["generation"],
                      "genome": None if self.best["genome"] is None else self.best["genome"].tolist()},
+            "optimizer": self.optimizer.state(),  # resume also reads the GA's older top-level layout
         }
-        state = self.optimizer.state()
-        if isinstance(self.optimizer, MicrobialGA):
-            payload.update(state)  # the GA's checkpoint layout predates the optimizer seam
-        else:
-            payload["optimizer"] = state
-        write_checkpoint(self.dir / "checkpoint.json", payload)
+        write_checkpoint(self.dir / CHECKPOINT, payload)
         out = io.StringIO()
         writer = csv.DictWriter(out, fieldnames=LOG_FIELDS)
         writer.writeheader()
         writer.writerows(self.log)
-        atomic_write_text(self.dir / "log.csv", out.getvalue())
+        atomic_write_text(self.dir / LOG, out.getvalue())
         if self.best["genome"] is not None:
-            save_controller(self.dir / "best.json", self.spec, self.best["genome"],
+            save_controller(self.dir / BEST, self.spec, self.best["genome"],
                             fitness=self.best["fitness"], generation=self.best["generation"],
                             evolved_under=self.config.to_dict(), model_hash=self.kite.model_hash)
 
@@ -442,6 +439,6 @@ class Evolution:
             summary["successes"] = int(successes[i])
             summary["members"] = {"successes": successes.tolist(), "crashes": failed.tolist(),
                                   "mean_fitness": mean.tolist()}
-        save_controller(self.dir / "champion.json", self.spec, self.population[i], champion=summary,
+        save_controller(self.dir / CHAMPION, self.spec, self.population[i], champion=summary,
                         evolved_under=cfg.to_dict(), model_hash=self.kite.model_hash)
         return summary

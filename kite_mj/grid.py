@@ -51,6 +51,7 @@ import socket
 import time
 import tomllib
 
+from kite_mj import rundir
 from kite_mj.checkpoint import CheckpointError, atomic_write_text
 
 GRID_FILE = "GRID.toml"
@@ -171,14 +172,7 @@ def prepare(grid: Grid, root: pathlib.Path) -> None:
 
 
 def cell_status(cell: Cell, root: pathlib.Path) -> str:
-    d = cell.directory(root)
-    if (d / "assessment.json").exists():
-        return "done"
-    if (d / "champion.json").exists():
-        return "assess"
-    if (d / "checkpoint.json").exists() or (d / "stages.json").exists():  # a run, or a staged run (kite_mj.stages)
-        return "resume"
-    return "new"
+    return rundir.status(cell.directory(root))
 
 
 def status_lines(grid: Grid, root: pathlib.Path) -> list[str]:
@@ -192,8 +186,8 @@ def status_lines(grid: Grid, root: pathlib.Path) -> list[str]:
     for name in names:
         cells = [c for c in grid.cells() if c.name == name]
         states = [cell_status(c, root) for c in cells]
-        generations = [len((c.directory(root) / "log.csv").read_text().splitlines()) - 1
-                       for c, st in zip(cells, states) if st == "resume" and (c.directory(root) / "log.csv").exists()]
+        generations = [len((c.directory(root) / rundir.LOG).read_text().splitlines()) - 1
+                       for c, st in zip(cells, states) if st == "resume" and (c.directory(root) / rundir.LOG).exists()]
         part = f", part-run at generation {', '.join(map(str, generations))}" if generations else ""
         lines.append(f"{name}: {states.count('done')} done, {states.count('assess')} to assess, "
                      f"{states.count('resume')} to resume{part}, {states.count('new')} new (of {len(cells)})")
@@ -203,60 +197,46 @@ def status_lines(grid: Grid, root: pathlib.Path) -> list[str]:
 def run_cell(cell: Cell, root: str, nthread: int = 1) -> dict:
     """Evolve (or resume) one cell, then assess it; returns its summary line's fields."""
     from kite_mj.controllers import load_controller
-    from kite_mj.evolve import Evolution, EvolutionConfig
+    from kite_mj.evolve import EvolutionConfig
     from kite_mj.geometry import kite_geometry
     from kite_mj.kite import Kite
-    from kite_mj.stages import StagedRun
 
     start = time.perf_counter()
     root = pathlib.Path(root)
     d = cell.directory(root)
     config = EvolutionConfig.from_dict(cell.config, source=f"{cell.name}/seed{cell.seed}")
-    staged = bool(config.task_model.further_stages)
-    status = cell_status(cell, root)
+    status = rundir.status(d)
     if status in ("resume", "assess"):
-        if staged:
-            recorded = StagedRun.open(d).configs[0]
-        else:
-            info = json.loads((d / "run.json").read_text(encoding="utf-8"))
-            recorded = EvolutionConfig.from_dict(info["config"], source=str(d / "run.json"))
+        recorded = rundir.recorded_config(d)
         if dataclasses.replace(recorded, generations=config.generations) != config:
             raise CheckpointError(f"{d} holds a run of another config than its grid cell; left as it is")
     if status == "new" and cell.source is not None:
         src = Cell(cell.source, cell.seed, {}).directory(root)
-        if not (src / "champion.json").exists():
+        if not (src / rundir.CHAMPION).exists():
             raise CheckpointError(f"{d}: its source run {src} has not finished")
         if d.exists():
             shutil.rmtree(d)  # a copy cut short; the source is intact
         tmp = d.with_name(d.name + ".copying")
         shutil.rmtree(tmp, ignore_errors=True)
         tmp.mkdir(parents=True)
-        for name in ("run.json", "checkpoint.json", "log.csv", "best.json"):
+        for name in (rundir.RUN, rundir.CHECKPOINT, rundir.LOG, rundir.BEST):
             if (src / name).exists():
                 shutil.copy2(src / name, tmp / name)
         tmp.rename(d)
         status = "resume"
     if status == "new":
-        if d.exists():
-            shutil.rmtree(d)  # killed before its first checkpoint: nothing to lose
-        if staged:
-            StagedRun.create(config, d).run(nthread)
-        else:
-            evo = Evolution(config, d, nthread=nthread)
-            evo.start()
-            evo.run()
+        rundir.clear_unstarted(d)
+        rundir.create(config, d, nthread).run()
     elif status == "resume":
-        if staged:
-            StagedRun.open(d).run(nthread)
-        else:
-            Evolution.resume(d, config.generations, nthread=nthread).run()
+        staged = rundir.is_staged(d)
+        rundir.open_run(d, nthread, None if staged else config.generations).run()
     if status != "done":
-        spec, genome, _ = load_controller(d / "champion.json")
+        spec, genome, _ = load_controller(d / rundir.CHAMPION)
         kite = Kite.build(kite_geometry(config.kite))
         result = config.task_model.held_out(kite, spec, genome, cell.test_traces, config.trial_seconds)
-        atomic_write_text(d / "assessment.json", json.dumps(result, indent=1) + "\n")
-    doc = json.loads((d / "champion.json").read_text(encoding="utf-8"))
-    assessment = json.loads((d / "assessment.json").read_text(encoding="utf-8"))
+        atomic_write_text(d / rundir.ASSESSMENT, json.dumps(result, indent=1) + "\n")
+    doc = json.loads((d / rundir.CHAMPION).read_text(encoding="utf-8"))
+    assessment = json.loads((d / rundir.ASSESSMENT).read_text(encoding="utf-8"))
     robust = assessment[config.task_model.verdict_key]
     return {"name": cell.name, "seed": cell.seed, "fitness": doc["champion"]["mean_fitness"],
             "robust": robust, "seconds": time.perf_counter() - start, "was": status,
@@ -273,7 +253,7 @@ def generations_left(cell: Cell, root: pathlib.Path) -> int:
     d = cell.directory(root)
     if cell.source is not None and cell_status(cell, root) == "new":
         d = Cell(cell.source, cell.seed, {}).directory(root)
-    logs = sorted(d.glob("stage*/log.csv")) if (d / "stages.json").exists() else [d / "log.csv"]
+    logs = sorted(d.glob(f"stage*/{rundir.LOG}")) if rundir.is_staged(d) else [d / rundir.LOG]
     run = sum(len(p.read_text(encoding="utf-8").splitlines()) - 1 for p in logs if p.exists())
     return max(0, total - run)
 

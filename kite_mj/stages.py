@@ -25,12 +25,11 @@ import dataclasses
 import io
 import json
 import pathlib
-import shutil
 
+from kite_mj import rundir
 from kite_mj.checkpoint import CheckpointError, atomic_write_text
 from kite_mj.evolve import LOG_FIELDS, Evolution, EvolutionConfig
-
-STAGES_FILE = "stages.json"
+from kite_mj.rundir import CHAMPION, CHECKPOINT, LOG, STAGES
 
 
 def stage_configs(config: EvolutionConfig) -> list[EvolutionConfig]:
@@ -42,10 +41,6 @@ def stage_configs(config: EvolutionConfig) -> list[EvolutionConfig]:
         options = {**config.task_options, **overrides.get("task_options", {})}
         configs.append(dataclasses.replace(config, **{**overrides, "task_options": options}, init_from=""))
     return configs
-
-
-def is_staged(directory: pathlib.Path) -> bool:
-    return (pathlib.Path(directory) / STAGES_FILE).exists()
 
 
 def describe(configs: list[EvolutionConfig]) -> str:
@@ -65,57 +60,57 @@ def describe(configs: list[EvolutionConfig]) -> str:
 class StagedRun:
     """The stages of one run directory; `run()` runs what is left of them."""
 
-    def __init__(self, directory: pathlib.Path, configs: list[EvolutionConfig]):
+    def __init__(self, directory: pathlib.Path, configs: list[EvolutionConfig], nthread: int = 0):
         self.dir = pathlib.Path(directory)
         self.configs = configs
+        self.nthread = nthread  # batch threads of each stage's flights, 0 for all cores
 
     def stage_dir(self, k: int) -> pathlib.Path:
         return self.dir / f"stage{k}"
 
     @classmethod
-    def create(cls, config: EvolutionConfig, directory: pathlib.Path) -> "StagedRun":
+    def create(cls, config: EvolutionConfig, directory: pathlib.Path, nthread: int = 0) -> "StagedRun":
         """A new staged run of `config` and its task's further stages; refuses a directory holding a run."""
         directory = pathlib.Path(directory)
-        if (directory / "run.json").exists() or is_staged(directory):
+        if rundir.holds_run(directory):
             raise ValueError(f"{directory} already holds a run: resume it with --resume {directory}, "
                              "or choose another --out")
-        run = cls(directory, stage_configs(config))
+        run = cls(directory, stage_configs(config), nthread)
         directory.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(directory / STAGES_FILE, json.dumps(
+        atomic_write_text(directory / STAGES, json.dumps(
             {"stages": [c.to_dict() for c in run.configs]}, indent=1) + "\n")
         return run
 
     @classmethod
-    def open(cls, directory: pathlib.Path) -> "StagedRun":
+    def open(cls, directory: pathlib.Path, nthread: int = 0) -> "StagedRun":
         directory = pathlib.Path(directory)
-        path = directory / STAGES_FILE
+        path = directory / STAGES
         try:
             stages = json.loads(path.read_text(encoding="utf-8"))["stages"]
             configs = [EvolutionConfig.from_dict(s, source=f"{path} stage {k}") for k, s in enumerate(stages, 1)]
         except FileNotFoundError:
-            raise CheckpointError(f"{directory} is not a staged run (no {STAGES_FILE})") from None
+            raise CheckpointError(f"{directory} is not a staged run (no {STAGES})") from None
         except (OSError, json.JSONDecodeError, KeyError, TypeError) as err:
             raise CheckpointError(f"{path} is unreadable ({err}); left as it is") from None
-        return cls(directory, configs)
+        return cls(directory, configs, nthread)
 
     def current(self) -> int:
         """The first stage without a champion (len + 1 when all have one)."""
         k = 1
-        while k <= len(self.configs) and (self.stage_dir(k) / "champion.json").exists():
+        while k <= len(self.configs) and (self.stage_dir(k) / CHAMPION).exists():
             k += 1
         return k
 
     def evolution(self, k: int, nthread: int = 0) -> Evolution:
         """Stage k's Evolution: resumed from its checkpoint, or started."""
         d = self.stage_dir(k)
-        if (d / "checkpoint.json").exists():
+        if (d / CHECKPOINT).exists():
             evo = Evolution.resume(d, nthread=nthread)
             if dataclasses.replace(evo.config, init_from="") != dataclasses.replace(self.configs[k - 1], init_from=""):
-                raise CheckpointError(f"{d} holds a run of another config than {self.dir / STAGES_FILE} "
+                raise CheckpointError(f"{d} holds a run of another config than {self.dir / STAGES} "
                                       f"gives stage {k}; left as it is")
             return evo
-        if d.exists():
-            shutil.rmtree(d)  # killed before its first checkpoint: nothing to lose
+        rundir.clear_unstarted(d)
         config = self.configs[k - 1]
         if k > 1:
             config = dataclasses.replace(config, init_from=str(self.stage_dir(k - 1)))
@@ -123,21 +118,21 @@ class StagedRun:
         evo.start()
         return evo
 
-    def run(self, nthread: int = 0, progress=None, announce=None) -> dict:
+    def run(self, progress=None, announce=None) -> dict:
         """Run every stage left (announce(k, evo) before each, progress as
         Evolution.run's); then write the run's champion.json and log.csv.
         Returns the last stage's champion summary."""
         summary = None
         for k in range(self.current(), len(self.configs) + 1):
-            evo = self.evolution(k, nthread)
+            evo = self.evolution(k, self.nthread)
             if announce is not None:
                 announce(k, evo)
             summary = evo.run(progress)
             self.write_log()
-        last = self.stage_dir(len(self.configs)) / "champion.json"
+        last = self.stage_dir(len(self.configs)) / CHAMPION
         if summary is None:
             summary = json.loads(last.read_text(encoding="utf-8"))["champion"]
-        atomic_write_text(self.dir / "champion.json", last.read_text(encoding="utf-8"))
+        atomic_write_text(self.dir / CHAMPION, last.read_text(encoding="utf-8"))
         self.write_log()
         return summary
 
@@ -147,9 +142,9 @@ class StagedRun:
         writer.writeheader()
         offset = 0
         for k in range(1, len(self.configs) + 1):
-            path = self.stage_dir(k) / "log.csv"
+            path = self.stage_dir(k) / LOG
             rows = list(csv.DictReader(io.StringIO(path.read_text(encoding="utf-8")))) if path.exists() else []
             for row in rows:
                 writer.writerow({**row, "stage": k, "generation": offset + int(row["generation"])})
             offset += len(rows)
-        atomic_write_text(self.dir / "log.csv", out.getvalue())
+        atomic_write_text(self.dir / LOG, out.getvalue())

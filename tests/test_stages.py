@@ -36,8 +36,8 @@ def test_the_pumping_default_second_stage_is_the_committed_results_stage():
 
 def test_a_staged_run_equals_its_stages_run_one_by_one(tmp_path, short_stages):
     config = EvolutionConfig.for_task("pumping", **TINY)
-    staged = StagedRun.create(config, tmp_path / "staged")
-    summary = staged.run(nthread=1)
+    staged = StagedRun.create(config, tmp_path / "staged", nthread=1)
+    summary = staged.run()
     one = Evolution(config, tmp_path / "one")
     one.start()
     one.run()
