@@ -82,19 +82,6 @@ def _out_path(text: str, default_name: str, suffixes: tuple[str, ...], option: s
     return out
 
 
-def _new_run_dir(text: str, force: bool) -> None:
-    """Refuse an --out that is a file, or a folder holding files that are not a kite-mj run
-    (a run writes log.csv, run.json, checkpoint.json, ... into it), unless --force."""
-    out = pathlib.Path(text)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {text} is a file; a run needs a directory (a new or an empty one)")
-    if out.is_dir() and not force and not ((out / "run.json").exists() or (out / "stages.json").exists()):
-        held = sorted(p.name for p in out.iterdir())
-        if held:
-            raise ValueError(f"--out {text} already holds files ({', '.join(held[:4])}{', ...' if len(held) > 4 else ''})"
-                             f" and no kite-mj run: choose a new or empty directory, or add --force to write into it")
-
-
 class _Progress:
     """A tqdm bar on stderr fed as progress(done, total, note); redrawn at most
     every 30 s when stderr is not a terminal (logs stay short)."""
@@ -131,23 +118,16 @@ def _task(args):
     return make_task(name or "figure8", options)
 
 
-def _policy(args, kite, task=None):
-    """The policy of a flight and what it is; on the pumping task a figure-eight
-    steering (5 inputs) flies as the hand-made baseline, and --steer heading is
-    the heading baseline (kite_mj.baselines)."""
-    from kite_mj.baselines import FigureEightBaseline, HeadingBaseline
-
+def _policy(args, kite, task):
+    """The policy of a flight and what it is, as the task flies it (task.adapt: on the pumping
+    task a figure-eight steering flies as the hand-made baseline); --steer heading: the task's
+    hand-written baseline."""
     if getattr(args, "steer", None) == "heading":
-        if task is None or task.name != "pumping" or args.controller:
-            raise ValueError("--steer heading is the pumping task's hand-written baseline: use it with --task "
-                             "pumping and without --controller")
-        return HeadingBaseline(kite.timestep), "the heading baseline (kite_mj.baselines)"
+        if args.controller:
+            raise ValueError("give --controller or --steer heading, not both")
+        return task.baseline("heading", kite)
     policy, what = _steering(args, kite, task)
-    spec = getattr(policy, "spec", None)
-    if task is not None and task.name == "pumping" and (spec is None or spec.n_inputs == 5):
-        return FigureEightBaseline(policy), (f"{what} in traction; neutral steering and full depower in "
-                                             "retraction (the pumping baseline)")
-    return policy, what
+    return task.adapt(policy, what, getattr(policy, "spec", None))
 
 
 def _steering(args, kite, task=None):
@@ -230,6 +210,8 @@ def cmd_fly(args) -> int:
     from kite_mj.rollout import fly
     from kite_mj.wind import parse_wind
 
+    from kite_mj.sim import steps
+
     out = _out_path(args.out, "flight.npz", (".npz",))
     if out.exists() and not args.force:
         try:
@@ -241,13 +223,12 @@ def cmd_fly(args) -> int:
     duration = task.default_seconds if args.duration is None else args.duration
     wind = parse_wind(args.wind, args.wander)
     kite = _kite(args, task)
+    n_steps = steps(duration, kite.timestep)
     policy, what = _policy(args, kite, task)
     qpos0 = _start(args.start, kite)
-    n_steps = int(round(duration / kite.timestep))
     winds = wind.trace(n_steps, kite.timestep, args.seed)[None]
     progress = _Progress(f"fly {duration:g} s")
-    flight = fly(kite, policy, winds, [args.seed], qpos0=qpos0, record=True, progress=progress,
-                 task=None if task.name == "figure8" else task)
+    flight = fly(kite, policy, winds, [args.seed], qpos0=qpos0, record=True, progress=progress, task=task)
     record = dict(flight.record, wind_name=np.array(wind.name), steering=np.array(what), seed=np.array(args.seed),
                   task=np.array(task.name))
     np.savez_compressed(out, **record)
@@ -331,18 +312,8 @@ def cmd_assess(args) -> int:
     task = _task(args)
     duration = task.default_seconds if args.duration is None else args.duration
     kite = _kite(args, task)
-    if task.name == "pumping":
-        from kite_mj.power import assess_pumping, assessment_lines
-
-        if spec.n_inputs != len(task.input_names):
-            raise ValueError(f"{args.controller} is not a pumping controller ({spec.n_inputs} inputs); "
-                             "fly it with kite-mj fly --task pumping for the baseline")
-        result = assess_pumping(kite, spec, genome, task, wind, args.traces, duration,
-                                progress=_Progress(f"assess {args.traces} flights"))
-        lines = assessment_lines(result)
-    else:
-        lines = assess(kite, spec, genome, wind, traces=args.traces, seconds=duration,
-                       progress=_Progress(f"assess {args.traces} flights")).lines()
+    lines = task.assessment_lines(kite, spec, genome, wind, args.traces, duration,
+                                  progress=_Progress(f"assess {args.traces} flights"))
     print(f"{args.controller} ({task.name}) on {args.traces} fresh {wind.name} traces of {duration:g} s:")
     for line in lines:
         print("  " + line)
@@ -368,7 +339,7 @@ def cmd_polar(args) -> int:
 
     from kite_mj.kite import Kite
     from kite_mj.power import kite_area
-    from kite_mj.pumping import loyd_power
+    from kite_mj.tasks.pumping import loyd_power
 
     kite = Kite.build()
     area = kite_area(kite)
@@ -417,41 +388,36 @@ def cmd_report(args) -> int:
 
 
 def cmd_evolve(args) -> int:
+    from kite_mj import rundir
     from kite_mj.checkpoint import CheckpointError
-    from kite_mj.evolve import Evolution, EvolutionConfig
-    from kite_mj.stages import StagedRun, describe, is_staged
+    from kite_mj.evolve import EvolutionConfig
+    from kite_mj.stages import StagedRun, describe
 
     overrides = {f.name: getattr(args, f.name) for f in dataclasses.fields(EvolutionConfig)
                  if getattr(args, f.name, None) is not None}
-    staged = None
     if args.resume:
         extra = set(overrides) - {"generations", "champion_traces"}
         if extra or args.config or args.single_stage:
             raise ValueError(f"--resume takes its settings from the run (but --generations and --champion-traces); "
                              f"drop {', '.join(sorted(extra)) or ('--config' if args.config else '--single-stage')}")
         try:
-            if is_staged(pathlib.Path(args.resume)):
-                if overrides:
-                    raise ValueError(f"{args.resume} is a staged run: it resumes as its stages.json says; to change "
-                                     f"{', '.join('--' + k.replace('_', '-') for k in overrides)}, resume one stage's "
-                                     f"directory ({args.resume}/stageK)")
-                staged = StagedRun.open(pathlib.Path(args.resume))
-                k, n = staged.current(), len(staged.configs)
-                print(f"resuming {args.resume} at stage {k} of {n}" if k <= n else
-                      f"{args.resume}: all {n} stages have finished")
-            else:
-                evo = Evolution.resume(pathlib.Path(args.resume), overrides.get("generations"), nthread=args.threads,
-                                       champion_traces=overrides.get("champion_traces"))
-                print(f"resuming {args.resume} at generation {evo.generation} of {evo.config.generations}")
+            run = rundir.open_run(pathlib.Path(args.resume), args.threads, overrides.get("generations"),
+                                  overrides.get("champion_traces"))
         except CheckpointError as err:
             raise ValueError(str(err)) from None
+        if isinstance(run, StagedRun):
+            k, n = run.current(), len(run.configs)
+            print(f"resuming {args.resume} at stage {k} of {n}" if k <= n else
+                  f"{args.resume}: all {n} stages have finished")
+        else:
+            print(f"resuming {args.resume} at generation {run.generation} of {run.config.generations}")
     else:
         base = EvolutionConfig.from_toml(pathlib.Path(args.config)).to_dict() if args.config else {}
         if "task" in overrides and overrides["task"] != base.get("task", "figure8"):
             task_defaults = ("kite", "fitness", "trial_seconds", "champion_traces")
             base = {k: v for k, v in base.items() if k not in task_defaults}
         config = EvolutionConfig.from_dict({**base, **overrides}, source="options")
-        _new_run_dir(args.out, args.force)
+        rundir.check_new(pathlib.Path(args.out), args.force)
         from kite_mj.geometry import kite_geometry
 
         timestep = kite_geometry(config.kite).timestep
@@ -461,14 +427,13 @@ def cmd_evolve(args) -> int:
         about = (f"task {config.task}, {config.controller}, population {config.population}, "
                  f"{config.generations} generations of {config.trial_seconds:g} s trials, wind {config.wind}, "
                  f"seed {config.seed}")
-        if config.task_model.further_stages and not args.single_stage:
-            staged = StagedRun.create(config, pathlib.Path(args.out))
-            print(f"evolving into {args.out}: {about}; the {config.task} task evolves in {len(staged.configs)} "
-                  f"stages (--single-stage: the first only):\n{describe(staged.configs)}")
+        run = rundir.create(config, pathlib.Path(args.out), args.threads, args.single_stage)
+        if isinstance(run, StagedRun):
+            print(f"evolving into {args.out}: {about}; the {config.task} task evolves in {len(run.configs)} "
+                  f"stages (--single-stage: the first only):\n{describe(run.configs)}")
         else:
-            evo = Evolution(config, pathlib.Path(args.out), nthread=args.threads)
-            evo.start()
             print(f"evolving into {args.out}: {about}")
+    staged, evo = (run, None) if isinstance(run, StagedRun) else (None, run)
     final = staged.configs[-1] if staged else evo.config
     unit = "W" if final.fitness == "power" else "N"
     bars = []  # (bar, the generation it started at), one per stage run
@@ -504,10 +469,10 @@ def cmd_evolve(args) -> int:
         if staged is None:
             announce(1, evo)
             summary = evo.run(progress)
-            ran, champion = f"{evo.generation - bars[0][1]} generations", evo.dir / "champion.json"
+            ran, champion = f"{evo.generation - bars[0][1]} generations", evo.dir / rundir.CHAMPION
         else:
-            summary = staged.run(args.threads, progress, announce)
-            ran, champion = f"{len(bars)} stage(s)", staged.dir / "champion.json"
+            summary = staged.run(progress, announce)
+            ran, champion = f"{len(bars)} stage(s)", staged.dir / rundir.CHAMPION
     except KeyboardInterrupt:
         where = staged.dir if staged else evo.dir
         print(f"\ninterrupted: the last generation is checkpointed; continue with: {_hint('evolve', '--resume', where)}",
@@ -529,50 +494,47 @@ def cmd_view(args) -> int:
     import mujoco
     import mujoco.viewer
 
-    from kite_mj.aero import passive_callback
-    from kite_mj.rollout import Motor
-    from kite_mj.sensors import NOISE_STD, line_readings
+    from kite_mj.rollout import ClosedLoop
+    from kite_mj.sim import KiteSim, sensor_noise, steps
     from kite_mj.wind import parse_wind
 
-    if _task(args).name != "figure8":
-        raise ValueError("the viewer flies the figure8 task only; fly the pumping task with kite-mj fly and "
-                         "watch it with kite-mj render")
-    kite = _kite(args)
-    policy, _ = _policy(args, kite)
-    args.duration = 42.0 if args.duration is None else args.duration
+    task = _task(args)
+    kite = _kite(args, task)
+    policy, _ = _policy(args, kite, task)
+    args.duration = task.default_seconds if args.duration is None else args.duration
     wind = parse_wind(args.wind, args.wander)
-    n_steps = int(round(args.duration / kite.timestep))
+    n_steps = steps(args.duration, kite.timestep)
     trace = wind.trace(n_steps, kite.timestep, args.seed)
     # The scene (ground, sky, light) around the kite when the kite is that of kite.xml, which
     # the scene includes (adding no joint, tendon or sensor, so the kite's ids hold in it).
+    # The viewer shows a copy of the simulated state; KiteSim flies the kite.
     from kite_mj.mjcf import KITE_XML, SCENE_XML
 
     same = kite.xml == KITE_XML.read_text()
     model = mujoco.MjModel.from_xml_path(str(SCENE_XML)) if same else kite.model
     data = mujoco.MjData(model)
+    sim = KiteSim(kite, 1, nthread=1)
+    sim.start(kite.zenith_key[None])
     policy.reset(1)
-    readings, motor, flying = np.zeros((1, 5)), Motor(kite, 1), np.ones(1, bool)
-    rng = np.random.default_rng(args.seed)
+    run = task.start(sim)
+    loop = ClosedLoop(sim, run, policy, sensor_noise(args.seed, n_steps)[:, None], trace[:, None])
     viewer = mujoco.viewer.launch_passive(model, data, show_left_ui=False, show_right_ui=False)
     viewer.cam.lookat[:] = (8.0, 0.0, 14.0)  # from behind the bar, the whole wind window in view
     viewer.cam.distance, viewer.cam.azimuth, viewer.cam.elevation = 42.0, 0.0, -8.0
     flown = 0
     try:
-        with passive_callback(kite):
-            for step in range(n_steps):
-                if not viewer.is_running():
-                    break
-                line_readings(data.qpos[None], data.sensordata[None], kite.reference_positions,
-                              kite.line_tether_particles, kite.line_anchor_positions, kite.tension_sensor_adr,
-                              rng.standard_normal((1, 5)), NOISE_STD, readings)
-                command = np.array(policy(step * kite.timestep, readings), dtype=float)
-                motor.apply(command, flying, model.tendon_range[None])
-                data.userdata[:3] = trace[step]
-                tick = time.perf_counter()
-                mujoco.mj_step(model, data)
-                viewer.sync()
-                flown = step + 1
-                time.sleep(max(0.0, kite.timestep - (time.perf_counter() - tick)))
+        for step in range(n_steps):
+            if not viewer.is_running() or not sim.flying[0]:
+                break
+            tick = time.perf_counter()
+            loop.step(step)
+            sim.advance()
+            data.qpos[:], data.qvel[:] = sim.qpos[0], sim.qvel[0]
+            model.tendon_range[:] = sim.tendon_range[0]
+            mujoco.mj_forward(model, data)
+            viewer.sync()
+            flown = step + 1
+            time.sleep(max(0.0, kite.timestep - (time.perf_counter() - tick)))
     finally:
         viewer.close()
     print(f"viewed {flown * kite.timestep:.1f} s of flight")
