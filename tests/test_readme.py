@@ -41,3 +41,30 @@ def test_readme_cites_nothing_outside_the_repository():
 
 def test_readme_fits_on_a_few_screens():
     assert len((ROOT / "README.md").read_text(encoding="utf-8").splitlines()) <= 400
+
+
+def _command_lines():
+    """Every kite-mj command line in the pages' indented blocks, split at && and without its comment."""
+    import shlex
+
+    for page in PAGES:
+        for line in page.read_text(encoding="utf-8").splitlines():
+            if not line.startswith("    "):
+                continue
+            for part in line.split("&&"):
+                words = shlex.split(part, comments=True)
+                if words and words[0] in ("kite-mj", ".venv/bin/kite-mj"):
+                    yield page, words[1:]
+
+
+def test_every_documented_command_line_parses():
+    """Options renamed or removed show up here, not as a user's 'unrecognized arguments'."""
+    from kite_mj.cli import parser
+
+    lines = list(_command_lines())
+    assert len(lines) >= 20
+    for page, argv in lines:
+        try:
+            parser().parse_args(argv)
+        except Exception as err:  # the CLI's own one-line usage error
+            raise AssertionError(f"{page.name}: kite-mj {' '.join(argv)}: {err}") from None
