@@ -463,7 +463,9 @@ def cmd_evolve(args) -> int:
                        f"for the {left} left at that rate (it depends on the cores free{caveat})", file=sys.stderr)
 
     start = time.perf_counter()
-    print("the first generation includes numba compiling the simulation's kernels (about 40 s on a first run, "
+    # measured with an empty numba cache (population 4, 1 s trials, a busy 2-core machine): the first
+    # generation 30.8 s, the second 0.08 s
+    print("the first generation includes numba compiling the simulation's kernels (30-40 s on a first run, "
           "cached after)", file=sys.stderr)
     try:
         if staged is None:
@@ -693,6 +695,13 @@ def main(argv=None) -> int:
     except BrokenPipeError:  # output piped into a reader that stopped early (e.g. head)
         sys.stderr.close()
         return 0
+    except KeyboardInterrupt:  # Ctrl-C (kite-mj evolve catches its own, to say how to continue)
+        print(f"\nkite-mj {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except MemoryError:
+        print(f"kite-mj {args.command}: error: not enough memory for this; ask for fewer --traces or a shorter "
+              "--duration", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -274,3 +274,18 @@ def test_viewer_runs_under_xvfb(tmp_path):
                           "view", "--duration", "0.5"], cwd=tmp_path, env=env, capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0 and "viewed 0.5 s of flight" in out.stdout, out.stderr[-2000:]
+
+
+def test_ctrl_c_and_memory_errors_are_one_line(monkeypatch, capsys):
+    from kite_mj import cli
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    def too_big(args):
+        raise MemoryError
+
+    monkeypatch.setattr(cli, "cmd_analyze", interrupted)
+    assert main(["analyze", "f.npz"]) == 130 and "kite-mj analyze: interrupted" in capsys.readouterr().err
+    monkeypatch.setattr(cli, "cmd_analyze", too_big)
+    assert main(["analyze", "f.npz"]) == 2 and "not enough memory" in capsys.readouterr().err
