@@ -196,10 +196,7 @@ def status_lines(grid: Grid, root: pathlib.Path) -> list[str]:
 
 def run_cell(cell: Cell, root: str, nthread: int = 1) -> dict:
     """Evolve (or resume) one cell, then assess it; returns its summary line's fields."""
-    from kite_mj.controllers import load_controller
     from kite_mj.evolve import EvolutionConfig
-    from kite_mj.geometry import kite_geometry
-    from kite_mj.kite import Kite
 
     start = time.perf_counter()
     root = pathlib.Path(root)
@@ -231,10 +228,7 @@ def run_cell(cell: Cell, root: str, nthread: int = 1) -> dict:
         staged = rundir.is_staged(d)
         rundir.open_run(d, nthread, None if staged else config.generations).run()
     if status != "done":
-        spec, genome, _ = load_controller(d / rundir.CHAMPION)
-        kite = Kite.build(kite_geometry(config.kite))
-        result = config.task_model.held_out(kite, spec, genome, cell.test_traces, config.trial_seconds)
-        atomic_write_text(d / rundir.ASSESSMENT, json.dumps(result, indent=1) + "\n")
+        rundir.assess(d, cell.test_traces)
     doc = json.loads((d / rundir.CHAMPION).read_text(encoding="utf-8"))
     assessment = json.loads((d / rundir.ASSESSMENT).read_text(encoding="utf-8"))
     robust = assessment[config.task_model.verdict_key]

@@ -103,6 +103,29 @@ def open_run(directory: pathlib.Path, nthread: int = 0, generations: int | None 
     return Evolution.resume(d, generations, nthread=nthread, champion_traces=champion_traces)
 
 
+def assess(directory: pathlib.Path, traces: int) -> dict:
+    """Judge a finished run's champion on its task's held-out traces (Task.held_out, under the run's
+    own task settings and trial length); written to assessment.json and returned."""
+    import json
+
+    from kite_mj.checkpoint import atomic_write_text
+    from kite_mj.controllers import load_controller
+    from kite_mj.geometry import kite_geometry
+    from kite_mj.kite import Kite
+
+    d = pathlib.Path(directory)
+    if not (d / CHAMPION).exists():
+        raise ValueError(f"{d} has no {CHAMPION}: not a finished run directory")
+    config = recorded_config(d)
+    kite = Kite.build(kite_geometry(config.kite))
+    spec, genome, doc = load_controller(d / CHAMPION)
+    if doc.get("model_hash") != kite.model_hash:
+        raise ValueError(f"{d / CHAMPION} was evolved on another kite model (model hash differs)")
+    result = config.task_model.held_out(kite, spec, genome, traces, config.trial_seconds)
+    atomic_write_text(d / ASSESSMENT, json.dumps(result, indent=1) + "\n")
+    return result
+
+
 def recorded_config(directory: pathlib.Path):
     """The config a run directory was started with (a staged run's first stage)."""
     import json

@@ -19,20 +19,19 @@ import pathlib
 
 import numpy as np
 
+from kite_mj import rundir
 from kite_mj.baselines import FigureEightBaseline, HeadingBaseline
 from kite_mj.checkpoint import atomic_write_text
 from kite_mj.controllers import NetworkPolicy, load_controller
-from kite_mj.evolve import EvolutionConfig
 from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.plots import plot_power_curve, plot_pumping
-from kite_mj.power import assess_policy, assess_pumping, power_curve, succeeded
+from kite_mj.power import assess_policy, power_curve
 from kite_mj.tasks import make_task
+from kite_mj.tasks.pumping import TEST_SEED
 from kite_mj.wind import parse_wind
 
-TEST_SEED = 4 * 10**9  # apart from evolution's 62-bit draws, assess's 10^9 and the battery's 2 * 10^9
 TRACES = 20
-BAR_TRACES = 10
 BASELINE = "models/controllers/dtrnn_seed2.json"
 
 
@@ -49,23 +48,6 @@ BASELINES = [
     ("heading baseline", "course control to target points; in retraction a powered climb, then azimuth hold at full depower",
      lambda kite, n: HeadingBaseline(kite.timestep), "heading_baseline_cycle.png"),
 ]
-
-
-def meets_bar(flights) -> bool:
-    return all(succeeded(f) for f in flights[:BAR_TRACES])
-
-
-def assess_run(run_dir: pathlib.Path, kite) -> dict:
-    """A finished run's champion on the test traces under the run's own task
-    settings, written to run_dir/assessment.json and returned."""
-    champion = run_dir / "champion.json"
-    spec, genome, doc = load_controller(champion)
-    if doc.get("model_hash") != kite.model_hash:
-        raise SystemExit(f"{champion} was evolved on another model (hash differs)")
-    run_task = EvolutionConfig.from_dict(json.loads((run_dir / "run.json").read_text())["config"]).task_model
-    result = assess_pumping(kite, spec, genome, run_task, parse_wind("gusty"), TRACES, 180.0, TEST_SEED)
-    atomic_write_text(run_dir / "assessment.json", json.dumps(result, indent=1) + "\n")
-    return result
 
 
 def median(flights, key):
@@ -88,12 +70,9 @@ def main():
         if not champion.exists():
             print(f"{seed_dir}: not finished")
             continue
-        path = seed_dir / "assessment.json"
-        if path.exists():
-            result = json.loads(path.read_text())
-        else:
-            result = assess_run(seed_dir, kite)
-        result["meets_bar"] = meets_bar(result["flights"])
+        path = seed_dir / rundir.ASSESSMENT
+        result = json.loads(path.read_text()) if path.exists() else rundir.assess(seed_dir, TRACES)
+        result["meets_bar"] = task.meets_bar(result)
         rows.append((seed_dir.name, result))
         print(f"{seed_dir.name}: whole cycles {result['cycle_power_mean']:.0f} W, crash {result['crash_rate']:.2f}, "
               f"bar {'met' if result['meets_bar'] else 'not met'}")
@@ -102,13 +81,13 @@ def main():
         result, record = assess_policy(kite, lambda n, make=make_policy: make(kite, n), task, wind, TRACES, 180.0,
                                        TEST_SEED)
         plot_pumping(record, root / figure)
-        result["meets_bar"] = meets_bar(result["flights"])
+        result["meets_bar"] = task.meets_bar(result)
         baselines.append((f"{name} ({what})", result))
         print(f"{name}: whole cycles {result['cycle_power_mean']:.0f} W, crash {result['crash_rate']:.2f}")
-    if (root / "stage.toml").exists():  # a warm-started stage (scripts/pumping_seeds.sh)
+    if (root / "stage.toml").exists():  # a warm-started stage (results/pumping-safe)
         intro = ["# Pumping-cycle power: the safety stage (seeds 1-5)", "",
                  "Written by `.venv/bin/python scripts/pumping_report.py --dir " + str(root) + "` from the run "
-                 "directories made by `bash scripts/pumping_seeds.sh`: each `kite-mj evolve --config "
+                 "directories made by `bash scripts/pumping_seeds.sh` (at commit a0dc235): each `kite-mj evolve --config "
                  f"{root}/stage.toml --single-stage --seed S --init-from results/pumping/seedS --out {root}/seedS`, "
                  "the final population of the first stage evolved on with a crash cost (`stage.toml`): the second "
                  "of the two stages `kite-mj evolve --task pumping --seed S` runs by default. Each champion is the "
@@ -117,7 +96,7 @@ def main():
     else:
         intro = ["# Pumping-cycle power: 5 evolutions from random (seeds 1-5, defaults)", "",
                  "Written by `.venv/bin/python scripts/pumping_report.py` from the run directories made by",
-                 "`bash scripts/pumping_seeds.sh` (each `kite-mj evolve --task pumping --single-stage --seed S --out "
+                 "`bash scripts/pumping_seeds.sh` (at commit a0dc235) (each `kite-mj evolve --task pumping --single-stage --seed S --out "
                  "results/pumping/seedS`: the first of the two stages `kite-mj evolve --task pumping` runs by "
                  "default). Each champion is the final genome with the most of 30 fresh traces "
                  "flown with positive whole-cycle energy and no crash, less those it crashed on (the task's rule); "
@@ -126,7 +105,7 @@ def main():
     lines = intro + [
         f"Every champion flies the same {TRACES} unseen gusty traces of 180 s from zenith (seeds "
         f"{TEST_SEED}..{TEST_SEED + TRACES - 1}); the bar: positive power of whole cycles and no crash on "
-        f"each of the first {BAR_TRACES}. Powers are ground mechanical powers over the 180 s: 'whole cycles' "
+        f"each of the first {task.bar_traces}. Powers are ground mechanical powers over the 180 s: 'whole cycles' "
         "counts the energy to the last return to 25 m, 'net' all of it (line paid out and not reeled back "
         "counted as made; the fitness charges it at 200 N instead); medians over the flights except where said.",
         "", "| run | whole cycles, mean (W) | worst flight (W) | net, mean (W) | crash rate | traction power (W) | "

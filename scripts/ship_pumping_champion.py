@@ -20,6 +20,7 @@ import tempfile
 
 from kite_mj.checkpoint import atomic_write_text
 from kite_mj.cli import main as kite_mj
+from kite_mj.rundir import CHAMPION, LOG, RUN
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
@@ -30,15 +31,15 @@ def main():
     parser.add_argument("--dir", default="results/pumping")
     args = parser.parse_args()
     run = ROOT / args.dir / f"seed{args.seed}"
-    if not (run / "champion.json").exists():
-        raise SystemExit(f"{run} has no champion.json: the run is not finished")
-    champion = json.loads((run / "champion.json").read_text())
-    task_config = json.loads((run / "run.json").read_text())["task_config"]
+    if not (run / CHAMPION).exists():
+        raise SystemExit(f"{run} has no {CHAMPION}: the run is not finished")
+    champion = json.loads((run / CHAMPION).read_text())
+    task_config = json.loads((run / RUN).read_text())["task_config"]
     champion["evolved_under"]["task_options"] = task_config
     name = f"pumping_dtrnn_seed{args.seed}"
     out = ROOT / "models" / "controllers"
     atomic_write_text(out / f"{name}.json", json.dumps(champion, indent=1) + "\n")
-    shutil.copyfile(run / "log.csv", out / f"{name}_log.csv")
+    shutil.copyfile(run / LOG, out / f"{name}_log.csv")
     with tempfile.TemporaryDirectory() as tmp:
         record = pathlib.Path(tmp) / "flight.npz"
         if kite_mj(["fly", "--controller", str(out / f"{name}.json"), "--out", str(record)]) or kite_mj(

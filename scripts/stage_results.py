@@ -17,8 +17,7 @@ import subprocess
 import sys
 
 from kite_mj.grid import GRID_FILE, Grid
-
-COMPACT = ("run.json", "log.csv", "champion.json", "assessment.json")
+from kite_mj.rundir import CHAMPION, COMPACT
 
 
 def main() -> int:
@@ -32,10 +31,10 @@ def main() -> int:
     finished = 0
     for cell in grid.cells():
         d = cell.directory(root)
-        if (d / "champion.json").exists():
+        if (d / CHAMPION).exists():
             finished += 1
             for run in [d, *sorted(d.glob("stage[0-9]*"))]:  # a staged run's stages (kite_mj.stages)
-                paths += [run / name for name in COMPACT + ("stages.json",) if (run / name).exists()]
+                paths += [run / name for name in COMPACT if (run / name).exists()]
     subprocess.run(["git", "add", "-f", "--", *map(str, paths)], check=True)
     print(f"staged {finished} finished runs of {len(grid.cells())} ({len(paths)} files)")
     return 0

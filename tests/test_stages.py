@@ -24,7 +24,7 @@ def short_stages(monkeypatch):
 
 
 def test_the_pumping_default_second_stage_is_the_committed_results_stage():
-    # results/pumping-safe/seed<S> were made with this file and --init-from (scripts/pumping_seeds.sh):
+    # results/pumping-safe/seed<S> were made with this file and --init-from (scripts/pumping_seeds.sh at a0dc235, results/README.md):
     # the default staged run's second stage is that run
     committed = EvolutionConfig.from_toml(ROOT / "results" / "pumping-safe" / "stage.toml")
     for seed in (1, 5):

@@ -91,7 +91,7 @@ class PumpingConfig:
     # which a late crash is nearly free (at 170 s it costs 8 W plus the 10 s
     # not flown) and the five default evolutions kept champions crashing on
     # 5-20 % of unseen traces. Used by the safety stage of
-    # scripts/pumping_seeds.sh (a warm start from the final population).
+    # the pumping task's second stage (further_stages below).
     crash_cost: float = 0.0
     # Line out at the end of a trial is owed: the fitness charges it at this
     # total tension (N), the traction force limit, so a kite gains in
@@ -371,6 +371,15 @@ class PumpingTask:
     # The held-out verdict a grid cell reports (kite_mj.grid) and what it means.
     verdict_key = "positive_without_crash"
     bar = "positive power, no crash"
+    # The reported bar (results/pumping*/REPORT.md): whole-cycle power > 0 and no crash on each of the
+    # first BAR_TRACES held-out flights.
+    bar_traces = 10
+
+    def meets_bar(self, assessment: dict) -> bool:
+        """The held_out assessment's first bar_traces flights all succeeded (kite_mj.power.succeeded)."""
+        from kite_mj.power import succeeded
+
+        return all(succeeded(f) for f in assessment["flights"][:self.bar_traces])
 
     def held_out(self, kite, spec, genome, traces: int, seconds: float) -> dict:
         """Net power on unseen gusty traces of the trial's length, seeded from TEST_SEED."""
