@@ -43,7 +43,7 @@ from kite_mj.optimizers import CMA_SIGMA0, CMAES, MicrobialGA
 from kite_mj.rollout import fly, parse_start, start_positions
 from kite_mj.sim import steps
 from kite_mj.rundir import BEST, CHAMPION, CHECKPOINT, INIT_POPULATION, LOG, RUN
-from kite_mj.tasks import make_task
+from kite_mj.tasks import Figure8Task, make_task
 from kite_mj.wind import parse_wind
 
 RANDOM_START_AZIMUTH = (-45.0, 45.0)  # degrees
@@ -89,7 +89,7 @@ class EvolutionConfig:
     seed: int = 1
     population: int = 20
     generations: int = 200
-    trial_seconds: float = 42.0
+    trial_seconds: float = Figure8Task.default_seconds
     # Not given in the paper ("a small mutation"); 0.05 of the gene range
     # freed runs that 0.02 left parked at the side of the window.
     mutation: float = 0.05

@@ -121,18 +121,20 @@ def succeeded(flight) -> bool:
     return bool(f["cycle_power"] > 0 and not (f["crashed"] or f["diverged"]))
 
 
-def assess_policy(kite, make_policy, task, wind, traces: int = 20, seconds: float = 180.0,
+def assess_policy(kite, make_policy, task, wind, traces: int = 20, seconds: float | None = None,
                   first_seed: int = 10**9, progress=None) -> tuple[dict, dict]:
     """A pumping policy for n kites, make_policy(n), on `traces` fresh traces
     in one batch: per-flight PowerAnalysis fields and their summary
     (JSON-able), and the flight record. 'positive_without_crash': every
     flight succeeded()."""
     from kite_mj.rollout import fly
+    from kite_mj.sim import steps as to_steps
 
-    if traces < 1 or not seconds > 0:
-        raise ValueError(f"need traces >= 1 and seconds > 0, got {traces}, {seconds}")
+    seconds = task.default_seconds if seconds is None else seconds
+    if traces < 1:
+        raise ValueError(f"need traces >= 1, got {traces}")
     seeds = first_seed + np.arange(traces)
-    steps = int(round(seconds / kite.timestep))
+    steps = to_steps(seconds, kite.timestep)
     flight = fly(kite, make_policy(traces), wind.traces(steps, kite.timestep, seeds), seeds, record=True,
                  task=task, progress=progress)
     area, rho = kite_area(kite), kite.geometry.air_density
@@ -160,7 +162,7 @@ def assess_policy(kite, make_policy, task, wind, traces: int = 20, seconds: floa
     }, flight.record
 
 
-def assess_pumping(kite, spec, genome, task, wind, traces: int = 20, seconds: float = 180.0,
+def assess_pumping(kite, spec, genome, task, wind, traces: int = 20, seconds: float | None = None,
                    first_seed: int = 10**9, progress=None) -> dict:
     """assess_policy's summary for one network controller (spec, genome)."""
     from kite_mj.controllers import NetworkPolicy
@@ -187,15 +189,16 @@ def assessment_lines(result: dict) -> list[str]:
 
 
 def power_curve(kite, task, make_policy, speeds=(6, 7, 8, 9, 10, 11, 12), traces: int = 5,
-                seconds: float = 180.0, first_seed: int = 3 * 10**9) -> list[dict]:
+                seconds: float | None = None, first_seed: int = 3 * 10**9) -> list[dict]:
     """Net power against base wind speed: the gusty preset's gusts around each
     speed, `traces` fresh traces each, all flown in one batch by
     make_policy(n_kites) (a pumping controller, or a baseline)."""
     from kite_mj.rollout import fly
+    from kite_mj.sim import steps as to_steps
     from kite_mj.wind import PRESETS, Wind
 
     gusty = PRESETS["gusty"]
-    steps = int(round(seconds / kite.timestep))
+    steps = to_steps(task.default_seconds if seconds is None else seconds, kite.timestep)
     winds, seeds = [], []
     for k, v in enumerate(speeds):
         model = dataclasses.replace(gusty, base_speed=float(v), max_speed=max(gusty.max_speed, float(v)))
