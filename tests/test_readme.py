@@ -68,3 +68,30 @@ def test_every_documented_command_line_parses():
             parser().parse_args(argv)
         except Exception as err:  # the CLI's own one-line usage error
             raise AssertionError(f"{page.name}: kite-mj {' '.join(argv)}: {err}") from None
+
+
+def test_named_modules_files_and_attributes_exist():
+    """`kite_mj.x.NAME` and `dir/file.ext` in the pages name what the repository holds (modules move)."""
+    import importlib
+
+    missing = []
+    for page in PAGES:
+        text = page.read_text(encoding="utf-8")
+        for dotted in set(re.findall(r"`(kite_mj(?:\.\w+)+)", text)):
+            parts = dotted.split(".")
+            for i in range(len(parts), 0, -1):
+                try:
+                    obj = importlib.import_module(".".join(parts[:i]))
+                    break
+                except ImportError:
+                    continue
+            try:
+                for name in parts[i:]:
+                    obj = getattr(obj, name)
+            except AttributeError:
+                missing.append(f"{page.name}: {dotted}")
+        for path in set(re.findall(r"`((?:kite_mj|scripts|models|results|tests|docs)/[\w./-]+\.(?:py|md|json|toml|"
+                                   r"png|csv|sh|xml))", text)):
+            if not (ROOT / path).exists():
+                missing.append(f"{page.name}: {path}")
+    assert not missing, missing
