@@ -223,7 +223,7 @@ class ClosedLoop:
 
 
 class _Recorder:
-    """Per-step arrays of a flight (the NPZ keys documented in README.md)."""
+    """Per-step arrays of a flight (the NPZ keys documented in docs/model.md)."""
 
     def __init__(self, kite: Kite, n: int, n_steps: int):
         g = kite.geometry

@@ -1,4 +1,4 @@
-"""Judge evolution runs' champions on wind they never saw: the README's table.
+"""Judge evolution runs' champions on wind they never saw: the results table of docs/results.md.
 
 For each run directory: the champion flies one fresh 42 s gusty trace (the
 issue's test: no crash and >= 3 figure-eight cycles), then N more fresh

@@ -345,3 +345,13 @@ def test_a_flight_succeeds_with_positive_whole_cycle_power_and_no_crash():
     assert succeeded(good)
     assert not succeeded({**good, "cycle_power": 0.0})  # no whole cycle
     assert not succeeded({**good, "crashed": True}) and not succeeded({**good, "diverged": True})
+
+
+@pytest.mark.parametrize("options, message", [
+    ({"crash_cost": "high"}, "crash_cost must be a float, got 'high'"),
+    ({"outputs": 3.0}, "outputs must be a int"),
+    ({"tether_drag": 1}, "tether_drag must be a bool"),
+])
+def test_a_pumping_option_of_the_wrong_type_is_named(options, message):
+    with pytest.raises(ValueError, match=message):
+        make_task("pumping", options)

@@ -39,5 +39,13 @@ def make_task(name: str, options: dict | None = None):
         unknown = sorted(set(options) - fields)
         if unknown:
             raise ValueError(f"unknown pumping option(s) {', '.join(unknown)}; allowed: {', '.join(sorted(fields))}")
+        defaults = PumpingConfig()
+        for key, value in options.items():  # before the config's own checks compare them as numbers
+            want = type(getattr(defaults, key))
+            number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            if want is float and number or want is not float and isinstance(value, want) and (
+                    want is bool or not isinstance(value, bool)):
+                continue
+            raise ValueError(f"pumping option {key} must be a {want.__name__}, got {value!r}")
         return PumpingTask(PumpingConfig(**options))
     raise ValueError(f"unknown task {name!r}; known: {', '.join(TASK_NAMES)}")

@@ -332,7 +332,7 @@ class PumpingTask:
     champion_traces = 30
     # Evolution after the first stage's 200 generations (kite_mj.stages): 100
     # more from its final population with a crash cost, under which a
-    # survivor beats a crasher on the same trace. Measured (README, Pumping):
+    # survivor beats a crasher on the same trace. Measured (docs/pumping.md):
     # the two stages met the task's bar on 3 of 5 seeds, the first alone on 1.
     further_stages = ({"generations": 100, "task_options": {"crash_cost": 500.0}},)
     success_meaning = "with positive whole-cycle energy and no crash"
