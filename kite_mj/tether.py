@@ -6,12 +6,29 @@ qfrc_applied, like the aero (a Batch takes no callbacks).
 
 Elastic lines (KiteGeometry.line_stiffness set). Line j runs straight from
 its ground anchor a to its tether particle p: r = x_p - a, l = |r|,
-u = r / l, ldot = u . v_p. With rest length L (the line's tendon range, which
-the winch and the steering set every step):
-  T = max(0, EA / L (l - L) + c / L ldot)  if l > L, else 0,
-a one-way spring-damper: a slack line pulls nothing and damps nothing. The
-force on the particle is -T u. EA and c are per unit length (KiteModels.jl's
-scaling: a longer line is softer).
+u = r / l, ldot = u . v_p, stretch s = l - L with rest length L (the line's
+tendon range, which the winch and the steering set every step). A one-way
+spring-damper: a slack line pulls nothing and damps nothing; the force on
+the particle is -T u; EA and c are per unit length (KiteModels.jl's scaling:
+a longer line is softer), k = EA / L. Two models (KiteGeometry.line_model):
+
+  explicit  T = max(0, k s + c / L ldot) if s > 0, else 0, from the state at
+            the step's start (the pumping kite's first model). MuJoCo's
+            semi-implicit Euler then moves the particle with no force over a
+            step in which the line goes from slack to taut by ds: the line
+            stores 1/2 k ds^2 it was never given (kite_mj.energy measured
+            15-30 kJ per 180 s flight; docs/energy.md).
+  predicted the spring's force over the step is the discrete gradient of its
+            one-way energy E(s) = 1/2 k max(s, 0)^2 between the stretch now
+            and the stretch predicted at the step's end, s1 = s + dt sdot,
+            sdot = ldot - Ldot (Ldot: the rest length's rate over the last
+            step): T_spring = (E(s1) - E(s)) / (s1 - s). Over a step that
+            takes the line from slack to taut the kite then pays exactly
+            1/2 k s1^2, the energy the line stores: the slack-to-taut event
+            is treated exactly as far as the prediction holds, and a taut
+            line is a spring plus k dt / 2 of damping. Its damper acts on
+            the stretch rate, c / L sdot, taut only; T = max(0, spring +
+            damper).
 
 Tether drag, lumped at the kite. A straight line pivoting about its ground
 end sees at distance s the apparent wind of the kite scaled by s / l, so its
@@ -29,6 +46,9 @@ from __future__ import annotations
 import math
 
 import numba
+
+LINE_MODELS = ("explicit", "predicted")  # KiteGeometry.line_model; index = the kernels' model number
+EXPLICIT, PREDICTED = 0, 1
 
 
 @numba.njit(cache=True, nogil=True)
@@ -65,6 +85,58 @@ def elastic_line_forces(qpos, qvel, reference, tether, anchors, line_ids, tendon
                 force[i, 3 * p] -= t * rx
                 force[i, 3 * p + 1] -= t * ry
                 force[i, 3 * p + 2] -= t * rz
+            tensions[i, j] = t
+
+
+@numba.njit(cache=True, nogil=True)
+def one_way_spring(stiffness, s, s1):
+    """The discrete gradient of E(s) = 1/2 k max(s, 0)^2 between s and s1, N: (E(s1) - E(s)) / (s1 - s)."""
+    a, b = max(s, 0.0), max(s1, 0.0)
+    if abs(s1 - s) < 1e-12:
+        return stiffness * 0.5 * (a + b)
+    return stiffness * 0.5 * (b * b - a * a) / (s1 - s)
+
+
+@numba.njit(cache=True, nogil=True)
+def line_forces(model, qpos, qvel, reference, tether, anchors, line_ids, tendon_range, last_rest, stiffness,
+                damping, dt, force, tensions, damper):
+    """The four lines of N kites under `model` (EXPLICIT or PREDICTED, module docstring).
+
+    As elastic_line_forces, plus: last_rest (N, 4) m, the rest lengths of the
+    previous call (for Ldot), updated to this call's; dt s; damper (N, 4) N,
+    overwritten: the part of each tension that is the damper's (what the
+    energy ledger books as dissipated). The EXPLICIT model computes exactly
+    elastic_line_forces's numbers.
+    """
+    for i in range(qpos.shape[0]):
+        for j in range(force.shape[1]):
+            force[i, j] = 0.0
+        for j in range(4):
+            p = tether[j]
+            rx, ry, rz, length = _line_vector(qpos, reference, anchors, i, j, p)
+            rest = tendon_range[i, line_ids[j], 1]
+            rest_rate = (rest - last_rest[i, j]) / dt
+            last_rest[i, j] = rest
+            ux, uy, uz = rx / length, ry / length, rz / length
+            rate = ux * qvel[i, 3 * p] + uy * qvel[i, 3 * p + 1] + uz * qvel[i, 3 * p + 2]
+            k = stiffness / rest
+            s = length - rest
+            t = 0.0
+            spring = 0.0
+            if model == EXPLICIT:
+                if s > 0.0:
+                    t = max(0.0, (stiffness * s + damping * rate) / rest)
+                    spring = k * s
+            else:
+                sdot = rate - rest_rate
+                spring = one_way_spring(k, s, s + dt * sdot)
+                if spring > 0.0:
+                    t = max(0.0, spring + damping / rest * sdot)
+            damper[i, j] = t - spring
+            if t > 0.0:
+                force[i, 3 * p] -= t * ux
+                force[i, 3 * p + 1] -= t * uy
+                force[i, 3 * p + 2] -= t * uz
             tensions[i, j] = t
 
 

@@ -1,0 +1,450 @@
+"""Where a flight's energy goes: the kite's work on its lines, and a ledger of every term.
+
+Two doors on the same physics:
+  - from a flight record (kite-mj fly --out): `line_work` (what the kite does
+    on its four lines, from the recorded positions and tensions), the winch's
+    energy and the rear-line snaps: the issue-18 measurement, no simulator;
+  - per step, inside the simulator: `ledger_step`, one compiled kernel over
+    the arrays of N kites, accumulating the ledger's terms (TERMS).
+
+The step (MuJoCo's default integrator, semi-implicit Euler): from state
+(q0, v0) the forces F(q0, v0) give v1 = v0 + dt M^-1 F, q1 = q0 + dt v1. With
+a constant diagonal mass matrix M (slide-joint particles) the kinetic energy
+changes by exactly
+    1/2 v1' M v1 - 1/2 v0' M v0 = dt F . (v0 + v1) / 2,
+so every force's work over a step is dt F . v_avg with the step-average
+velocity v_avg = (v0 + v1) / 2 (`ledger_step` checks the identity: the
+'integrator' column). Terms, J, per kite, summed over the steps it flew
+(world frame; 'stored' terms are changes of state functions):
+
+  kinetic       stored: sum of 1/2 m v^2 over the particles
+  potential     stored: sum of m g z
+  elastic       stored: sum over elastic lines of 1/2 (EA / L) (l - L)^2, l > L
+                (l = |particle - anchor|, L the rest length then in force)
+  aero          input: work of every applied force but the lines' (the slice
+                aero forces and the tethers' lumped drag) on the particles
+  winch         output: what the winch receives, sum_j T_j dL_j with the
+                front lines' dL (all four lines are on its drum)
+  depower       output: (T_rl + T_rr) dD, dD the rear lines' common change
+                beyond the winch's (signed: negative when the depower motor
+                reels line in under tension, doing work)
+  steering      output: (T_rl - T_rr) dS, dS half the rear lines' difference change
+  line_damping  lost: each elastic line's damper force times its stretch
+                (kite-end displacement dt u . v_avg minus dL)
+  links         lost: minus the work of the link equality constraints
+                (qfrc_constraint less the limit lines' part, . v_avg dt)
+  limit_lines   lost: inextensible (limited-tendon) lines: the kite's work on
+                the line minus what its ground end received (T dL): the soft
+                limit's dissipation
+  residual      unexplained: (kinetic + potential + elastic) - (aero - winch
+                - depower - steering - line_damping - links - limit_lines);
+                positive = energy the model created
+  integrator    check: dt F_total . v_avg - d(kinetic); ~1e-12 of the terms
+  depower_spent, steering_spent  the actuators' positive work (energy drawn
+                from the ground station), per step, never netted against
+                energy an actuator received: that is dissipated in its brake
+                (neither actuator may generate)
+  links_made, limit_lines_made  the positive steps of the constraint work
+                (energy a constraint gave the kite in a step), for the default
+                kite's question: do its limit lines make energy?
+Net ground energy = winch - depower_spent - steering_spent.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+TERMS = ("kinetic", "potential", "elastic", "aero", "winch", "depower", "steering", "line_damping", "links",
+         "limit_lines", "residual", "integrator", "depower_spent", "steering_spent", "links_made",
+         "limit_lines_made")
+(KINETIC, POTENTIAL, ELASTIC, AERO, WINCH, DEPOWER, STEERING, LINE_DAMPING, LINKS, LIMIT_LINES, RESIDUAL,
+ INTEGRATOR, DEPOWER_SPENT, STEERING_SPENT, LINKS_MADE, LIMIT_LINES_MADE) = range(len(TERMS))
+# The terms whose largest |value| scales the residual (the integrator check is not energy of the flight).
+BALANCE_TERMS = ("kinetic", "potential", "elastic", "aero", "winch", "depower", "steering", "line_damping",
+                 "links", "limit_lines")
+SNAP_FORCE = 100.0  # N: a snap is a line slack at one step and above this at the next (issue 18)
+REAR_LINES = (2, 3)  # kite_mj.kite.LINES: rear_left, rear_right
+
+
+# ----------------------------------------------------------------------------------------------------------
+# From a flight record
+
+
+def line_lengths(positions: np.ndarray, tether, anchors) -> np.ndarray:
+    """(T, N, 4) m: |tether particle - ground anchor| of each line, from positions (T, N, P, 3)."""
+    return np.linalg.norm(positions[:, :, np.asarray(tether), :] - np.asarray(anchors)[None, None], axis=-1)
+
+
+def line_work(record: dict, tether, anchors) -> dict:
+    """The work (J, (N,) each) the kite does on its four lines over a recorded flight:
+    sum over lines and steps of T * dl, dl the change of |particle - anchor|
+    between consecutive recorded states, T sampled at the start of that
+    interval ('start': the tension applied during it, record index k for the
+    interval k-1 -> k), at its end ('end', index k + 1) or their mean ('mid');
+    'generous' is the largest of the three for each kite."""
+    lengths = line_lengths(record["positions"], tether, anchors)
+    tensions = record["tensions"]
+    if tensions.shape != lengths.shape:
+        raise ValueError(f"record tensions {tensions.shape} do not match line lengths {lengths.shape}")
+    dl = np.diff(lengths, axis=0)[:-1]  # intervals k-1 -> k for k = 1 .. T-2 (an end tension exists)
+    start, end = tensions[1:-1], tensions[2:]
+    out = {"start": np.sum(start * dl, axis=(0, 2)), "end": np.sum(end * dl, axis=(0, 2)),
+           "mid": np.sum(0.5 * (start + end) * dl, axis=(0, 2))}
+    out["generous"] = np.maximum(np.maximum(out["start"], out["end"]), out["mid"])
+    return out
+
+
+def winch_energy(record: dict) -> np.ndarray:
+    """(N,) J: the energy the pumping winch received, sum of its recorded power (W) times dt."""
+    if "power" not in record:
+        raise ValueError("the record has no winch power: not a pumping flight")
+    return np.sum(record["power"], axis=0) * float(record["timestep"])
+
+
+def count_snaps(tensions: np.ndarray, lines=REAR_LINES, force: float = SNAP_FORCE) -> np.ndarray:
+    """(N,) int: steps at which one of `lines` went from slack (tension 0) to more than `force` N.
+
+    tensions: (T, N, 4) N, one row per step."""
+    t = np.asarray(tensions)[:, :, list(lines)]
+    return np.sum((t[:-1] <= 0.0) & (t[1:] > force), axis=(0, 2))
+
+
+def slack_fraction(tensions: np.ndarray, lines=REAR_LINES) -> np.ndarray:
+    """(N,) the fraction of steps with the `lines` slack (tension 0), averaged over those lines."""
+    return np.mean(np.asarray(tensions)[:, :, list(lines)] <= 0.0, axis=(0, 2))
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Per step, in the simulator
+
+
+class LedgerConstants(NamedTuple):
+    """What ledger_step needs of a kite, built once (`of`); passed to the kernel as tuple(...)."""
+
+    dt: float  # s
+    mass: np.ndarray  # (nv,) kg: the diagonal of M, one entry per particle dof
+    gravity: float  # m/s^2, downward along -z
+    reference: np.ndarray  # (P, 3) m
+    tether: np.ndarray  # (4,) int particle of each line
+    anchors: np.ndarray  # (4, 3) m
+    elastic: bool  # elastic lines (stored energy, dampers) or MuJoCo's limit lines (constraints)
+    stiffness: float  # EA, N
+
+    @classmethod
+    def of(cls, kite) -> "LedgerConstants":
+        m, g = kite.model, kite.geometry
+        mass = np.repeat(kite.particle_masses, 3)
+        # The identity needs M constant and diagonal: slide joints, no armature (checked, not assumed).
+        import mujoco
+
+        full = np.zeros((m.nv, m.nv))
+        d = mujoco.MjData(m)
+        mujoco.mj_forward(m, d)
+        mujoco.mj_fullM(m, d, full)
+        if not np.allclose(full, np.diag(mass), rtol=1e-12, atol=1e-12):
+            raise ValueError("the energy ledger needs the particle kite's constant diagonal mass matrix")
+        return cls(float(m.opt.timestep), mass, float(-m.opt.gravity[2]), kite.reference_positions,
+                   kite.line_tether_particles, kite.line_anchor_positions, bool(g.elastic_lines),
+                   float(g.line_stiffness or 0.0))
+
+
+@numba.njit(cache=True, nogil=True)
+def _elastic_energy(qpos, i, reference, tether, anchors, rest, stiffness):
+    """Kite i's four lines' stored energy, J: 1/2 (EA / L) (l - L)^2 where l > L."""
+    e = 0.0
+    for j in range(4):
+        p = tether[j]
+        l2 = 0.0
+        for k in range(3):
+            r = reference[p, k] + qpos[i, 3 * p + k] - anchors[j, k]
+            l2 += r * r
+        s = math.sqrt(l2) - rest[i, j]
+        if s > 0.0:
+            e += 0.5 * stiffness / rest[i, j] * s * s
+    return e
+
+
+@numba.njit(cache=True, nogil=True)
+def ledger_step(constants, before, after, forces, flew, books):
+    """Add one step of N kites to their books (N, len(TERMS)), J.
+
+    constants: tuple(LedgerConstants). before = (qpos0, qvel0, rest0), after =
+    (qpos1, qvel1, rest1): the states (N, nv) around the step and the lines'
+    rest lengths (N, 4) m in force at each. forces = (applied, line_force,
+    constraint, tensions, damper): qfrc_applied (N, nv) N used in the step,
+    the elastic lines' part of it (N, nv), qfrc_constraint (N, nv), the line
+    tensions (N, 4) N that acted and their dampers' part (N, 4).
+    flew (N,) bool: the kites that took this step.
+    """
+    dt, mass, gravity, reference, tether, anchors, elastic, stiffness = constants
+    qpos0, qvel0, rest0 = before
+    qpos1, qvel1, rest1 = after
+    applied, line_force, constraint, tensions, damper = forces
+    nv = qpos0.shape[1]
+    for i in range(qpos0.shape[0]):
+        if not flew[i]:
+            continue
+        b = books[i]
+        kinetic = 0.0
+        potential = 0.0
+        aero = 0.0
+        total = 0.0  # dt F_total . v_avg
+        constraint_work = 0.0
+        lines_work = 0.0  # dt F_lines . v_avg: the lines' work on the kite (elastic forces or limit forces)
+        for k in range(nv):
+            v = 0.5 * (qvel0[i, k] + qvel1[i, k])
+            kinetic += 0.5 * mass[k] * (qvel1[i, k] * qvel1[i, k] - qvel0[i, k] * qvel0[i, k])
+            f_gravity = 0.0
+            if k % 3 == 2:
+                potential += mass[k] * gravity * (qpos1[i, k] - qpos0[i, k])
+                f_gravity = -mass[k] * gravity
+            aero += dt * (applied[i, k] - line_force[i, k]) * v
+            lines_work += dt * line_force[i, k] * v
+            constraint_work += dt * constraint[i, k] * v
+            total += dt * (applied[i, k] + constraint[i, k] + f_gravity) * v
+        # Each line's kite-end displacement along it (dt u . v_avg) and the rest-length changes.
+        stretch = np.zeros(4)  # each line's kite end moved along it, m: dt u . v_avg
+        kite_work = np.zeros(4)  # the kite's work on each line, J
+        for j in range(4):
+            p = tether[j]
+            l2 = 0.0
+            uv = 0.0
+            for k in range(3):
+                r = reference[p, k] + qpos0[i, 3 * p + k] - anchors[j, k]
+                l2 += r * r
+                uv += r * 0.5 * (qvel0[i, 3 * p + k] + qvel1[i, 3 * p + k])
+            stretch[j] = dt * uv / math.sqrt(l2)
+            kite_work[j] = tensions[i, j] * stretch[j]
+        d = np.empty(4)
+        for j in range(4):
+            d[j] = rest1[i, j] - rest0[i, j]
+        winch_d = 0.5 * (d[0] + d[1])
+        winch = tensions[i, 0] * d[0] + tensions[i, 1] * d[1] + (tensions[i, 2] + tensions[i, 3]) * winch_d
+        depower = (tensions[i, 2] + tensions[i, 3]) * (0.5 * (d[2] + d[3]) - winch_d)
+        steering = (tensions[i, 2] - tensions[i, 3]) * 0.5 * (d[2] - d[3])
+        b[WINCH] += winch
+        b[DEPOWER] += depower
+        b[STEERING] += steering
+        b[DEPOWER_SPENT] += max(0.0, -depower)
+        b[STEERING_SPENT] += max(0.0, -steering)
+        ground = 0.0
+        for j in range(4):
+            ground += tensions[i, j] * d[j]
+        if elastic:
+            damping = 0.0
+            for j in range(4):
+                damping += damper[i, j] * (stretch[j] - d[j])
+            b[LINE_DAMPING] += damping
+            b[ELASTIC] += (_elastic_energy(qpos1, i, reference, tether, anchors, rest1, stiffness)
+                           - _elastic_energy(qpos0, i, reference, tether, anchors, rest0, stiffness))
+            links = constraint_work
+        else:
+            # the limit lines' generalized force is -T u on the tether particle: their work is -kite_work
+            limit = 0.0
+            for j in range(4):
+                limit -= kite_work[j]
+            links = constraint_work - limit
+            b[LIMIT_LINES] += -limit - ground
+            b[LIMIT_LINES_MADE] += max(0.0, limit + ground)
+        b[LINKS] -= links
+        b[LINKS_MADE] += max(0.0, links)
+        b[KINETIC] += kinetic
+        b[POTENTIAL] += potential
+        b[AERO] += aero
+        b[INTEGRATOR] += total - kinetic
+
+
+def finish(books: np.ndarray) -> np.ndarray:
+    """books (N, len(TERMS)) with the residual column filled in (module docstring); returns it."""
+    stored = books[:, KINETIC] + books[:, POTENTIAL] + books[:, ELASTIC]
+    explained = (books[:, AERO] - books[:, WINCH] - books[:, DEPOWER] - books[:, STEERING]
+                 - books[:, LINE_DAMPING] - books[:, LINKS] - books[:, LIMIT_LINES])
+    books[:, RESIDUAL] = stored - explained
+    return books
+
+
+def largest_term(books: np.ndarray) -> np.ndarray:
+    """(N,) J: the largest |term| of the balance (BALANCE_TERMS)."""
+    return np.max(np.abs(books[:, [TERMS.index(t) for t in BALANCE_TERMS]]), axis=1)
+
+
+def ledger_dict(books: np.ndarray, seconds=None) -> dict:
+    """The books (N, len(TERMS)) as {term: (N,) J}, with residual_fraction (residual over the largest
+    term), net_energy (winch less the actuators' positive work) and, given seconds (N,) flown, net_power W."""
+    out = {name: books[:, k].copy() for k, name in enumerate(TERMS)}
+    out["largest_term"] = largest_term(books)
+    out["residual_fraction"] = out["residual"] / np.maximum(out["largest_term"], 1e-300)
+    out["net_energy"] = out["winch"] - out["depower_spent"] - out["steering_spent"]
+    if seconds is not None:
+        out["net_power"] = out["net_energy"] / np.asarray(seconds, float)
+    return out
+
+
+class Ledger:
+    """The books of N kites and the buffers ledger_step reads, for a stepper that
+    calls before() ahead of MuJoCo's step and after() behind it.
+
+    `line_forces(qpos, qvel, rest, force, tensions, damper)` recomputes the
+    elastic lines' forces of the step (the same kernel the step used, so the
+    same numbers); None for limit lines, whose tensions are MuJoCo's sensors.
+    """
+
+    def __init__(self, kite, n: int, line_forces=None):
+        nv = kite.model.nv
+        self.kite, self.n = kite, n
+        self.constants = tuple(LedgerConstants.of(kite))
+        self.books = np.zeros((n, len(TERMS)))
+        self.qpos0, self.qvel0 = np.zeros((n, nv)), np.zeros((n, nv))
+        self.rest0, self.rest1 = np.zeros((n, 4)), np.zeros((n, 4))
+        self.applied = np.zeros((n, nv))
+        self.line_force = np.zeros((n, nv))
+        self.tensions, self.damper = np.zeros((n, 4)), np.zeros((n, 4))
+        self.flew = np.ones(n, bool)
+        self.line_forces = line_forces
+        if kite.geometry.elastic_lines and line_forces is None:
+            raise ValueError("elastic lines need the line_forces kernel that the step uses")
+
+    def start(self, tendon_range: np.ndarray) -> None:
+        self.books[:] = 0.0
+        self.rest0[:] = tendon_range[:, self.kite.line_tendon_ids, 1]
+
+    def before(self, qpos, qvel, applied, active) -> None:
+        """The state and forces of the step about to be taken; active: ids stepping, None for all."""
+        self.qpos0[:], self.qvel0[:], self.applied[:] = qpos, qvel, applied
+        self.flew[:] = active is None
+        if active is not None:
+            self.flew[active] = True
+        if self.line_forces is not None:
+            self.line_forces(self.qpos0, self.qvel0, self.rest0, self.line_force, self.tensions, self.damper)
+
+    def after(self, qpos, qvel, constraint, sensordata, tendon_range) -> None:
+        """Book the step just taken (constraint: qfrc_constraint of its solve)."""
+        k = self.kite
+        self.rest1[:] = tendon_range[:, k.line_tendon_ids, 1]
+        if self.line_forces is None:
+            self.tensions[:] = sensordata[:, k.tension_sensor_adr]
+        ledger_step(self.constants, (self.qpos0, self.qvel0, self.rest0), (qpos, qvel, self.rest1),
+                    (self.applied, self.line_force, constraint, self.tensions, self.damper), self.flew, self.books)
+        self.rest0[:] = self.rest1
+
+    def result(self, seconds=None) -> dict:
+        return ledger_dict(finish(self.books.copy()), seconds)
+
+
+@contextlib.contextmanager
+def ledger_on_fly(kite, line_forces=None, fly_line_model: str | None = None):
+    """Keep the energy ledger of every rollout.fly batch flight of `kite` inside the block.
+
+    A stopgap until the one simulator (issue 17) calls ledger_step itself: it
+    wraps rollout's batch stepper, so fly's own loop (compiled or not) is
+    measured unchanged. Yields a list that receives one Ledger per fly call.
+    fly_line_model: fly the elastic lines on this kite_mj.tether model instead
+    (rollout's Python path only: give a policy without compiled_step).
+    """
+    from kite_mj import rollout
+
+    ledgers = []
+    base = rollout._BatchStepper
+    base_lines = rollout.elastic_line_forces
+    if fly_line_model is not None:
+        from kite_mj.tether import LINE_MODELS, line_forces as model_forces
+
+        model = LINE_MODELS.index(fly_line_model)
+        scratch = {}
+
+        def elastic_line_forces(qpos, qvel, reference, tether, anchors, line_ids, tendon_range, stiffness, damping,
+                                force, tensions):
+            n = qpos.shape[0]
+            if scratch.get("n") != n or scratch.get("range") is not tendon_range:
+                scratch.update(n=n, range=tendon_range, damper=np.zeros((n, 4)),
+                               last=tendon_range[:, line_ids, 1].copy())
+            model_forces(model, qpos, qvel, reference, tether, anchors, line_ids, tendon_range, scratch["last"],
+                         stiffness, damping, kite.timestep, force, tensions, scratch["damper"])
+
+        rollout.elastic_line_forces = elastic_line_forces
+
+    class _Measured(base):
+        def __init__(self, k, n, nthread):
+            super().__init__(k, n, nthread)
+            self.constraint = self.batch.bind("qfrc_constraint")
+            self.ledger = Ledger(k, n, line_forces)
+            ledgers.append(self.ledger)
+
+        def start(self, qpos0):
+            super().start(qpos0)
+            self.ledger.start(self.tendon_range)
+
+        def step(self, wind, active):
+            self.kernel(self.qpos, self.qvel, wind, force=self.applied)
+            self.advance(active)
+
+        def advance(self, active):
+            self.ledger.before(self.qpos, self.qvel, self.applied, active)
+            self.batch.step(ids=active)
+            self.ledger.after(self.qpos, self.qvel, self.constraint, self.sensordata, self.tendon_range)
+
+    rollout._BatchStepper = _Measured
+    try:
+        yield ledgers
+    finally:
+        rollout._BatchStepper = base
+        rollout.elastic_line_forces = base_lines
+
+
+class PythonPath:
+    """A policy seen without its compiled step: rollout.fly then takes its Python path (ledger_on_fly)."""
+
+    def __init__(self, policy):
+        self.policy = policy
+
+    def reset(self, n):
+        self.policy.reset(n)
+
+    def __call__(self, time, inputs):
+        return self.policy(time, inputs)
+
+
+class LineKernel:
+    """kite_mj.tether.line_forces bound to a kite's lines and a model, for N kites:
+    call(qpos, qvel, rest (N, 4), force, tensions, damper), with its own last-rest state."""
+
+    def __init__(self, kite, n: int, model: str = "explicit"):
+        from kite_mj.tether import LINE_MODELS
+
+        if model not in LINE_MODELS:
+            raise ValueError(f"line model must be one of {', '.join(LINE_MODELS)}, got {model!r}")
+        g = kite.geometry
+        self.model = LINE_MODELS.index(model)
+        self.constants = (kite.reference_positions, kite.line_tether_particles, kite.line_anchor_positions,
+                          np.arange(4))
+        self.coefficients = (float(g.line_stiffness), float(g.line_damping), kite.timestep)
+        self.range = np.zeros((n, 4, 2))
+        self.last_rest = np.tile(kite.line_rest_lengths, (n, 1))
+
+    def __call__(self, qpos, qvel, rest, force, tensions, damper):
+        from kite_mj.tether import line_forces
+
+        self.range[:, :, 1] = rest
+        stiffness, damping, dt = self.coefficients
+        line_forces(self.model, qpos, qvel, *self.constants, self.range, self.last_rest, stiffness, damping, dt,
+                    force, tensions, damper)
+
+
+def fly_with_ledger(kite, policy, winds, noise_seeds, task=None, line_model: str = "explicit", **fly_options):
+    """rollout.fly with the energy ledger kept (ledger_on_fly); returns (flight, ledger_dict).
+
+    line_model: the elastic lines' kite_mj.tether model to fly and book (not
+    explicit: through rollout's Python path)."""
+    from kite_mj.rollout import fly
+
+    n = np.asarray(winds).shape[0]
+    kernel = LineKernel(kite, n, line_model) if kite.geometry.elastic_lines else None
+    other = kite.geometry.elastic_lines and line_model != "explicit"
+    with ledger_on_fly(kite, kernel, line_model if other else None) as ledgers:
+        flight = fly(kite, PythonPath(policy) if other else policy, winds, noise_seeds, task=task, **fly_options)
+    return flight, ledgers[0].result(flight.steps_flown * flight.timestep)
