@@ -47,6 +47,11 @@ velocity v_avg = (v0 + v1) / 2 (`ledger_step` checks the identity: the
   links_made, limit_lines_made  the positive steps of the constraint work
                 (energy a constraint gave the kite in a step), for the default
                 kite's question: do its limit lines make energy?
+  line_work     the kite's work on its four lines, sum_j T_j dt u_j . v_avg
+                (what the winch and actuators can at most receive, less what
+                the lines store and dissipate)
+  snaps         count (not J): steps at which a rear line went from slack
+                (tension 0) to more than SNAP_FORCE
 Net ground energy = winch - depower_spent - steering_spent.
 """
 
@@ -61,9 +66,9 @@ import numpy as np
 
 TERMS = ("kinetic", "potential", "elastic", "aero", "winch", "depower", "steering", "line_damping", "links",
          "limit_lines", "residual", "integrator", "depower_spent", "steering_spent", "links_made",
-         "limit_lines_made")
+         "limit_lines_made", "line_work", "snaps")
 (KINETIC, POTENTIAL, ELASTIC, AERO, WINCH, DEPOWER, STEERING, LINE_DAMPING, LINKS, LIMIT_LINES, RESIDUAL,
- INTEGRATOR, DEPOWER_SPENT, STEERING_SPENT, LINKS_MADE, LIMIT_LINES_MADE) = range(len(TERMS))
+ INTEGRATOR, DEPOWER_SPENT, STEERING_SPENT, LINKS_MADE, LIMIT_LINES_MADE, LINE_WORK, SNAPS) = range(len(TERMS))
 # The terms whose largest |value| scales the residual (the integrator check is not energy of the flight).
 BALANCE_TERMS = ("kinetic", "potential", "elastic", "aero", "winch", "depower", "steering", "line_damping",
                  "links", "limit_lines")
@@ -251,6 +256,7 @@ def ledger_step(constants, before, after, forces, flew, books):
             links = constraint_work - limit
             b[LIMIT_LINES] += -limit - ground
             b[LIMIT_LINES_MADE] += max(0.0, limit + ground)
+        b[LINE_WORK] += kite_work[0] + kite_work[1] + kite_work[2] + kite_work[3]
         b[LINKS] -= links
         b[LINKS_MADE] += max(0.0, links)
         b[KINETIC] += kinetic
@@ -305,9 +311,8 @@ class Ledger:
         self.line_force = np.zeros((n, nv))
         self.tensions, self.damper = np.zeros((n, 4)), np.zeros((n, 4))
         self.flew = np.ones(n, bool)
+        self.last_rear = np.zeros((n, 2))
         self.line_forces = line_forces
-        if kite.geometry.elastic_lines and line_forces is None:
-            raise ValueError("elastic lines need the line_forces kernel that the step uses")
 
     def start(self, tendon_range: np.ndarray) -> None:
         self.books[:] = 0.0
@@ -319,17 +324,20 @@ class Ledger:
         self.flew[:] = active is None
         if active is not None:
             self.flew[active] = True
-        if self.line_forces is not None:
+        if self.line_forces is not None:  # else the stepper fills line_force, tensions and damper itself
             self.line_forces(self.qpos0, self.qvel0, self.rest0, self.line_force, self.tensions, self.damper)
 
     def after(self, qpos, qvel, constraint, sensordata, tendon_range) -> None:
         """Book the step just taken (constraint: qfrc_constraint of its solve)."""
         k = self.kite
         self.rest1[:] = tendon_range[:, k.line_tendon_ids, 1]
-        if self.line_forces is None:
+        if not k.geometry.elastic_lines:
             self.tensions[:] = sensordata[:, k.tension_sensor_adr]
         ledger_step(self.constants, (self.qpos0, self.qvel0, self.rest0), (qpos, qvel, self.rest1),
                     (self.applied, self.line_force, constraint, self.tensions, self.damper), self.flew, self.books)
+        rear = self.tensions[:, list(REAR_LINES)]
+        self.books[:, SNAPS] += np.sum((self.last_rear <= 0.0) & (rear > SNAP_FORCE), axis=1) * self.flew
+        self.last_rear[:] = rear
         self.rest0[:] = self.rest1
 
     def result(self, seconds=None) -> dict:
@@ -351,7 +359,13 @@ def ledger_on_fly(kite, line_forces=None, fly_line_model: str | None = None):
     ledgers = []
     base = rollout._BatchStepper
     base_lines = rollout.elastic_line_forces
-    if fly_line_model is not None:
+    base_integrator = kite.model.opt.integrator
+    implicit = fly_line_model == "implicit"
+    if implicit:
+        import mujoco
+
+        kite.model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    elif fly_line_model is not None:
         from kite_mj.tether import LINE_MODELS, line_forces as model_forces
 
         model = LINE_MODELS.index(fly_line_model)
@@ -372,8 +386,10 @@ def ledger_on_fly(kite, line_forces=None, fly_line_model: str | None = None):
         def __init__(self, k, n, nthread):
             super().__init__(k, n, nthread)
             self.constraint = self.batch.bind("qfrc_constraint")
-            self.ledger = Ledger(k, n, line_forces)
+            self.ledger = Ledger(k, n, None if implicit else line_forces)
             ledgers.append(self.ledger)
+            if implicit:
+                self.implicit = _ImplicitLines(k, n, self.batch.expand("tendon_damping"))
 
         def start(self, qpos0):
             super().start(qpos0)
@@ -384,8 +400,12 @@ def ledger_on_fly(kite, line_forces=None, fly_line_model: str | None = None):
             self.advance(active)
 
         def advance(self, active):
+            if implicit:
+                self.implicit.before(self.qpos, self.qvel, self.applied, self.ledger.rest0, self.tendon_range)
             self.ledger.before(self.qpos, self.qvel, self.applied, active)
             self.batch.step(ids=active)
+            if implicit:
+                self.implicit.after(self.ledger, self.qvel)
             self.ledger.after(self.qpos, self.qvel, self.constraint, self.sensordata, self.tendon_range)
 
     rollout._BatchStepper = _Measured
@@ -394,6 +414,56 @@ def ledger_on_fly(kite, line_forces=None, fly_line_model: str | None = None):
     finally:
         rollout._BatchStepper = base
         rollout.elastic_line_forces = base_lines
+        kite.model.opt.integrator = base_integrator
+
+
+class _ImplicitLines:
+    """The experimental 'implicit' line model inside a batch stepper (kite_mj.tether.implicit_line_terms):
+    swaps the explicit lines' force in qfrc_applied for the model's explicit part, sets the tendon
+    dampers MuJoCo's implicitfast integrates, and after the step gives the ledger the tensions that acted."""
+
+    def __init__(self, kite, n, tendon_damping):
+        self.kite, self.damping = kite, tendon_damping
+        self.explicit = LineKernel(kite, n, "explicit")
+        nv = kite.model.nv
+        self.old, self.new = np.zeros((n, nv)), np.zeros((n, nv))
+        self.tensions, self.damper = np.zeros((n, 4)), np.zeros((n, 4))
+        self.b, self.t0 = np.zeros((n, 4)), np.zeros((n, 4))
+        self.qpos0 = np.zeros((n, nv))
+        self.rest0, self.rate = np.zeros((n, 4)), np.zeros((n, 4))
+
+    def before(self, qpos, qvel, applied, rest0, tendon_range):
+        from kite_mj.tether import implicit_line_terms
+
+        k, g = self.kite, self.kite.geometry
+        self.explicit(qpos, qvel, rest0, self.old, self.tensions, self.damper)
+        implicit_line_terms(qpos, qvel, k.reference_positions, k.line_tether_particles, k.line_anchor_positions,
+                            k.line_tendon_ids, tendon_range, rest0, float(g.line_stiffness), float(g.line_damping),
+                            k.timestep, self.new, self.b, self.t0)
+        applied += self.new - self.old
+        self.damping[:, k.line_tendon_ids] = self.b
+        self.qpos0[:] = qpos
+        self.rest0[:] = rest0
+        self.rate[:] = (tendon_range[:, k.line_tendon_ids, 1] - rest0) / k.timestep
+
+    def after(self, ledger, qvel1):
+        """The tension T = T0 + b ldot1 of each line (u at the step's start, as MuJoCo's tendon Jacobian),
+        its force, and its physical damper's part c / L (ldot1 - Ldot) when taut."""
+        k, g = self.kite, self.kite.geometry
+        pos = k.reference_positions[None] + self.qpos0.reshape(len(self.qpos0), -1, 3)
+        r = pos[:, k.line_tether_particles] - k.line_anchor_positions[None]
+        length = np.linalg.norm(r, axis=-1)
+        u = r / length[..., None]
+        v1 = qvel1.reshape(len(qvel1), -1, 3)[:, k.line_tether_particles]
+        ldot1 = np.sum(u * v1, axis=-1)
+        t = self.t0 + self.b * ldot1
+        ledger.tensions[:] = t
+        ledger.damper[:] = np.where(length > self.rest0, g.line_damping / self.rest0 * (ldot1 - self.rate), 0.0)
+        ledger.line_force[:] = 0.0
+        f = ledger.line_force.reshape(len(qvel1), -1, 3)
+        for j, p in enumerate(k.line_tether_particles):
+            f[:, p] -= t[:, j, None] * u[:, j]
+        ledger.applied += ledger.line_force - self.new  # the tendon dampers' implicit force, outside qfrc_applied
 
 
 class PythonPath:
@@ -435,16 +505,80 @@ class LineKernel:
                     force, tensions, damper)
 
 
-def fly_with_ledger(kite, policy, winds, noise_seeds, task=None, line_model: str = "explicit", **fly_options):
+def fly_with_ledger(kite, policy, winds, noise_seeds, task=None, line_model: str | None = None, **fly_options):
     """rollout.fly with the energy ledger kept (ledger_on_fly); returns (flight, ledger_dict).
 
     line_model: the elastic lines' kite_mj.tether model to fly and book (not
     explicit: through rollout's Python path)."""
     from kite_mj.rollout import fly
 
+    line_model = line_model or kite.geometry.line_model
     n = np.asarray(winds).shape[0]
-    kernel = LineKernel(kite, n, line_model) if kite.geometry.elastic_lines else None
+    kernel = LineKernel(kite, n, line_model) if kite.geometry.elastic_lines and line_model != "implicit" else None
     other = kite.geometry.elastic_lines and line_model != "explicit"
     with ledger_on_fly(kite, kernel, line_model if other else None) as ledgers:
         flight = fly(kite, PythonPath(policy) if other else policy, winds, noise_seeds, task=task, **fly_options)
     return flight, ledgers[0].result(flight.steps_flown * flight.timestep)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Policies that probe the ledger (tests, scripts/measure_lines.py): each returns (N,) steering on the
+# figure-eight task, (N, 2) steering and depower on the pumping task, in [-0.5, 0.5].
+
+class ProbePolicy:
+    """kind: 'random' (a new uniform command every `period` s, seeded), 'bang-bang' (the steering
+    limits, switching every `period` s; depower alternating with it), 'sine' (steering 0.5 sin(2 pi t /
+    period), depower in antiphase)."""
+
+    KINDS = ("random", "bang-bang", "sine")
+
+    def __init__(self, kind: str, outputs: int, period: float = 2.0, seed: int = 0):
+        if kind not in self.KINDS:
+            raise ValueError(f"probe policy must be one of {', '.join(self.KINDS)}, got {kind!r}")
+        if outputs not in (1, 2):
+            raise ValueError(f"outputs must be 1 (figure8) or 2 (pumping), got {outputs}")
+        if not period > 0:
+            raise ValueError(f"period must be > 0 s, got {period}")
+        self.kind, self.outputs, self.period, self.seed = kind, outputs, float(period), int(seed)
+
+    def reset(self, n):
+        self.rng = np.random.default_rng(self.seed)
+        self.n = n
+        self.slot = -1
+        self.held = np.zeros((n, 2))
+
+    def __call__(self, time, inputs):
+        slot = int(time // self.period)
+        if self.kind == "sine":
+            phase = 2 * math.pi * time / self.period
+            out = np.tile([0.5 * math.sin(phase), 0.5 * math.cos(phase)], (self.n, 1))
+        else:
+            if slot != self.slot:
+                self.slot = slot
+                if self.kind == "random":
+                    self.held = self.rng.uniform(-0.5, 0.5, (self.n, 2))
+                else:
+                    sign = 1.0 if slot % 2 == 0 else -1.0
+                    self.held = np.tile([0.5 * sign, -0.5 * sign], (self.n, 1))
+            out = self.held
+        return out[:, 0].copy() if self.outputs == 1 else out.copy()
+
+
+def measure(kite, task, policy, seconds: float, seeds, wind: str = "gusty", line_model: str | None = None) -> dict:
+    """Fly `policy` on `task` (kite_mj.tasks; 'figure8' flies rollout's own loop) for `seconds` on the
+    wind traces of `seeds`; returns the ledger (ledger_dict) plus flown (s), crashed and the task's
+    summary, and for pumping the winch energy the task itself booked (J)."""
+    from kite_mj.wind import parse_wind
+
+    w = parse_wind(wind, 0.0)
+    n_steps = int(round(seconds / kite.timestep))
+    winds = np.stack([w.trace(n_steps, kite.timestep, int(s)) for s in seeds])
+    flight, led = fly_with_ledger(kite, policy, winds, np.asarray(seeds), task=None if task.name == "figure8"
+                                  else task, line_model=line_model)
+    led["flown"] = flight.steps_flown * flight.timestep
+    led["crashed"] = flight.crashed | flight.diverged
+    if flight.task_summary is not None:
+        led["task_energy"] = flight.task_summary["energy"]
+        led["banked_energy"] = flight.task_summary["banked_energy"]
+        led["cycles"] = flight.task_summary["cycles"]
+    return led

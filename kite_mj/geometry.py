@@ -87,6 +87,12 @@ class KiteGeometry:
     # damper would also act on a slack line). Values: KITES['pumping'].
     line_stiffness: float | None = None
     line_damping: float = 0.0
+    # How the elastic lines are stepped (kite_mj.tether, docs/energy.md):
+    # 'explicit' (the first model: creates energy at every slack-to-taut snap),
+    # 'predicted' (an explicit discrete gradient: measured to create energy
+    # too), 'implicit' (a linearised discrete gradient integrated by MuJoCo's
+    # implicitfast: measured never to create energy). Ignored for inextensible lines.
+    line_model: str = "explicit"
 
     def __post_init__(self):
         problems = []
@@ -117,6 +123,8 @@ class KiteGeometry:
             problems.append(f"line_damping must be >= 0 N s, got {self.line_damping}")
         if self.line_damping and self.line_stiffness is None:
             problems.append("line_damping needs elastic lines (line_stiffness)")
+        if self.line_model not in ("explicit", "predicted", "implicit"):
+            problems.append(f"line_model must be explicit, predicted or implicit, got {self.line_model!r}")
         if not isinstance(self.polar, str) or not self.polar:
             problems.append(f"polar must name a polar CSV file, got {self.polar!r}")
         if problems:

@@ -64,6 +64,8 @@ class Kite:
         h.update(repr((g.pressure_centre, g.air_density)).encode())
         if g.elastic_lines:  # outside the MJCF too; absent for inextensible lines (older hashes hold)
             h.update(repr((g.line_stiffness, g.line_damping)).encode())
+            if g.line_model != "explicit":  # absent for the first model (its hashes hold)
+                h.update(g.line_model.encode())
         return h.hexdigest()
 
     @property

@@ -43,6 +43,9 @@ def build_spec(geometry: KiteGeometry = KiteGeometry()) -> mujoco.MjSpec:
     # Euler + Newton: stable with these stiff constraints (MUJOCO-NOTES.md);
     # CG and implicitfast blew up, PGS drifted.
     opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    if g.elastic_lines and g.line_model == "implicit":
+        # the lines' stiffness is integrated as tendon dampers (kite_mj.tether.implicit_line_terms)
+        opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
     opt.iterations = 10
     opt.tolerance = 1e-8

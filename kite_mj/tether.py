@@ -164,3 +164,57 @@ def line_drag_forces(qpos, qvel, wind, reference, tether, anchors, air_density, 
             force[i, 3 * p] += k * wx
             force[i, 3 * p + 1] += k * wy
             force[i, 3 * p + 2] += k * wz
+
+
+@numba.njit(cache=True, nogil=True)
+def one_way_spring_slope(stiffness, s, s1):
+    """d one_way_spring(k, s, s1) / d s1, N/m (>= 0: the energy is convex)."""
+    a, b = max(s, 0.0), max(s1, 0.0)
+    d = s1 - s
+    if abs(d) < 1e-12:
+        return stiffness * (0.5 if s1 > 0.0 else 0.0)
+    db = b if s1 > 0.0 else 0.0  # d(b^2 / 2) / ds1
+    return stiffness * (db * d - 0.5 * (b * b - a * a)) / (d * d)
+
+
+@numba.njit(cache=True, nogil=True)
+def implicit_line_terms(qpos, qvel, reference, tether, anchors, line_ids, tendon_range, rest_before, stiffness,
+                        damping, dt, force, damping_out, explicit_out):
+    """The 'implicit' model's step (scripts/measure_lines.py): over the step each line pulls with
+    the discrete gradient of its one-way energy between the stretch now, s, and the stretch at the
+    step's end, s1 = s + dt (ldot1 - Ldot), ldot1 the line rate at the END velocity (MuJoCo's
+    semi-implicit Euler moves q by dt v1, so this is the end state), linearised about the predicted
+    s1* = s + dt (ldot0 - Ldot):
+      T = G(s1*) + G'(s1*) (s1 - s1*) + c / L (ldot1 - Ldot) [damper when taut],
+    G = one_way_spring. The part proportional to ldot1, b = dt G' + c / L, is a tendon damper that
+    MuJoCo's implicitfast integrates implicitly; the rest, T0, is applied along -u here. A taut line
+    (G linear) is exact whatever the prediction; a slack-to-taut or taut-to-slack step is exact to
+    second order in the prediction's error. Ldot = (L_next - L) / dt from this step's rest lengths:
+    rest_before (N, 4) is L, tendon_range holds L_next. Outputs, overwritten: force (N, nv) the T0
+    forces; damping_out (N, 4) b, N s/m; explicit_out (N, 4) T0, N (T = T0 + b ldot1)."""
+    for i in range(qpos.shape[0]):
+        for j in range(force.shape[1]):
+            force[i, j] = 0.0
+        for j in range(4):
+            p = tether[j]
+            rx, ry, rz, length = _line_vector(qpos, reference, anchors, i, j, p)
+            rest = rest_before[i, j]
+            rest_rate = (tendon_range[i, line_ids[j], 1] - rest) / dt
+            ux, uy, uz = rx / length, ry / length, rz / length
+            rate = ux * qvel[i, 3 * p] + uy * qvel[i, 3 * p + 1] + uz * qvel[i, 3 * p + 2]
+            k = stiffness / rest
+            s = length - rest
+            predicted = s + dt * (rate - rest_rate)
+            g = one_way_spring(k, s, predicted)
+            slope = one_way_spring_slope(k, s, predicted)
+            b = dt * slope
+            # T = g + slope (s + dt ldot1 - dt Ldot - predicted) = t0 + b ldot1
+            t0 = g + slope * (s - dt * rest_rate - predicted)
+            if s > 0.0 or predicted > 0.0:
+                b += damping / rest
+                t0 -= damping / rest * rest_rate
+            damping_out[i, j] = b
+            explicit_out[i, j] = t0
+            force[i, 3 * p] -= t0 * ux
+            force[i, 3 * p + 1] -= t0 * uy
+            force[i, 3 * p + 2] -= t0 * uz

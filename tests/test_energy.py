@@ -1,0 +1,137 @@
+"""The energy ledger (kite_mj.energy): record measures, the per-step kernel, closure across policies."""
+
+import numpy as np
+import pytest
+
+from kite_mj import energy
+from kite_mj.baselines import HeadingBaseline
+from kite_mj.controllers import NetworkPolicy, load_controller
+from kite_mj.geometry import kite_geometry
+from kite_mj.kite import Kite
+from kite_mj.rollout import NoSteering
+from kite_mj.tasks import make_task
+from kite_mj.tether import EXPLICIT, PREDICTED, elastic_line_forces, line_forces, one_way_spring
+
+
+@pytest.fixture(scope="module")
+def pumping_kite():
+    return Kite.build(kite_geometry("pumping"))
+
+
+def _one_line_record(tensions, lengths):
+    """A record of one kite whose four lines all run straight up (+z) from the origin, lengths (T,) m."""
+    t = len(lengths)
+    positions = np.zeros((t, 1, 1, 3))
+    positions[:, 0, 0, 2] = lengths
+    return {"positions": positions, "tensions": np.repeat(np.asarray(tensions, float)[:, None, None], 4, axis=2)}
+
+
+def test_line_work_samples_the_tension_at_start_end_and_mid_step():
+    # A line let out 1 cm a step while its tension rises 10 N a step.
+    n = 50
+    lengths = 25.0 + 0.01 * np.arange(n)
+    tensions = 100.0 + 10.0 * np.arange(n)
+    work = energy.line_work(_one_line_record(tensions, lengths), [0, 0, 0, 0], np.zeros((4, 3)))
+    # intervals k-1 -> k, k = 1 .. n-2: start tension tensions[k], end tensions[k + 1]
+    k = np.arange(1, n - 1)
+    assert work["start"][0] == pytest.approx(4 * np.sum(tensions[k] * 0.01))
+    assert work["end"][0] == pytest.approx(4 * np.sum(tensions[k + 1] * 0.01))
+    assert work["mid"][0] == pytest.approx(0.5 * (work["start"][0] + work["end"][0]))
+    assert work["generous"][0] == work["end"][0]  # rising tension on a paying-out line: the end is largest
+
+
+def test_snaps_count_slack_to_taut_jumps_above_the_threshold():
+    t = np.zeros((6, 1, 4))
+    t[:, 0, 2] = [0, 150, 0, 50, 0, 101]  # rear left: two snaps (150, 101), one soft take-up (50)
+    t[:, 0, 3] = [0, 0, 0, 0, 0, 0]
+    t[:, 0, 0] = [0, 500, 0, 500, 0, 500]  # a front line is not a rear line
+    assert energy.count_snaps(t)[0] == 2
+    assert energy.slack_fraction(t)[0] == pytest.approx((3 + 6) / 12)
+
+
+def test_winch_energy_needs_a_pumping_record():
+    with pytest.raises(ValueError, match="winch power"):
+        energy.winch_energy({"tensions": np.zeros((2, 1, 4))})
+    assert energy.winch_energy({"power": np.full((250, 1), 100.0), "timestep": np.array(0.004)})[0] == \
+        pytest.approx(100.0)
+
+
+def test_one_way_spring_is_the_discrete_gradient_of_its_energy():
+    rng = np.random.default_rng(0)
+    k = 3400.0
+    for s, s1 in rng.normal(0.0, 0.05, (200, 2)):
+        e = lambda x: 0.5 * k * max(x, 0.0) ** 2  # noqa: E731
+        assert one_way_spring(k, s, s1) * (s1 - s) == pytest.approx(e(s1) - e(s), abs=1e-9)
+    assert one_way_spring(k, -0.1, -0.05) == 0.0  # slack throughout: no force
+
+
+def test_explicit_line_model_is_the_shipped_elastic_line_force(pumping_kite):
+    k, n = pumping_kite, 5
+    rng = np.random.default_rng(1)
+    qpos = rng.normal(0.0, 0.05, (n, k.model.nv))
+    qvel = rng.normal(0.0, 3.0, (n, k.model.nv))
+    ranges = np.tile(k.model.tendon_range, (n, 1, 1))
+    ranges[:, k.line_tendon_ids, 1] -= rng.uniform(-0.05, 0.05, (n, 4))
+    g = k.geometry
+    consts = (k.reference_positions, k.line_tether_particles, k.line_anchor_positions, k.line_tendon_ids)
+    f0, t0 = np.zeros((n, k.model.nv)), np.zeros((n, 4))
+    elastic_line_forces(qpos, qvel, *consts, ranges, g.line_stiffness, g.line_damping, f0, t0)
+    f1, t1, damper = np.zeros((n, k.model.nv)), np.zeros((n, 4)), np.zeros((n, 4))
+    last = ranges[:, k.line_tendon_ids, 1].copy()
+    line_forces(EXPLICIT, qpos, qvel, *consts, ranges, last, g.line_stiffness, g.line_damping, k.timestep, f1, t1,
+                damper)
+    assert np.array_equal(f0, f1) and np.array_equal(t0, t1)
+    assert (t0 > 0).any() and (t0 == 0).any()  # the states tried have taut and slack lines
+    # the predicted model pulls only along the lines, never pushes
+    line_forces(PREDICTED, qpos, qvel, *consts, ranges, last, g.line_stiffness, g.line_damping, k.timestep, f1,
+                t1, damper)
+    assert (t1 >= 0).all()
+
+
+def test_the_ledger_needs_a_diagonal_constant_mass(kite):
+    c = energy.LedgerConstants.of(kite)
+    assert c.mass.shape == (kite.model.nv,) and np.all(c.mass > 0)
+    assert c.gravity == pytest.approx(9.81) and not c.elastic
+
+
+def test_default_kite_ledger_closes_and_the_kinetic_identity_is_exact(kite):
+    # The issue's bar: within 1 % of the largest term; the integrator identity to rounding.
+    led = energy.measure(kite, make_task("figure8"), energy.ProbePolicy("bang-bang", 1, period=1.0), 4.0, [1, 2])
+    assert np.all(np.abs(led["integrator"]) < 1e-9 * led["largest_term"])
+    assert np.all(np.abs(led["residual_fraction"]) < 0.01)
+    assert np.all(led["steering_spent"] >= 0) and np.all(led["steering_spent"] >= -led["steering"] - 1e-9)
+    # the constraints are named terms, and dissipate on balance
+    assert np.all(led["links"] > 0) and np.all(led["links_made"] > 0)
+    led = energy.measure(kite, make_task("figure8"), NoSteering(), 3.0, [3])
+    assert abs(led["residual_fraction"][0]) < 0.01 and led["steering"][0] == 0.0
+
+
+def test_pumping_ledger_books_the_winch_as_the_task_does_and_closes_for_the_heading_baseline(pumping_kite):
+    k = pumping_kite
+    led = energy.measure(k, make_task("pumping"), HeadingBaseline(k.timestep), 20.0, [4242, 3131])
+    assert led["winch"] == pytest.approx(led["task_energy"], rel=1e-9, abs=1e-6)
+    assert np.all(np.abs(led["integrator"]) < 1e-9 * led["largest_term"])
+    assert np.all(np.abs(led["residual_fraction"]) < 0.01)
+    assert np.all(led["line_damping"] > 0)
+    net = led["winch"] - led["depower_spent"] - led["steering_spent"]
+    assert led["net_energy"] == pytest.approx(net)
+
+
+def test_the_ledger_catches_the_explicit_lines_making_energy(pumping_kite):
+    # The shipped champion's snapping rear lines on the explicit model: the ledger must not close
+    # (measured at 180 s: residual +54 % and +65 % of the largest term, seeds 4242 and 3131).
+    k = pumping_kite
+    task = make_task("pumping")
+    spec, genome, _ = load_controller("models/controllers/pumping_dtrnn_seed5.json")
+    led = energy.measure(k, task, NetworkPolicy.copies(spec, genome, 1, k.timestep, task.input_scale), 30.0, [4242])
+    assert led["residual_fraction"][0] > 0.05
+
+
+def test_probe_policies_reject_bad_input():
+    with pytest.raises(ValueError, match="probe policy"):
+        energy.ProbePolicy("chaos", 1)
+    with pytest.raises(ValueError, match="outputs"):
+        energy.ProbePolicy("sine", 3)
+    p = energy.ProbePolicy("bang-bang", 2, period=1.0)
+    p.reset(2)
+    assert np.array_equal(p(0.5, None), [[0.5, -0.5]] * 2) and np.array_equal(p(1.5, None), [[-0.5, 0.5]] * 2)
