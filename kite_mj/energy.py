@@ -57,7 +57,6 @@ Net ground energy = winch - depower_spent - steering_spent.
 
 from __future__ import annotations
 
-import contextlib
 import math
 from typing import NamedTuple
 
@@ -292,50 +291,49 @@ def ledger_dict(books: np.ndarray, seconds=None) -> dict:
 
 
 class Ledger:
-    """The books of N kites and the buffers ledger_step reads, for a stepper that
-    calls before() ahead of MuJoCo's step and after() behind it.
+    """The books of N kites and the buffers ledger_step reads; kite_mj.sim.KiteSim(ledger=True) calls
+    before() ahead of each MuJoCo step and after() behind it."""
 
-    `line_forces(qpos, qvel, rest, force, tensions, damper)` recomputes the
-    elastic lines' forces of the step (the same kernel the step used, so the
-    same numbers); None for limit lines, whose tensions are MuJoCo's sensors.
-    """
-
-    def __init__(self, kite, n: int, line_forces=None):
+    def __init__(self, kite, n: int):
         nv = kite.model.nv
         self.kite, self.n = kite, n
+        self.elastic = bool(kite.geometry.elastic_lines)
         self.constants = tuple(LedgerConstants.of(kite))
         self.books = np.zeros((n, len(TERMS)))
         self.qpos0, self.qvel0 = np.zeros((n, nv)), np.zeros((n, nv))
         self.rest0, self.rest1 = np.zeros((n, 4)), np.zeros((n, 4))
         self.applied = np.zeros((n, nv))
+        self.others = np.zeros((n, nv))  # qfrc_applied less the lines' part: aero, tether drag
         self.line_force = np.zeros((n, nv))
-        self.tensions, self.damper = np.zeros((n, 4)), np.zeros((n, 4))
+        self.damper = np.zeros((n, 4))
         self.flew = np.ones(n, bool)
         self.last_rear = np.zeros((n, 2))
-        self.line_forces = line_forces
 
     def start(self, tendon_range: np.ndarray) -> None:
         self.books[:] = 0.0
+        self.last_rear[:] = 0.0
         self.rest0[:] = tendon_range[:, self.kite.line_tendon_ids, 1]
 
-    def before(self, qpos, qvel, applied, active) -> None:
-        """The state and forces of the step about to be taken; active: ids stepping, None for all."""
-        self.qpos0[:], self.qvel0[:], self.applied[:] = qpos, qvel, applied
-        self.flew[:] = active is None
-        if active is not None:
-            self.flew[active] = True
-        if self.line_forces is not None:  # else the stepper fills line_force, tensions and damper itself
-            self.line_forces(self.qpos0, self.qvel0, self.rest0, self.line_force, self.tensions, self.damper)
+    def before(self, qpos, qvel, applied, line_force, flying) -> None:
+        """The state and forces of the step about to be taken by the kites `flying` (N,) bool."""
+        self.qpos0[:], self.qvel0[:] = qpos, qvel
+        self.others[:] = applied
+        if self.elastic:
+            self.others -= line_force
+        self.flew[:] = flying
 
-    def after(self, qpos, qvel, constraint, sensordata, tendon_range) -> None:
-        """Book the step just taken (constraint: qfrc_constraint of its solve)."""
-        k = self.kite
-        self.rest1[:] = tendon_range[:, k.line_tendon_ids, 1]
-        if not k.geometry.elastic_lines:
-            self.tensions[:] = sensordata[:, k.tension_sensor_adr]
+    def after(self, qpos, qvel, constraint, tensions, damper, line_force, tendon_range) -> None:
+        """Book the step just taken: constraint, qfrc_constraint of its solve; tensions (N, 4) N
+        that acted, damper (N, 4) their dampers' part and line_force (N, nv) the elastic lines'
+        whole force (for implicit lines known only now: their dampers act at the end velocity)."""
+        self.rest1[:] = tendon_range[:, self.kite.line_tendon_ids, 1]
+        if self.elastic:
+            self.line_force[:] = line_force
+            self.damper[:] = damper
+        self.applied[:] = self.others + self.line_force
         ledger_step(self.constants, (self.qpos0, self.qvel0, self.rest0), (qpos, qvel, self.rest1),
-                    (self.applied, self.line_force, constraint, self.tensions, self.damper), self.flew, self.books)
-        rear = self.tensions[:, list(REAR_LINES)]
+                    (self.applied, self.line_force, constraint, tensions, self.damper), self.flew, self.books)
+        rear = tensions[:, list(REAR_LINES)]
         self.books[:, SNAPS] += np.sum((self.last_rear <= 0.0) & (rear > SNAP_FORCE), axis=1) * self.flew
         self.last_rear[:] = rear
         self.rest0[:] = self.rest1
@@ -344,181 +342,29 @@ class Ledger:
         return ledger_dict(finish(self.books.copy()), seconds)
 
 
-@contextlib.contextmanager
-def ledger_on_fly(kite, line_forces=None, fly_line_model: str | None = None):
-    """Keep the energy ledger of every rollout.fly batch flight of `kite` inside the block.
+def fly_with_ledger(kite, policy, winds, noise_seeds, task=None, nthread: int = 0):
+    """Fly N kites as kite_mj.rollout.fly does (the same ClosedLoop on a KiteSim) with the energy
+    ledger kept; returns (steps_flown (N,), crashed | diverged (N,), the task's summary or None,
+    ledger_dict). winds (N, T, 3) m/s; noise_seeds (N,)."""
+    from kite_mj.rollout import ClosedLoop
+    from kite_mj.sim import KiteSim, sensor_noise
+    from kite_mj.tasks import Figure8Task
 
-    A stopgap until the one simulator (issue 17) calls ledger_step itself: it
-    wraps rollout's batch stepper, so fly's own loop (compiled or not) is
-    measured unchanged. Yields a list that receives one Ledger per fly call.
-    fly_line_model: fly the elastic lines on this kite_mj.tether model instead
-    (rollout's Python path only: give a policy without compiled_step).
-    """
-    from kite_mj import rollout
-
-    ledgers = []
-    base = rollout._BatchStepper
-    base_lines = rollout.elastic_line_forces
-    base_integrator = kite.model.opt.integrator
-    implicit = fly_line_model == "implicit"
-    if implicit:
-        import mujoco
-
-        kite.model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    elif fly_line_model is not None:
-        from kite_mj.tether import LINE_MODELS, line_forces as model_forces
-
-        model = LINE_MODELS.index(fly_line_model)
-        scratch = {}
-
-        def elastic_line_forces(qpos, qvel, reference, tether, anchors, line_ids, tendon_range, stiffness, damping,
-                                force, tensions):
-            n = qpos.shape[0]
-            if scratch.get("n") != n or scratch.get("range") is not tendon_range:
-                scratch.update(n=n, range=tendon_range, damper=np.zeros((n, 4)),
-                               last=tendon_range[:, line_ids, 1].copy())
-            model_forces(model, qpos, qvel, reference, tether, anchors, line_ids, tendon_range, scratch["last"],
-                         stiffness, damping, kite.timestep, force, tensions, scratch["damper"])
-
-        rollout.elastic_line_forces = elastic_line_forces
-
-    class _Measured(base):
-        def __init__(self, k, n, nthread):
-            super().__init__(k, n, nthread)
-            self.constraint = self.batch.bind("qfrc_constraint")
-            self.ledger = Ledger(k, n, None if implicit else line_forces)
-            ledgers.append(self.ledger)
-            if implicit:
-                self.implicit = _ImplicitLines(k, n, self.batch.expand("tendon_damping"))
-
-        def start(self, qpos0):
-            super().start(qpos0)
-            self.ledger.start(self.tendon_range)
-
-        def step(self, wind, active):
-            self.kernel(self.qpos, self.qvel, wind, force=self.applied)
-            self.advance(active)
-
-        def advance(self, active):
-            if implicit:
-                self.implicit.before(self.qpos, self.qvel, self.applied, self.ledger.rest0, self.tendon_range)
-            self.ledger.before(self.qpos, self.qvel, self.applied, active)
-            self.batch.step(ids=active)
-            if implicit:
-                self.implicit.after(self.ledger, self.qvel)
-            self.ledger.after(self.qpos, self.qvel, self.constraint, self.sensordata, self.tendon_range)
-
-    rollout._BatchStepper = _Measured
-    try:
-        yield ledgers
-    finally:
-        rollout._BatchStepper = base
-        rollout.elastic_line_forces = base_lines
-        kite.model.opt.integrator = base_integrator
-
-
-class _ImplicitLines:
-    """The experimental 'implicit' line model inside a batch stepper (kite_mj.tether.implicit_line_terms):
-    swaps the explicit lines' force in qfrc_applied for the model's explicit part, sets the tendon
-    dampers MuJoCo's implicitfast integrates, and after the step gives the ledger the tensions that acted."""
-
-    def __init__(self, kite, n, tendon_damping):
-        self.kite, self.damping = kite, tendon_damping
-        self.explicit = LineKernel(kite, n, "explicit")
-        nv = kite.model.nv
-        self.old, self.new = np.zeros((n, nv)), np.zeros((n, nv))
-        self.tensions, self.damper = np.zeros((n, 4)), np.zeros((n, 4))
-        self.b, self.t0 = np.zeros((n, 4)), np.zeros((n, 4))
-        self.qpos0 = np.zeros((n, nv))
-        self.rest0, self.rate = np.zeros((n, 4)), np.zeros((n, 4))
-
-    def before(self, qpos, qvel, applied, rest0, tendon_range):
-        from kite_mj.tether import implicit_line_terms
-
-        k, g = self.kite, self.kite.geometry
-        self.explicit(qpos, qvel, rest0, self.old, self.tensions, self.damper)
-        implicit_line_terms(qpos, qvel, k.reference_positions, k.line_tether_particles, k.line_anchor_positions,
-                            k.line_tendon_ids, tendon_range, rest0, float(g.line_stiffness), float(g.line_damping),
-                            k.timestep, self.new, self.b, self.t0)
-        applied += self.new - self.old
-        self.damping[:, k.line_tendon_ids] = self.b
-        self.qpos0[:] = qpos
-        self.rest0[:] = rest0
-        self.rate[:] = (tendon_range[:, k.line_tendon_ids, 1] - rest0) / k.timestep
-
-    def after(self, ledger, qvel1):
-        """The tension T = T0 + b ldot1 of each line (u at the step's start, as MuJoCo's tendon Jacobian),
-        its force, and its physical damper's part c / L (ldot1 - Ldot) when taut."""
-        k, g = self.kite, self.kite.geometry
-        pos = k.reference_positions[None] + self.qpos0.reshape(len(self.qpos0), -1, 3)
-        r = pos[:, k.line_tether_particles] - k.line_anchor_positions[None]
-        length = np.linalg.norm(r, axis=-1)
-        u = r / length[..., None]
-        v1 = qvel1.reshape(len(qvel1), -1, 3)[:, k.line_tether_particles]
-        ldot1 = np.sum(u * v1, axis=-1)
-        t = self.t0 + self.b * ldot1
-        ledger.tensions[:] = t
-        ledger.damper[:] = np.where(length > self.rest0, g.line_damping / self.rest0 * (ldot1 - self.rate), 0.0)
-        ledger.line_force[:] = 0.0
-        f = ledger.line_force.reshape(len(qvel1), -1, 3)
-        for j, p in enumerate(k.line_tether_particles):
-            f[:, p] -= t[:, j, None] * u[:, j]
-        ledger.applied += ledger.line_force - self.new  # the tendon dampers' implicit force, outside qfrc_applied
-
-
-class PythonPath:
-    """A policy seen without its compiled step: rollout.fly then takes its Python path (ledger_on_fly)."""
-
-    def __init__(self, policy):
-        self.policy = policy
-
-    def reset(self, n):
-        self.policy.reset(n)
-
-    def __call__(self, time, inputs):
-        return self.policy(time, inputs)
-
-
-class LineKernel:
-    """kite_mj.tether.line_forces bound to a kite's lines and a model, for N kites:
-    call(qpos, qvel, rest (N, 4), force, tensions, damper), with its own last-rest state."""
-
-    def __init__(self, kite, n: int, model: str = "explicit"):
-        from kite_mj.tether import LINE_MODELS
-
-        if model not in LINE_MODELS:
-            raise ValueError(f"line model must be one of {', '.join(LINE_MODELS)}, got {model!r}")
-        g = kite.geometry
-        self.model = LINE_MODELS.index(model)
-        self.constants = (kite.reference_positions, kite.line_tether_particles, kite.line_anchor_positions,
-                          np.arange(4))
-        self.coefficients = (float(g.line_stiffness), float(g.line_damping), kite.timestep)
-        self.range = np.zeros((n, 4, 2))
-        self.last_rest = np.tile(kite.line_rest_lengths, (n, 1))
-
-    def __call__(self, qpos, qvel, rest, force, tensions, damper):
-        from kite_mj.tether import line_forces
-
-        self.range[:, :, 1] = rest
-        stiffness, damping, dt = self.coefficients
-        line_forces(self.model, qpos, qvel, *self.constants, self.range, self.last_rest, stiffness, damping, dt,
-                    force, tensions, damper)
-
-
-def fly_with_ledger(kite, policy, winds, noise_seeds, task=None, line_model: str | None = None, **fly_options):
-    """rollout.fly with the energy ledger kept (ledger_on_fly); returns (flight, ledger_dict).
-
-    line_model: the elastic lines' kite_mj.tether model to fly and book (not
-    explicit: through rollout's Python path)."""
-    from kite_mj.rollout import fly
-
-    line_model = line_model or kite.geometry.line_model
-    n = np.asarray(winds).shape[0]
-    kernel = LineKernel(kite, n, line_model) if kite.geometry.elastic_lines and line_model != "implicit" else None
-    other = kite.geometry.elastic_lines and line_model != "explicit"
-    with ledger_on_fly(kite, kernel, line_model if other else None) as ledgers:
-        flight = fly(kite, PythonPath(policy) if other else policy, winds, noise_seeds, task=task, **fly_options)
-    return flight, ledgers[0].result(flight.steps_flown * flight.timestep)
+    winds = np.asarray(winds, float)
+    n, n_steps = winds.shape[0], winds.shape[1]
+    task = Figure8Task() if task is None else task
+    sim = KiteSim(kite, n, nthread, ledger=True)
+    sim.start(np.broadcast_to(kite.zenith_key, (n, kite.model.nq)))
+    policy.reset(n)
+    run = task.start(sim)
+    noise = np.stack([sensor_noise(s, n_steps) for s in noise_seeds], axis=1)
+    loop = ClosedLoop(sim, run, policy, noise, np.ascontiguousarray(winds.transpose(1, 0, 2)))
+    for step in range(n_steps):
+        loop.step(step)
+        if sim.advance() and not sim.flying.any():
+            break
+    seconds = sim.steps_flown * kite.timestep
+    return (sim.steps_flown.copy(), sim.crashed | sim.diverged, run.summary(), sim.ledger.result(seconds))
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -564,21 +410,20 @@ class ProbePolicy:
         return out[:, 0].copy() if self.outputs == 1 else out.copy()
 
 
-def measure(kite, task, policy, seconds: float, seeds, wind: str = "gusty", line_model: str | None = None) -> dict:
-    """Fly `policy` on `task` (kite_mj.tasks; 'figure8' flies rollout's own loop) for `seconds` on the
-    wind traces of `seeds`; returns the ledger (ledger_dict) plus flown (s), crashed and the task's
-    summary, and for pumping the winch energy the task itself booked (J)."""
+def measure(kite, task, policy, seconds: float, seeds, wind: str = "gusty") -> dict:
+    """Fly `policy` on `task` (a kite_mj.tasks task) for `seconds` on the wind traces of `seeds`
+    (their sensor noise too); returns the ledger (ledger_dict) plus flown (s), crashed and, for
+    pumping, the energy the task itself booked (task_energy, banked_energy, cycles)."""
     from kite_mj.wind import parse_wind
 
     w = parse_wind(wind, 0.0)
     n_steps = int(round(seconds / kite.timestep))
     winds = np.stack([w.trace(n_steps, kite.timestep, int(s)) for s in seeds])
-    flight, led = fly_with_ledger(kite, policy, winds, np.asarray(seeds), task=None if task.name == "figure8"
-                                  else task, line_model=line_model)
-    led["flown"] = flight.steps_flown * flight.timestep
-    led["crashed"] = flight.crashed | flight.diverged
-    if flight.task_summary is not None:
-        led["task_energy"] = flight.task_summary["energy"]
-        led["banked_energy"] = flight.task_summary["banked_energy"]
-        led["cycles"] = flight.task_summary["cycles"]
+    flown, crashed, summary, led = fly_with_ledger(kite, policy, winds, np.asarray(seeds), task=task)
+    led["flown"] = flown * kite.timestep
+    led["crashed"] = crashed
+    if summary and "energy" in summary:
+        led["task_energy"] = summary["energy"]
+        led["banked_energy"] = summary["banked_energy"]
+        led["cycles"] = summary["cycles"]
     return led

@@ -44,8 +44,11 @@ def build_spec(geometry: KiteGeometry = KiteGeometry()) -> mujoco.MjSpec:
     # CG and implicitfast blew up, PGS drifted.
     opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     if g.elastic_lines and g.line_model == "implicit":
-        # the lines' stiffness is integrated as tendon dampers (kite_mj.tether.implicit_line_terms)
-        opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        # the lines' stiffness is integrated as tendon dampers (kite_mj.tether.implicit_line_terms).
+        # 'implicit', not 'implicitfast': measured on this kite (mujoco 4.0.1), implicit's step
+        # satisfies M (v1 - v0) / dt = f(q0) - B v1 to rounding (the ledger's identity), implicitfast's
+        # missed it by 3 % of the force with the line dampers on.
+        opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICIT
     opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
     opt.iterations = 10
     opt.tolerance = 1e-8

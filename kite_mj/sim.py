@@ -42,7 +42,7 @@ import numpy as np
 from kite_mj.aero import AeroKernel, aero_forces, passive_callback
 from kite_mj.kite import Kite
 from kite_mj.sensors import NOISE_STD, line_readings
-from kite_mj.tether import elastic_line_forces
+from kite_mj.tether import EXPLICIT, IMPLICIT, LINE_MODELS, implicit_line_terms, line_forces
 
 COMMAND_LIMIT = 0.5  # paper, section 2.2: sigmoid output minus 0.5
 MOTOR_RATE_PER_MS = 0.01  # paper: "modified by 1% of the difference ... each millisecond"
@@ -77,24 +77,51 @@ class LineConstants(NamedTuple):
     elastic: bool  # spring-damper lines (kite_mj.tether) instead of MuJoCo's one-way limits
     stiffness: float  # EA, N (elastic only)
     damping: float  # N s (elastic only)
+    # The line model (kite_mj.tether; geometry.line_model) and its per-kite arrays, updated in place:
+    model: int  # EXPLICIT, PREDICTED or IMPLICIT
+    dt: float  # s, the model's timestep
+    last_rest: np.ndarray  # (N, 4) m: the rest lengths the lines last sensed
+    damper: np.ndarray  # (N, 4) N: each tension's damper part (the energy ledger's line_damping)
+    slope: np.ndarray  # (N, 4) N s/m: implicit only, the tendon dampers MuJoCo integrates (b)
+    explicit: np.ndarray  # (N, 4) N: implicit only, the tension's part applied in qfrc_applied (T0)
+    direction: np.ndarray  # (N, 4, 3): implicit only, each line's unit vector at the step's start
+    damper_rate: np.ndarray  # (N, 4) N s/m: implicit only, the physical damper's coefficient this step
+    tendon_damping: np.ndarray  # (N, ntendon): implicit only, MuJoCo's tendon dampers of each kite
 
     @classmethod
-    def of(cls, kite: Kite) -> "LineConstants":
+    def of(cls, kite: Kite, n: int = 1, tendon_damping: np.ndarray | None = None) -> "LineConstants":
         g = kite.geometry
         elastic = bool(g.elastic_lines)
+        model = LINE_MODELS.index(g.line_model) if elastic else EXPLICIT
+        if model == IMPLICIT and tendon_damping is None:
+            raise ValueError("implicit lines need each kite's MuJoCo tendon dampers: fly them in a KiteSim")
+        if tendon_damping is None:
+            tendon_damping = np.zeros((n, kite.model.ntendon))
         return cls(kite.reference_positions, kite.line_tether_particles, kite.line_anchor_positions,
                    kite.line_tendon_ids, np.arange(4) if elastic else kite.tension_sensor_adr, np.arange(4), elastic,
-                   float(g.line_stiffness or 0.0), float(g.line_damping))
+                   float(g.line_stiffness or 0.0), float(g.line_damping), model, kite.timestep,
+                   np.tile(kite.line_rest_lengths, (n, 1)), np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4)),
+                   np.zeros((n, 4, 3)), np.zeros((n, 4)), tendon_damping)
 
 
 @numba.njit(cache=True, nogil=True)
 def update_lines(state, lines):
-    """The lines' tensions (N, 4) N for the current state; elastic lines also their forces (N, nv)."""
+    """The lines' tensions (N, 4) N for the current state; elastic lines also their forces (N, nv).
+
+    Implicit lines: their tension depends on the step's end velocity, so the
+    tensions stay those of the last step (finish_lines), as MuJoCo's limit
+    sensors give the last solve's; their forces are made in push, once the
+    actuators have set the step's rest lengths."""
     qpos, qvel, applied, sensordata, tendon_range, tensions, line_force = state
-    reference, tether, anchors, tendon_ids, tension_adr, columns, elastic, stiffness, damping = lines
-    if elastic:
-        elastic_line_forces(qpos, qvel, reference, tether, anchors, tendon_ids, tendon_range, stiffness, damping,
-                            line_force, tensions)
+    (reference, tether, anchors, tendon_ids, tension_adr, columns, elastic, stiffness, damping, model, dt, last_rest,
+     damper) = lines[:13]
+    if elastic and model == IMPLICIT:
+        for i in range(qpos.shape[0]):
+            for j in range(4):
+                last_rest[i, j] = tendon_range[i, tendon_ids[j], 1]
+    elif elastic:
+        line_forces(model, qpos, qvel, reference, tether, anchors, tendon_ids, tendon_range, last_rest, stiffness,
+                    damping, dt, line_force, tensions, damper)
     else:
         for i in range(qpos.shape[0]):
             for j in range(4):
@@ -117,10 +144,53 @@ def push(state, lines, aero, wind):
     reference, leading, trailing, members, shares, areas, air_density, polar, alpha_step, alpha, slice_force = aero
     aero_forces(qpos, qvel, wind, reference, leading, trailing, members, shares, areas, air_density, polar,
                 alpha_step, applied, alpha, slice_force)
+    if lines[6] and lines[9] == IMPLICIT:
+        _implicit_push(state, lines)
     if lines[6]:
         for i in range(applied.shape[0]):
             for j in range(applied.shape[1]):
                 applied[i, j] += line_force[i, j]
+
+
+@numba.njit(cache=True, nogil=True)
+def _implicit_push(state, lines):
+    """The implicit lines' part of the step (kite_mj.tether.implicit_line_terms): their explicit
+    forces into line_force, their tendon dampers into each kite's tendon_damping."""
+    qpos, qvel, applied, sensordata, tendon_range, tensions, line_force = state
+    (reference, tether, anchors, tendon_ids, tension_adr, columns, elastic, stiffness, damping, model, dt, last_rest,
+     damper, slope, explicit, direction, damper_rate, tendon_damping) = lines
+    implicit_line_terms(qpos, qvel, reference, tether, anchors, tendon_ids, tendon_range, last_rest, stiffness,
+                        damping, dt, line_force, slope, explicit, direction, damper_rate)
+    for i in range(qpos.shape[0]):
+        for j in range(4):
+            tendon_damping[i, tendon_ids[j]] = slope[i, j]
+
+
+@numba.njit(cache=True, nogil=True)
+def finish_lines(state, lines, flying):
+    """After MuJoCo's step: the implicit lines' tensions that acted, T = T0 + b u . v1 (N, 4), their
+    damper parts, and their whole force in line_force (the energy ledger's); nothing for other lines."""
+    qpos, qvel, applied, sensordata, tendon_range, tensions, line_force = state
+    (reference, tether, anchors, tendon_ids, tension_adr, columns, elastic, stiffness, damping, model, dt, last_rest,
+     damper, slope, explicit, direction, damper_rate, tendon_damping) = lines
+    if not (elastic and model == IMPLICIT):
+        return
+    for i in range(qpos.shape[0]):
+        if not flying[i]:
+            continue
+        for k in range(line_force.shape[1]):
+            line_force[i, k] = 0.0
+        for j in range(4):
+            p = tether[j]
+            ux, uy, uz = direction[i, j, 0], direction[i, j, 1], direction[i, j, 2]
+            rate = ux * qvel[i, 3 * p] + uy * qvel[i, 3 * p + 1] + uz * qvel[i, 3 * p + 2]
+            t = explicit[i, j] + slope[i, j] * rate
+            rest_rate = (tendon_range[i, tendon_ids[j], 1] - last_rest[i, j]) / dt
+            tensions[i, j] = t
+            damper[i, j] = damper_rate[i, j] * (rate - rest_rate)
+            line_force[i, 3 * p] -= t * ux
+            line_force[i, 3 * p + 1] -= t * uy
+            line_force[i, 3 * p + 2] -= t * uz
 
 
 class SimState:
@@ -133,7 +203,7 @@ class SimState:
     flying (N,) bool. KiteSim binds them to a Batch; kite_mj.env to one MjData.
     """
 
-    def __init__(self, kite: Kite, qpos, qvel, applied, sensordata, tendon_range):
+    def __init__(self, kite: Kite, qpos, qvel, applied, sensordata, tendon_range, tendon_damping=None):
         n = qpos.shape[0]
         self.kite, self.n = kite, n
         self.qpos, self.qvel, self.applied, self.sensordata, self.tendon_range = (
@@ -143,7 +213,7 @@ class SimState:
         self.readings = np.zeros((n, 5))
         self.flying = np.ones(n, bool)
         self.aero_kernel = AeroKernel(kite, n)  # holds each kite's latest alpha (N, S) and slice forces (N, S, 3)
-        self.lines = tuple(LineConstants.of(kite))
+        self.lines = tuple(LineConstants.of(kite, n, tendon_damping))
         self.elastic = kite.geometry.elastic_lines
         self.state = (qpos, qvel, applied, sensordata, tendon_range, self.tensions, self.line_force)
         self.aero = (*self.aero_kernel.constants, self.aero_kernel.alpha, self.aero_kernel.slice_force)
@@ -204,12 +274,22 @@ class KiteSim(SimState):
     Python callbacks, so the aero forces go to qfrc_applied between steps.
     """
 
-    def __init__(self, kite: Kite, n: int, nthread: int = 0):
+    def __init__(self, kite: Kite, n: int, nthread: int = 0, ledger: bool = False):
         if n < 1:
             raise ValueError(f"the number of kites must be >= 1, got {n}")
         self.batch = b = mujoco.batch.Batch(kite.model, n, nthread=nthread)
+        g = kite.geometry
+        implicit = g.elastic_lines and g.line_model == "implicit"
         super().__init__(kite, b.bind("qpos"), b.bind("qvel"), b.bind("qfrc_applied"), b.bind("sensordata"),
-                         b.expand("tendon_range"))
+                         b.expand("tendon_range"), b.expand("tendon_damping") if implicit else None)
+        # The energy ledger (kite_mj.energy), kept across the steps when asked for: its books are
+        # self.ledger.books, its result self.ledger.result(seconds).
+        self.ledger = None
+        if ledger:
+            from kite_mj.energy import Ledger
+
+            self.ledger = Ledger(kite, n)
+            self._constraint = b.bind("qfrc_constraint")
         self._books = _Books(kite, n)
         self.crashed, self.diverged = self._books.crashed, self._books.diverged
         self.steps_flown, self.sums, self.step_force = (self._books.steps_flown, self._books.sums,
@@ -224,6 +304,8 @@ class KiteSim(SimState):
         self.batch.forward()
         self.flying[:] = True
         self._active = None
+        if self.ledger is not None:
+            self.ledger.start(self.tendon_range)
 
     def reset(self, ids: np.ndarray, qpos0: np.ndarray) -> None:
         """Kites `ids` at rest at qpos0 (nq,), lines at rest length, flying, their books cleared."""
@@ -233,6 +315,7 @@ class KiteSim(SimState):
         self.qvel[ids] = 0.0
         self.tendon_range[ids[:, None], k.line_tendon_ids[None, :], 1] = k.line_rest_lengths
         self.batch.forward(ids=ids)
+        self.tensions[ids] = 0.0  # implicit lines read the last step's tensions: a new flight had none
         self.flying[ids] = True
         self.crashed[ids] = self.diverged[ids] = False
         self._active = np.flatnonzero(self.flying)
@@ -247,7 +330,14 @@ class KiteSim(SimState):
 
     def advance(self) -> bool:
         """MuJoCo's step for the kites flying, then the books; True if a kite stopped."""
+        ledger = self.ledger
+        if ledger is not None:
+            ledger.before(self.qpos, self.qvel, self.applied, self.line_force, self.flying)
         self.batch.step(ids=self._active)
+        finish_lines(self.state, self.lines, self.flying)
+        if ledger is not None:
+            ledger.after(self.qpos, self.qvel, self._constraint, self.line_tensions(), self.lines[12],
+                         self.line_force, self.tendon_range)
         return self.account(self.bad_acceleration())
 
     def account(self, bad: np.ndarray) -> bool:
@@ -278,6 +368,7 @@ class CallbackSim(KiteSim):
         self.steps_flown, self.sums, self.step_force = (self._books.steps_flown, self._books.sums,
                                                         self._books.step_force)
         self._active = None
+        self.ledger = None  # the energy ledger is KiteSim's
         self._wind = np.zeros((n, 3))
 
     def _sync(self, i):

@@ -47,8 +47,8 @@ import math
 
 import numba
 
-LINE_MODELS = ("explicit", "predicted")  # KiteGeometry.line_model; index = the kernels' model number
-EXPLICIT, PREDICTED = 0, 1
+LINE_MODELS = ("explicit", "predicted", "implicit")  # KiteGeometry.line_model; index = the model number
+EXPLICIT, PREDICTED, IMPLICIT = 0, 1, 2
 
 
 @numba.njit(cache=True, nogil=True)
@@ -179,7 +179,7 @@ def one_way_spring_slope(stiffness, s, s1):
 
 @numba.njit(cache=True, nogil=True)
 def implicit_line_terms(qpos, qvel, reference, tether, anchors, line_ids, tendon_range, rest_before, stiffness,
-                        damping, dt, force, damping_out, explicit_out):
+                        damping, dt, force, damping_out, explicit_out, direction, damper_rate):
     """The 'implicit' model's step (scripts/measure_lines.py): over the step each line pulls with
     the discrete gradient of its one-way energy between the stretch now, s, and the stretch at the
     step's end, s1 = s + dt (ldot1 - Ldot), ldot1 the line rate at the END velocity (MuJoCo's
@@ -187,11 +187,12 @@ def implicit_line_terms(qpos, qvel, reference, tether, anchors, line_ids, tendon
     s1* = s + dt (ldot0 - Ldot):
       T = G(s1*) + G'(s1*) (s1 - s1*) + c / L (ldot1 - Ldot) [damper when taut],
     G = one_way_spring. The part proportional to ldot1, b = dt G' + c / L, is a tendon damper that
-    MuJoCo's implicitfast integrates implicitly; the rest, T0, is applied along -u here. A taut line
+    MuJoCo's implicit integrator integrates implicitly; the rest, T0, is applied along -u here. A taut line
     (G linear) is exact whatever the prediction; a slack-to-taut or taut-to-slack step is exact to
     second order in the prediction's error. Ldot = (L_next - L) / dt from this step's rest lengths:
     rest_before (N, 4) is L, tendon_range holds L_next. Outputs, overwritten: force (N, nv) the T0
-    forces; damping_out (N, 4) b, N s/m; explicit_out (N, 4) T0, N (T = T0 + b ldot1)."""
+    forces; damping_out (N, 4) b, N s/m; explicit_out (N, 4) T0, N (T = T0 + b ldot1); direction
+    (N, 4, 3) u; damper_rate (N, 4) c / L where the damper acts this step, else 0, N s/m."""
     for i in range(qpos.shape[0]):
         for j in range(force.shape[1]):
             force[i, j] = 0.0
@@ -210,9 +211,13 @@ def implicit_line_terms(qpos, qvel, reference, tether, anchors, line_ids, tendon
             b = dt * slope
             # T = g + slope (s + dt ldot1 - dt Ldot - predicted) = t0 + b ldot1
             t0 = g + slope * (s - dt * rest_rate - predicted)
+            c = 0.0
             if s > 0.0 or predicted > 0.0:
-                b += damping / rest
-                t0 -= damping / rest * rest_rate
+                c = damping / rest
+                b += c
+                t0 -= c * rest_rate
+            damper_rate[i, j] = c
+            direction[i, j, 0], direction[i, j, 1], direction[i, j, 2] = ux, uy, uz
             damping_out[i, j] = b
             explicit_out[i, j] = t0
             force[i, 3 * p] -= t0 * ux

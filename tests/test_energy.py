@@ -1,5 +1,8 @@
 """The energy ledger (kite_mj.energy): record measures, the per-step kernel, closure across policies."""
 
+import dataclasses
+import pathlib
+
 import numpy as np
 import pytest
 
@@ -11,6 +14,8 @@ from kite_mj.kite import Kite
 from kite_mj.rollout import NoSteering
 from kite_mj.tasks import make_task
 from kite_mj.tether import EXPLICIT, PREDICTED, elastic_line_forces, line_forces, one_way_spring
+
+CHECKOUT = pathlib.Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")
@@ -117,14 +122,30 @@ def test_pumping_ledger_books_the_winch_as_the_task_does_and_closes_for_the_head
     assert led["net_energy"] == pytest.approx(net)
 
 
+def _champion(kite, task, n):
+    spec, genome, _ = load_controller(CHECKOUT / "models/controllers/pumping_dtrnn_seed5.json")
+    return NetworkPolicy.copies(spec, genome, n, kite.timestep, task.input_scale)
+
+
 def test_the_ledger_catches_the_explicit_lines_making_energy(pumping_kite):
     # The shipped champion's snapping rear lines on the explicit model: the ledger must not close
     # (measured at 180 s: residual +54 % and +65 % of the largest term, seeds 4242 and 3131).
-    k = pumping_kite
     task = make_task("pumping")
-    spec, genome, _ = load_controller("models/controllers/pumping_dtrnn_seed5.json")
-    led = energy.measure(k, task, NetworkPolicy.copies(spec, genome, 1, k.timestep, task.input_scale), 30.0, [4242])
+    led = energy.measure(pumping_kite, task, _champion(pumping_kite, task, 1), 30.0, [4242])
     assert led["residual_fraction"][0] > 0.05
+    assert led["winch"][0] > led["line_work"][0]  # the ground receives more than the kite gives its lines
+    assert led["snaps"][0] > 10
+
+
+def test_implicit_lines_make_no_energy_and_pass_the_ledger_for_the_baseline():
+    k = Kite.build(dataclasses.replace(kite_geometry("pumping"), line_model="implicit"))
+    task = make_task("pumping")
+    led = energy.measure(k, task, _champion(k, task, 1), 30.0, [4242])
+    assert led["residual"][0] < 0.0  # numerical dissipation, never creation
+    assert led["winch"][0] <= 1.05 * led["line_work"][0] + 100.0  # the issue's bar
+    assert np.all(np.abs(led["integrator"]) < 1e-3 * led["largest_term"])
+    led = energy.measure(k, task, HeadingBaseline(k.timestep), 20.0, [4242, 3131])
+    assert np.all(np.abs(led["residual_fraction"]) < 0.01)
 
 
 def test_probe_policies_reject_bad_input():
