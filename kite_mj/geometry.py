@@ -254,6 +254,10 @@ KITES = {
     # damping 473 N s; both scale with the cross-section, (2/4)^2. 2 mm
     # (about 300 kg breaking strength) is a common line for a 7 m^2 4-line kite.
     "pumping": lambda: KiteGeometry(line_stiffness=614_600.0 * 0.25, line_damping=473.0 * 0.25),
+    # The same lines on the model that makes no energy (docs/energy.md): flown by kite_mj.sim.KiteSim
+    # only (MuJoCo's implicit integrator, per-kite tendon dampers; the dm_control env refuses it).
+    "pumping-implicit": lambda: KiteGeometry(line_stiffness=614_600.0 * 0.25, line_damping=473.0 * 0.25,
+                                             line_model="implicit"),
 }
 
 

@@ -47,7 +47,7 @@ def build_spec(geometry: KiteGeometry = KiteGeometry()) -> mujoco.MjSpec:
         # the lines' stiffness is integrated as tendon dampers (kite_mj.tether.implicit_line_terms).
         # 'implicit', not 'implicitfast': measured on this kite (mujoco 4.0.1), implicit's step
         # satisfies M (v1 - v0) / dt = f(q0) - B v1 to rounding (the ledger's identity), implicitfast's
-        # missed it by 3 % of the force with the line dampers on.
+        # missed it by 1.6 % of the force with the line dampers on (docs/energy.md).
         opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICIT
     opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
     opt.iterations = 10

@@ -67,11 +67,12 @@ def _ledger(args):
     kite = Kite.build(geometry)
     policy = _policy(args.policy, kite, task, len(args.seeds))
     led = energy.measure(kite, task, policy, args.seconds, args.seeds, wind=args.wind)
-    names = list(energy.TERMS) + ["largest_term", "residual_fraction", "net_energy", "net_power", "flown"]
+    names = list(energy.TERMS) + ["largest_term", "residual_fraction", "net_energy", "net_power", "flown",
+                                  "crashed"] + [k for k in ("task_energy", "banked_energy", "cycles") if k in led]
     print(f"{args.policy} on {args.task}, kite {args.kite or task.kite}, lines {geometry.line_model}, "
           f"dt {kite.timestep} s, wind {args.wind}; seeds {' '.join(map(str, args.seeds))}")
     for name in names:
-        print(f"  {name:18s} " + "  ".join(f"{v:12.4f}" for v in led[name]))
+        print(f"  {name:18s} " + "  ".join(f"{float(v):12.4f}" for v in led[name]))
     return 0
 
 

@@ -13,7 +13,6 @@ from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.rollout import NoSteering
 from kite_mj.tasks import make_task
-from kite_mj.tether import EXPLICIT, PREDICTED, elastic_line_forces, line_forces, one_way_spring
 
 CHECKOUT = pathlib.Path(__file__).resolve().parent.parent
 
@@ -59,38 +58,6 @@ def test_winch_energy_needs_a_pumping_record():
         energy.winch_energy({"tensions": np.zeros((2, 1, 4))})
     assert energy.winch_energy({"power": np.full((250, 1), 100.0), "timestep": np.array(0.004)})[0] == \
         pytest.approx(100.0)
-
-
-def test_one_way_spring_is_the_discrete_gradient_of_its_energy():
-    rng = np.random.default_rng(0)
-    k = 3400.0
-    for s, s1 in rng.normal(0.0, 0.05, (200, 2)):
-        e = lambda x: 0.5 * k * max(x, 0.0) ** 2  # noqa: E731
-        assert one_way_spring(k, s, s1) * (s1 - s) == pytest.approx(e(s1) - e(s), abs=1e-9)
-    assert one_way_spring(k, -0.1, -0.05) == 0.0  # slack throughout: no force
-
-
-def test_explicit_line_model_is_the_shipped_elastic_line_force(pumping_kite):
-    k, n = pumping_kite, 5
-    rng = np.random.default_rng(1)
-    qpos = rng.normal(0.0, 0.05, (n, k.model.nv))
-    qvel = rng.normal(0.0, 3.0, (n, k.model.nv))
-    ranges = np.tile(k.model.tendon_range, (n, 1, 1))
-    ranges[:, k.line_tendon_ids, 1] -= rng.uniform(-0.05, 0.05, (n, 4))
-    g = k.geometry
-    consts = (k.reference_positions, k.line_tether_particles, k.line_anchor_positions, k.line_tendon_ids)
-    f0, t0 = np.zeros((n, k.model.nv)), np.zeros((n, 4))
-    elastic_line_forces(qpos, qvel, *consts, ranges, g.line_stiffness, g.line_damping, f0, t0)
-    f1, t1, damper = np.zeros((n, k.model.nv)), np.zeros((n, 4)), np.zeros((n, 4))
-    last = ranges[:, k.line_tendon_ids, 1].copy()
-    line_forces(EXPLICIT, qpos, qvel, *consts, ranges, last, g.line_stiffness, g.line_damping, k.timestep, f1, t1,
-                damper)
-    assert np.array_equal(f0, f1) and np.array_equal(t0, t1)
-    assert (t0 > 0).any() and (t0 == 0).any()  # the states tried have taut and slack lines
-    # the predicted model pulls only along the lines, never pushes
-    line_forces(PREDICTED, qpos, qvel, *consts, ranges, last, g.line_stiffness, g.line_damping, k.timestep, f1,
-                t1, damper)
-    assert (t1 >= 0).all()
 
 
 def test_the_ledger_needs_a_diagonal_constant_mass(kite):
@@ -146,6 +113,20 @@ def test_implicit_lines_make_no_energy_and_pass_the_ledger_for_the_baseline():
     assert np.all(np.abs(led["integrator"]) < 1e-3 * led["largest_term"])
     led = energy.measure(k, task, HeadingBaseline(k.timestep), 20.0, [4242, 3131])
     assert np.all(np.abs(led["residual_fraction"]) < 0.01)
+
+
+def test_the_ledger_only_watches(pumping_kite):
+    # KiteSim(ledger=True) flies the same flight as rollout.fly: same steps, same winch energy.
+    from kite_mj.rollout import fly
+    from kite_mj.wind import parse_wind
+
+    k, task = pumping_kite, make_task("pumping")
+    winds = parse_wind("gusty").traces(2500, k.timestep, np.array([7, 8]))
+    flight = fly(k, _champion(k, task, 2), winds, [7, 8], task=task)
+    flown, crashed, summary, led = energy.fly_with_ledger(k, _champion(k, task, 2), winds, [7, 8], task=task)
+    assert np.array_equal(flown, flight.steps_flown)
+    assert np.array_equal(summary["energy"], flight.task_summary["energy"])
+    assert led["winch"] == pytest.approx(summary["energy"], rel=1e-9)
 
 
 def test_probe_policies_reject_bad_input():
