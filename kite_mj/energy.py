@@ -52,6 +52,11 @@ velocity v_avg = (v0 + v1) / 2 (`ledger_step` checks the identity: the
                 the lines store and dissipate)
   snaps         count (not J): steps at which a rear line went from slack
                 (tension 0) to more than SNAP_FORCE
+  stepping      part of the residual, elastic lines: sum T_j dt u_j . (v1 - v0) / 2,
+                the energy the elastic lines gain (positive) or lose because the
+                position update moves their particles by dt v1 while the kinetic
+                energy pays the lines' force over dt v_avg: semi-implicit Euler's
+                own share, named so that the rest of the residual is the line model's
 Net ground energy = winch - depower_spent - steering_spent.
 """
 
@@ -65,9 +70,9 @@ import numpy as np
 
 TERMS = ("kinetic", "potential", "elastic", "aero", "winch", "depower", "steering", "line_damping", "links",
          "limit_lines", "residual", "integrator", "depower_spent", "steering_spent", "links_made",
-         "limit_lines_made", "line_work", "snaps")
+         "limit_lines_made", "line_work", "snaps", "stepping")
 (KINETIC, POTENTIAL, ELASTIC, AERO, WINCH, DEPOWER, STEERING, LINE_DAMPING, LINKS, LIMIT_LINES, RESIDUAL,
- INTEGRATOR, DEPOWER_SPENT, STEERING_SPENT, LINKS_MADE, LIMIT_LINES_MADE, LINE_WORK, SNAPS) = range(len(TERMS))
+ INTEGRATOR, DEPOWER_SPENT, STEERING_SPENT, LINKS_MADE, LIMIT_LINES_MADE, LINE_WORK, SNAPS, STEPPING) = range(len(TERMS))
 # The terms whose largest |value| scales the residual (the integrator check is not energy of the flight).
 BALANCE_TERMS = ("kinetic", "potential", "elastic", "aero", "winch", "depower", "steering", "line_damping",
                  "links", "limit_lines")
@@ -213,6 +218,7 @@ def ledger_step(constants, before, after, forces, flew, books):
             total += dt * (applied[i, k] + constraint[i, k] + f_gravity) * v
         # Each line's kite-end displacement along it (dt u . v_avg) and the rest-length changes.
         stretch = np.zeros(4)  # each line's kite end moved along it, m: dt u . v_avg
+        shift = np.zeros(4)  # dt u . (v1 - v0) / 2: the position update's extra move along the line
         kite_work = np.zeros(4)  # the kite's work on each line, J
         for j in range(4):
             p = tether[j]
@@ -223,6 +229,11 @@ def ledger_step(constants, before, after, forces, flew, books):
                 l2 += r * r
                 uv += r * 0.5 * (qvel0[i, 3 * p + k] + qvel1[i, 3 * p + k])
             stretch[j] = dt * uv / math.sqrt(l2)
+            du = 0.0
+            for k in range(3):
+                r = reference[p, k] + qpos0[i, 3 * p + k] - anchors[j, k]
+                du += r * 0.5 * (qvel1[i, 3 * p + k] - qvel0[i, 3 * p + k])
+            shift[j] = dt * du / math.sqrt(l2)
             kite_work[j] = tensions[i, j] * stretch[j]
         d = np.empty(4)
         for j in range(4):
@@ -244,6 +255,8 @@ def ledger_step(constants, before, after, forces, flew, books):
             for j in range(4):
                 damping += damper[i, j] * (stretch[j] - d[j])
             b[LINE_DAMPING] += damping
+            for j in range(4):
+                b[STEPPING] += tensions[i, j] * shift[j]
             b[ELASTIC] += (_elastic_energy(qpos1, i, reference, tether, anchors, rest1, stiffness)
                            - _elastic_energy(qpos0, i, reference, tether, anchors, rest0, stiffness))
             links = constraint_work
