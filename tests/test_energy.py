@@ -78,6 +78,47 @@ def test_default_kite_ledger_closes_and_the_kinetic_identity_is_exact(kite):
     assert abs(led["residual_fraction"][0]) < 0.01 and led["steering"][0] == 0.0
 
 
+@pytest.mark.parametrize("kind", energy.ProbePolicy.KINDS + ("champion",))
+def test_default_kite_ledger_closes_for_every_policy(kite, kind):
+    # The bar on the default kite (inextensible limit lines): within 1 % of the largest term.
+    if kind == "champion":
+        spec, genome, _ = load_controller(CHECKOUT / "models/controllers/dtrnn_seed2.json")
+        policy = NetworkPolicy.copies(spec, genome, 2, kite.timestep)
+    else:
+        policy = energy.ProbePolicy(kind, 1, period=1.0)
+    led = energy.measure(kite, make_task("figure8"), policy, 6.0, [11, 12])
+    assert np.all(np.abs(led["residual_fraction"]) < 0.01)
+    assert np.all(np.abs(led["integrator"]) < 1e-9 * led["largest_term"])
+    assert np.all(led["limit_lines"] >= -1e-6 * led["largest_term"])  # the limit lines dissipate on balance
+
+
+@pytest.mark.parametrize("kind", ("heading", "figure8-baseline", "random", "sine", "bang-bang", "champion"))
+def test_implicit_lines_never_make_energy(kind):
+    # Pumping task on the implicit lines: within 1 % for the baselines and the random and sine probes;
+    # for the bang-bang probe and the chattering shipped champion the model loses (measured -2.6 to
+    # -17 %, docs/energy.md) but never creates more than 1 %.
+    from kite_mj.baselines import FigureEightBaseline
+
+    k = Kite.build(kite_geometry("pumping-implicit"))
+    task = make_task("pumping")
+    if kind == "heading":
+        policy = HeadingBaseline(k.timestep)
+    elif kind == "figure8-baseline":
+        spec, genome, _ = load_controller(CHECKOUT / "models/controllers/dtrnn_seed2.json")
+        policy = FigureEightBaseline(NetworkPolicy.copies(spec, genome, 2, k.timestep))
+    elif kind == "champion":
+        policy = _champion(k, task, 2)
+    else:  # the periods of docs/energy.md's table; a 1 s sine lost 8-16 % (measured, 8 s flights)
+        policy = energy.ProbePolicy(kind, 2, period=4.0 if kind == "sine" else 2.0)
+    led = energy.measure(k, task, policy, 8.0, [21, 22])
+    assert np.all(led["residual_fraction"] < 0.01)
+    assert np.all(np.abs(led["integrator"]) < 1e-9 * led["largest_term"])
+    if kind in ("heading", "figure8-baseline", "random", "sine"):
+        assert np.all(np.abs(led["residual_fraction"]) < 0.01)
+    ground = led["winch"] + led["depower"] + led["steering"]
+    assert np.all(ground <= 1.05 * led["line_work"] + 100.0)  # the bar, actuators counted
+
+
 def test_pumping_ledger_books_the_winch_as_the_task_does_and_closes_for_the_heading_baseline(pumping_kite):
     k = pumping_kite
     led = energy.measure(k, make_task("pumping"), HeadingBaseline(k.timestep), 20.0, [4242, 3131])
