@@ -11,6 +11,9 @@ A ledger (kite_mj.energy) of flights on traces of the given seeds:
       --seconds 180 --seeds 4242 3131 --line-model explicit
 --policy: a controller JSON, heading, figure8-baseline (the shipped
 figure-eight champion in traction), random, bang-bang or sine.
+
+The cost of the line models per kite-step (same-run ratios, CPU time, one thread):
+  python scripts/measure_lines.py cost --kites 20 --steps 1500 --repeats 7
 """
 
 from __future__ import annotations
@@ -76,6 +79,50 @@ def _ledger(args):
     return 0
 
 
+def _cost(args):
+    import time
+
+    from kite_mj.controllers import NetworkPolicy, load_controller
+    from kite_mj.rollout import fly
+    from kite_mj.wind import parse_wind
+
+    task = make_task("pumping")
+    spec, genome, _ = load_controller("models/controllers/pumping_dtrnn_seed5.json")
+    base = kite_geometry("pumping")
+    variants = {m: (dataclasses.replace(base, line_model=m), False) for m in ("explicit", "predicted", "implicit")}
+    variants["explicit+ledger"] = (base, True)
+    variants["implicit+ledger"] = (dataclasses.replace(base, line_model="implicit"), True)
+    variants["explicit at 1 ms"] = (dataclasses.replace(base, timestep=0.001), False)
+    kites = {name: (Kite.build(g), ledger) for name, (g, ledger) in variants.items()}
+    seeds = np.arange(args.kites) + 123
+    wind = parse_wind("gusty")
+
+    def run(kite, ledger):
+        steps = int(round(args.steps * 0.004 / kite.timestep))
+        winds = wind.traces(steps, kite.timestep, seeds)
+        policy = NetworkPolicy.copies(spec, genome, args.kites, kite.timestep, task.input_scale)
+        start = time.process_time()
+        if ledger:
+            energy.fly_with_ledger(kite, policy, winds, seeds, task=task, nthread=1)
+        else:
+            fly(kite, policy, winds, seeds, task=task, nthread=1)
+        return (time.process_time() - start) / (args.kites * args.steps) * 1e6
+
+    for kite, ledger in kites.values():
+        run(kite, ledger)  # compile
+    times = {name: [] for name in kites}
+    for _ in range(args.repeats):
+        for name, (kite, ledger) in kites.items():
+            times[name].append(run(kite, ledger))
+    first = np.array(times["explicit"])
+    print("CPU time per kite and 4 ms of flight (pumping, the shipped champion's network, one thread)")
+    for name, t in times.items():
+        ratio = np.array(t) / first
+        print(f"  {name:18s} median {np.median(t):6.2f} us, same-run ratio to explicit {np.median(ratio):.2f} "
+              f"({', '.join(f'{r:.2f}' for r in ratio)})")
+    return 0
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
@@ -90,11 +137,17 @@ def main(argv=None) -> int:
     led.add_argument("--wind", default="gusty")
     led.add_argument("--line-model", choices=("explicit", "predicted", "implicit"))
     led.add_argument("--timestep", type=float, help="override the kite's timestep, s (sub-stepping the physics)")
+    c = sub.add_parser("cost", help="the line models' cost per kite-step, same-run ratios")
+    c.add_argument("--kites", type=int, default=20)
+    c.add_argument("--steps", type=int, default=1500)
+    c.add_argument("--repeats", type=int, default=7)
     args = p.parse_args(argv)
     try:
         if args.command == "records":
             _records(args.paths)
             return 0
+        if args.command == "cost":
+            return _cost(args)
         return _ledger(args)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
