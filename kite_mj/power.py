@@ -55,14 +55,18 @@ class PowerAnalysis:
         end = ("crashed" if self.crashed else "diverged" if self.diverged else "flew to the end")
         return [
             f"flight              {self.seconds_flown:.1f} of {self.seconds:.0f} s, {end}",
-            f"net power           {self.net_power:.0f} W (mean over the trial); {self.cycle_power:.0f} W of whole "
-            "cycles",
+            f"net power           {self.net_power:.0f} W (mean over the trial)",
+            f"whole-cycle power   {self.cycle_power:.0f} W: the energy up to the last return to the shortest line, "
+            "launch cycle included, over the trial",
             f"traction power      {self.traction_power:.0f} W = {100 * self.loyd_fraction:.0f} % of Loyd's limit "
             f"({self.loyd_power:.0f} W)",
             f"retraction power    {self.retraction_power:.0f} W",
-            f"cycles              {self.cycles} whole, {self.cycle_time:.1f} s each, "
-            f"{self.energy_per_cycle / 1e3:.2f} kJ each",
-            f"duty cycle          {self.duty_cycle:.2f} (traction time / cycle time)",
+            (f"cycles              {self.cycles} after the launch cycle, {self.cycle_time:.1f} s and "
+             f"{self.energy_per_cycle / 1e3:.2f} kJ each (mean)" if self.cycles else
+             "cycles              none after the launch cycle (which counts in the power above, not here: "
+             "it starts at zenith, not at the shortest line)"),
+            f"duty cycle          {self.duty_cycle:.2f} (traction time / cycle time)" if self.cycles else
+            "duty cycle          - (no cycle after the launch cycle)",
             f"reel-out factor     {self.reel_out_factor:.2f} (Loyd's optimum 1/3)",
             f"peak line tension   {self.peak_tension:.0f} N (four lines)",
         ]
@@ -121,18 +125,20 @@ def succeeded(flight) -> bool:
     return bool(f["cycle_power"] > 0 and not (f["crashed"] or f["diverged"]))
 
 
-def assess_policy(kite, make_policy, task, wind, traces: int = 20, seconds: float = 180.0,
+def assess_policy(kite, make_policy, task, wind, traces: int = 20, seconds: float | None = None,
                   first_seed: int = 10**9, progress=None) -> tuple[dict, dict]:
     """A pumping policy for n kites, make_policy(n), on `traces` fresh traces
     in one batch: per-flight PowerAnalysis fields and their summary
     (JSON-able), and the flight record. 'positive_without_crash': every
     flight succeeded()."""
     from kite_mj.rollout import fly
+    from kite_mj.sim import steps as to_steps
 
-    if traces < 1 or not seconds > 0:
-        raise ValueError(f"need traces >= 1 and seconds > 0, got {traces}, {seconds}")
+    seconds = task.default_seconds if seconds is None else seconds
+    if traces < 1:
+        raise ValueError(f"need traces >= 1, got {traces}")
     seeds = first_seed + np.arange(traces)
-    steps = int(round(seconds / kite.timestep))
+    steps = to_steps(seconds, kite.timestep)
     flight = fly(kite, make_policy(traces), wind.traces(steps, kite.timestep, seeds), seeds, record=True,
                  task=task, progress=progress)
     area, rho = kite_area(kite), kite.geometry.air_density
@@ -160,7 +166,7 @@ def assess_policy(kite, make_policy, task, wind, traces: int = 20, seconds: floa
     }, flight.record
 
 
-def assess_pumping(kite, spec, genome, task, wind, traces: int = 20, seconds: float = 180.0,
+def assess_pumping(kite, spec, genome, task, wind, traces: int = 20, seconds: float | None = None,
                    first_seed: int = 10**9, progress=None) -> dict:
     """assess_policy's summary for one network controller (spec, genome)."""
     from kite_mj.controllers import NetworkPolicy
@@ -187,15 +193,16 @@ def assessment_lines(result: dict) -> list[str]:
 
 
 def power_curve(kite, task, make_policy, speeds=(6, 7, 8, 9, 10, 11, 12), traces: int = 5,
-                seconds: float = 180.0, first_seed: int = 3 * 10**9) -> list[dict]:
+                seconds: float | None = None, first_seed: int = 3 * 10**9) -> list[dict]:
     """Net power against base wind speed: the gusty preset's gusts around each
     speed, `traces` fresh traces each, all flown in one batch by
     make_policy(n_kites) (a pumping controller, or a baseline)."""
     from kite_mj.rollout import fly
+    from kite_mj.sim import steps as to_steps
     from kite_mj.wind import PRESETS, Wind
 
     gusty = PRESETS["gusty"]
-    steps = int(round(seconds / kite.timestep))
+    steps = to_steps(task.default_seconds if seconds is None else seconds, kite.timestep)
     winds, seeds = [], []
     for k, v in enumerate(speeds):
         model = dataclasses.replace(gusty, base_speed=float(v), max_speed=max(gusty.max_speed, float(v)))
