@@ -91,7 +91,8 @@ class KiteGeometry:
     # 'explicit' (the first model: creates energy at every slack-to-taut snap),
     # 'predicted' (an explicit discrete gradient: measured to create energy
     # too), 'implicit' (a linearised discrete gradient integrated by MuJoCo's
-    # implicit integrator: measured never to create energy). Ignored for inextensible lines.
+    # implicit integrator: its ledger residual was negative, a loss, on every
+    # flight measured). Ignored for inextensible lines.
     line_model: str = "explicit"
 
     def __post_init__(self):

@@ -10,14 +10,15 @@ u = r / l, ldot = u . v_p, stretch s = l - L with rest length L (the line's
 tendon range, which the winch and the steering set every step). A one-way
 spring-damper: a slack line pulls nothing and damps nothing; the force on
 the particle is -T u; EA and c are per unit length (KiteModels.jl's scaling:
-a longer line is softer), k = EA / L. Two models (KiteGeometry.line_model):
+a longer line is softer), k = EA / L. Three models (KiteGeometry.line_model):
 
   explicit  T = max(0, k s + c / L ldot) if s > 0, else 0, from the state at
             the step's start (the pumping kite's first model). MuJoCo's
             semi-implicit Euler then moves the particle with no force over a
             step in which the line goes from slack to taut by ds: the line
-            stores 1/2 k ds^2 it was never given (kite_mj.energy measured
-            15-30 kJ per 180 s flight; docs/energy.md).
+            stores 1/2 k ds^2 it was never given (the energy ledger's
+            residual: +17 kJ per 180 s flight of the shipped pumping
+            champion; docs/energy.md).
   predicted the spring's force over the step is the discrete gradient of its
             one-way energy E(s) = 1/2 k max(s, 0)^2 between the stretch now
             and the stretch predicted at the step's end, s1 = s + dt sdot,
@@ -28,7 +29,14 @@ a longer line is softer), k = EA / L. Two models (KiteGeometry.line_model):
             is treated exactly as far as the prediction holds, and a taut
             line is a spring plus k dt / 2 of damping. Its damper acts on
             the stretch rate, c / L sdot, taut only; T = max(0, spring +
-            damper).
+            damper). Measured to create more energy than explicit: a tether
+            particle's velocity changes by metres per second within a step.
+  implicit  the same discrete gradient between the stretch now and the
+            stretch at the step's END, linearised about the prediction;
+            the part proportional to the end velocity is a tendon damper
+            that MuJoCo's implicit integrator integrates
+            (implicit_line_terms; kite_mj.sim flies it). Chosen: its
+            ledger residual is a loss on every flight measured.
 
 Tether drag, lumped at the kite. A straight line pivoting about its ground
 end sees at distance s the apparent wind of the kite scaled by s / l, so its
