@@ -14,7 +14,9 @@ One step, for every kite still flying (world frame, SI units):
              (motor, ground station: rest lengths into tendon_range), wind();
   push(wind) the aero forces (kite_mj.aero) plus the elastic lines' forces
              into qfrc_applied; the run adds its own (tether drag);
-  advance()  MuJoCo's step, then the books: a particle at z <= 0 has crashed,
+  advance()  MuJoCo's step (with KiteSim(ledger=True) the energy ledger,
+             kite_mj.energy, books it; implicit lines read the tension that
+             acted, finish_lines), then the books: a particle at z <= 0 has crashed,
              a bad-acceleration warning or a non-finite state has diverged
              (flagged, never reset); stopped kites keep their last state.
 A task with networks does sense .. push in one compiled call a step
