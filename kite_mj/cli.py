@@ -249,7 +249,9 @@ def _analysis_lines(record: dict) -> list[str]:
 
         kite = Kite.build()  # the Loyd reference: the canopy's polar and area (every variant shares them)
         lines += analyze_power(record, 0, kite.polar, kite_area(kite), kite.geometry.air_density).lines()
-    return lines
+    from kite_mj.energy import ledger_lines
+
+    return lines + ledger_lines(record)
 
 
 def _load_npz(path: str) -> dict:

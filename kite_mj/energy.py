@@ -303,6 +303,28 @@ def ledger_dict(books: np.ndarray, seconds=None) -> dict:
     return out
 
 
+def ledger_lines(record: dict, i: int = 0) -> list[str]:
+    """The energy ledger of kite i of a flight record (its ledger_<term> keys), as kite-mj analyze prints it;
+    [] for a record made without it."""
+    if "ledger_residual" not in record:
+        return []
+    kj = {t: float(np.asarray(record[f"ledger_{t}"])[i]) / 1e3 for t in TERMS if t != "snaps"}
+    stored = kj["kinetic"] + kj["potential"] + kj["elastic"]
+    lost = kj["line_damping"] + kj["links"] + kj["limit_lines"]
+    fraction = float(np.asarray(record["ledger_residual_fraction"])[i])
+    return [
+        f"energy ledger       aero {kj['aero']:.2f} kJ in; winch {kj['winch']:.2f}, depower {kj['depower']:.2f}, "
+        f"steering {kj['steering']:.2f} kJ out",
+        f"                    stored {stored:+.2f} kJ (kinetic {kj['kinetic']:+.2f}, potential {kj['potential']:+.2f}, "
+        f"elastic {kj['elastic']:+.2f}); lost {lost:.2f} kJ (line dampers {kj['line_damping']:.2f}, links "
+        f"{kj['links']:.2f}, limit lines {kj['limit_lines']:.2f})",
+        f"                    residual {kj['residual']:+.3f} kJ = {100 * fraction:+.2f} % of the largest term "
+        f"(positive: energy the model made); rear-line snaps {int(np.asarray(record['ledger_snaps'])[i])}",
+        f"                    net ground energy {float(np.asarray(record['ledger_net_energy'])[i]) / 1e3:.2f} kJ "
+        f"(winch less the actuators' positive work {kj['depower_spent'] + kj['steering_spent']:.2f} kJ)",
+    ]
+
+
 class Ledger:
     """The books of N kites and the buffers ledger_step reads; kite_mj.sim.KiteSim(ledger=True) calls
     before() ahead of each MuJoCo step and after() behind it."""
@@ -356,28 +378,12 @@ class Ledger:
 
 
 def fly_with_ledger(kite, policy, winds, noise_seeds, task=None, nthread: int = 0):
-    """Fly N kites as kite_mj.rollout.fly does (the same ClosedLoop on a KiteSim) with the energy
-    ledger kept; returns (steps_flown (N,), crashed | diverged (N,), the task's summary or None,
-    ledger_dict). winds (N, T, 3) m/s; noise_seeds (N,)."""
-    from kite_mj.rollout import ClosedLoop
-    from kite_mj.sim import KiteSim, sensor_noise
-    from kite_mj.tasks import Figure8Task
+    """kite_mj.rollout.fly with the energy ledger kept; returns (steps_flown (N,), crashed | diverged (N,),
+    the task's summary or None, ledger_dict). winds (N, T, 3) m/s; noise_seeds (N,)."""
+    from kite_mj.rollout import fly
 
-    winds = np.asarray(winds, float)
-    n, n_steps = winds.shape[0], winds.shape[1]
-    task = Figure8Task() if task is None else task
-    sim = KiteSim(kite, n, nthread, ledger=True)
-    sim.start(np.broadcast_to(kite.zenith_key, (n, kite.model.nq)))
-    policy.reset(n)
-    run = task.start(sim)
-    noise = np.stack([sensor_noise(s, n_steps) for s in noise_seeds], axis=1)
-    loop = ClosedLoop(sim, run, policy, noise, np.ascontiguousarray(winds.transpose(1, 0, 2)))
-    for step in range(n_steps):
-        loop.step(step)
-        if sim.advance() and not sim.flying.any():
-            break
-    seconds = sim.steps_flown * kite.timestep
-    return (sim.steps_flown.copy(), sim.crashed | sim.diverged, run.summary(), sim.ledger.result(seconds))
+    flight = fly(kite, policy, winds, noise_seeds, task=task, nthread=nthread, ledger=True)
+    return flight.steps_flown, flight.crashed | flight.diverged, flight.task_summary, flight.ledger
 
 
 # ----------------------------------------------------------------------------------------------------------

@@ -144,6 +144,7 @@ def assess_policy(kite, make_policy, task, wind, traces: int = 20, seconds: floa
     area, rho = kite_area(kite), kite.geometry.air_density
     flights = [analyze_power(flight.record, i, kite.polar, area, rho) for i in range(traces)]
     failed = [f.crashed or f.diverged for f in flights]
+    ledger = flight.ledger  # kept with the record (kite_mj.energy)
 
     def median(field):
         values = [getattr(f, field) for f in flights if math.isfinite(getattr(f, field))]
@@ -162,6 +163,10 @@ def assess_policy(kite, make_policy, task, wind, traces: int = 20, seconds: floa
         "cycle_time": median("cycle_time"), "energy_per_cycle": median("energy_per_cycle"),
         "duty_cycle": median("duty_cycle"), "reel_out_factor": median("reel_out_factor"),
         "cycles": float(np.mean([f.cycles for f in flights])),
+        # the energy ledger: the largest |residual| over the flights as a fraction of its largest term
+        # (positive: energy the model made), and the ground's net energy less the actuators' work, as power
+        "ledger_residual_fraction_max": float(ledger["residual_fraction"][np.argmax(np.abs(ledger["residual_fraction"]))]),
+        "ledger_net_power_mean": float(np.mean(ledger["net_energy"]) / seconds),
         "flights": [dataclasses.asdict(f) for f in flights],
     }, flight.record
 
@@ -189,7 +194,9 @@ def assessment_lines(result: dict) -> list[str]:
         f"cycles              {result['cycles']:.1f} per flight, {result['cycle_time']:.1f} s, "
         f"{result['energy_per_cycle'] / 1e3:.2f} kJ each (medians)",
         f"duty cycle          {result['duty_cycle']:.2f}; reel-out factor {result['reel_out_factor']:.2f}",
-    ]
+    ] + ([f"energy ledger       net power after the actuators' work {result['ledger_net_power_mean']:.0f} W mean; "
+          f"worst residual {100 * result['ledger_residual_fraction_max']:+.1f} % of the largest term"]
+         if "ledger_net_power_mean" in result else [])
 
 
 def power_curve(kite, task, make_policy, speeds=(6, 7, 8, 9, 10, 11, 12), traces: int = 5,

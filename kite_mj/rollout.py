@@ -80,6 +80,7 @@ class Flight:
     mean_line_force: np.ndarray  # (N,) N: aero force along the lines, likewise
     record: dict[str, np.ndarray] | None = None
     task_summary: dict[str, np.ndarray] | None = None  # (N,) arrays a task's run adds (e.g. energy)
+    ledger: dict[str, np.ndarray] | None = None  # (N,) J per term: the energy ledger (kite_mj.energy), if kept
 
     @property
     def crash_time(self) -> np.ndarray:
@@ -140,6 +141,7 @@ def fly(
     nthread: int = 0,
     progress: Callable[[int, int], None] | None = None,
     task=None,
+    ledger: bool | None = None,
 ) -> Flight:
     """Fly N kites, one trial each, for winds.shape[1] steps.
 
@@ -150,6 +152,8 @@ def fly(
     batch threads, 0 for all cores.
     progress: called as progress(steps_done, T) every 250 steps.
     task: a kite_mj.tasks task; None is the paper's figure8.
+    ledger: keep the energy ledger (kite_mj.energy; about 1.2x the step's cost): flight.ledger, and
+    in the record as ledger_<term> (N,); None keeps it with the record (batch stepper only).
     """
     from kite_mj.tasks import Figure8Task
 
@@ -165,7 +169,10 @@ def fly(
     task = Figure8Task() if task is None else task
     if stepper == "callback" and (task.name != "figure8" or kite.geometry.elastic_lines):
         raise ValueError("the callback stepper flies the figure-eight task on inextensible lines only; use batch")
-    sim = KiteSim(kite, n, nthread) if stepper == "batch" else CallbackSim(kite, n)
+    ledger = (record and stepper == "batch") if ledger is None else ledger
+    if ledger and stepper != "batch":
+        raise ValueError("the energy ledger is kept by the batch stepper (KiteSim) only")
+    sim = KiteSim(kite, n, nthread, ledger=ledger) if stepper == "batch" else CallbackSim(kite, n)
     sim.start(np.broadcast_to(kite.zenith_key if qpos0 is None else np.asarray(qpos0, float), (n, kite.model.nq)))
     dt = kite.timestep
     winds = np.ascontiguousarray(winds.transpose(1, 0, 2))  # (T, N, 3): one contiguous row per step
@@ -191,9 +198,13 @@ def fly(
         progress(n_steps, n_steps)
     flight = Flight(dt, n_steps, sim.steps_flown, sim.crashed, sim.diverged, sim.sums[:, 0] / n_steps,
                     sim.sums[:, 1] / n_steps, task_summary=run.summary())
+    if ledger:
+        flight.ledger = sim.ledger.result(sim.steps_flown * dt)
     if rec is not None:
         flight.record = rec.finish(int(sim.steps_flown.max()), sim.crashed, sim.diverged, flight.crash_time)
         flight.record["steps_asked"] = np.array(n_steps)
+        if ledger:
+            flight.record.update({f"ledger_{term}": value for term, value in flight.ledger.items()})
     return flight
 
 

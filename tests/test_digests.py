@@ -44,7 +44,8 @@ def _flight(task_name, kite_name, policy_of, seconds, seed=7, n=1):
                  task=None if task_name == "figure8" else task)
     summary = {f: getattr(flight, f) for f in ("steps_flown", "crashed", "diverged", "mean_force", "mean_line_force")}
     summary.update({f"task_{k}": v for k, v in (flight.task_summary or {}).items()})
-    record = {k: v for k, v in flight.record.items() if k != "model_hash"}
+    # the flight itself: not the model hash, nor the energy ledger (added after the digests were taken)
+    record = {k: v for k, v in flight.record.items() if k != "model_hash" and not k.startswith("ledger_")}
     return digest(record), digest(summary)
 
 
