@@ -9,6 +9,8 @@ import pytest
 
 from kite_mj.cli import main
 
+from kite_mj.energy import TERMS  # noqa: E402
+
 FLIGHT_KEYS = {"time", "positions", "velocities", "alpha", "slice_force", "aero_force", "line_force", "tensions",
                "wind", "command", "motor", "readings", "flying", "crashed", "diverged", "crash_time", "timestep",
                "model_hash", "wind_name", "steering", "seed", "steps_asked", "task"}
@@ -19,7 +21,8 @@ def test_fly_writes_the_documented_record_then_plot_and_analyze_read_it(tmp_path
     out = tmp_path / "f.npz"
     assert main(["fly", "--steer", "sine:0.2:8", "--wind", "constant", "--duration", "3", "--out", str(out)]) == 0
     with np.load(out) as z:
-        assert set(z.files) == FLIGHT_KEYS
+        assert {k for k in z.files if not k.startswith("ledger_")} == FLIGHT_KEYS
+        assert {f"ledger_{t}" for t in TERMS} <= set(z.files)
         assert z["positions"].shape == (750, 1, 10, 3) and z["alpha"].shape == (750, 1, 4)
     assert main(["analyze", str(out)]) == 0
     assert "figure-eight cycles" in capsys.readouterr().out
@@ -42,7 +45,8 @@ def test_pumping_evolve_fly_analyze_plot_assess(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "task pumping" in text and "net power" in text and "Loyd" in text
     with np.load(out) as z:
-        assert set(z.files) == FLIGHT_KEYS | PUMPING_KEYS and str(z["task"]) == "pumping"
+        assert {k for k in z.files if not k.startswith("ledger_")} == FLIGHT_KEYS | PUMPING_KEYS
+        assert {f"ledger_{t}" for t in TERMS} <= set(z.files) and str(z["task"]) == "pumping"
     assert main(["plot", str(out)]) == 0 and (tmp_path / "p_pumping.png").stat().st_size > 10_000
     assert main(["assess", "--controller", str(run / "champion.json"), "--traces", "2", "--duration", "2"]) == 0
     assert "positive, no crash" in capsys.readouterr().out
