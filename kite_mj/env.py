@@ -151,6 +151,9 @@ class KiteControl(control.Task):
         run.add_forces(here)
         self.step_index += 1
 
+    def after_step(self, physics: KitePhysics) -> None:
+        self.sim.finish_lines()
+
     def get_observation(self, physics: KitePhysics):
         readings = self.sim.sense(self.noise_rng.standard_normal((1, 5)))
         inputs = self.run.inputs(readings)[0]

@@ -256,7 +256,7 @@ KITES = {
     # (about 300 kg breaking strength) is a common line for a 7 m^2 4-line kite.
     "pumping": lambda: KiteGeometry(line_stiffness=614_600.0 * 0.25, line_damping=473.0 * 0.25),
     # The same lines on the model that makes no energy (docs/energy.md): flown by kite_mj.sim.KiteSim
-    # only (MuJoCo's implicit integrator, per-kite tendon dampers; the dm_control env refuses it).
+    # only (MuJoCo's implicit integrator, per-kite tendon dampers).
     "pumping-implicit": lambda: KiteGeometry(line_stiffness=614_600.0 * 0.25, line_damping=473.0 * 0.25,
                                              line_model="implicit"),
 }

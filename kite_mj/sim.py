@@ -222,9 +222,10 @@ class SimState:
 
     @classmethod
     def of_data(cls, kite: Kite, model, data) -> "SimState":
-        """One kite's state over an MjData (and the model whose tendon_range it steps with)."""
+        """One kite's state over an MjData (and the model whose tendon_range, and for implicit lines
+        tendon_damping, it steps with); call finish_lines() after each of its steps."""
         return cls(kite, data.qpos[None], data.qvel[None], data.qfrc_applied[None], data.sensordata[None],
-                   model.tendon_range[None])
+                   model.tendon_range[None], model.tendon_damping[None])
 
     def update_lines(self) -> None:
         update_lines(self.state, self.lines)
@@ -239,7 +240,13 @@ class SimState:
 
     def push_lines(self) -> None:
         """qfrc_applied := the elastic lines' forces alone (the aero comes from MuJoCo's passive callback)."""
+        if self.elastic and self.lines[9] == IMPLICIT:
+            _implicit_push(self.state, self.lines)
         self.applied[:] = self.line_force if self.elastic else 0.0
+
+    def finish_lines(self) -> None:
+        """After MuJoCo's step: the tensions implicit lines acted with (nothing for other lines)."""
+        finish_lines(self.state, self.lines, self.flying)
 
     def line_tensions(self) -> np.ndarray:
         """(N, 4) N after a step: MuJoCo's tension sensors of that step's solve, or the elastic lines'
@@ -336,7 +343,7 @@ class KiteSim(SimState):
         if ledger is not None:
             ledger.before(self.qpos, self.qvel, self.applied, self.line_force, self.flying)
         self.batch.step(ids=self._active)
-        finish_lines(self.state, self.lines, self.flying)
+        self.finish_lines()
         if ledger is not None:
             ledger.after(self.qpos, self.qvel, self._constraint, self.line_tensions(), self.lines[12],
                          self.line_force, self.tendon_range)

@@ -70,7 +70,8 @@ def test_action_moves_the_rear_lines(kite):
     assert limits[2] > 25.3 and limits[3] < 24.7 and np.all(limits[:2] == 25.0)
 
 
-def test_pumping_env_flies_the_rollout_physics():
+@pytest.mark.parametrize("kite_name", ["pumping", "pumping-implicit"])
+def test_pumping_env_flies_the_rollout_physics(kite_name):
     """The pumping env and kite_mj.rollout share the ground station, elastic lines and tether drag:
     a fixed action sequence gives the same states and power (W) step by step, to round-off. (The env
     adds aero in qfrc_passive, the rollout in qfrc_applied: sums in another order, so after the first
@@ -81,7 +82,7 @@ def test_pumping_env_flies_the_rollout_physics():
     from kite_mj.rollout import fly
     from kite_mj.tasks import make_task
 
-    kite = Kite.build(kite_geometry("pumping"))
+    kite = Kite.build(kite_geometry(kite_name))
     options = {"traction_force": 20.0}  # reel out from the first second
     env = load(task="pumping", wind="gusty", duration=4.0, seed=3, kite=kite, options=options)
     assert list(env.observation_spec()) == list(INPUT_NAMES)
