@@ -55,14 +55,18 @@ class PowerAnalysis:
         end = ("crashed" if self.crashed else "diverged" if self.diverged else "flew to the end")
         return [
             f"flight              {self.seconds_flown:.1f} of {self.seconds:.0f} s, {end}",
-            f"net power           {self.net_power:.0f} W (mean over the trial); {self.cycle_power:.0f} W of whole "
-            "cycles",
+            f"net power           {self.net_power:.0f} W (mean over the trial)",
+            f"whole-cycle power   {self.cycle_power:.0f} W: the energy up to the last return to the shortest line, "
+            "launch cycle included, over the trial",
             f"traction power      {self.traction_power:.0f} W = {100 * self.loyd_fraction:.0f} % of Loyd's limit "
             f"({self.loyd_power:.0f} W)",
             f"retraction power    {self.retraction_power:.0f} W",
-            f"cycles              {self.cycles} whole, {self.cycle_time:.1f} s each, "
-            f"{self.energy_per_cycle / 1e3:.2f} kJ each",
-            f"duty cycle          {self.duty_cycle:.2f} (traction time / cycle time)",
+            (f"cycles              {self.cycles} after the launch cycle, {self.cycle_time:.1f} s and "
+             f"{self.energy_per_cycle / 1e3:.2f} kJ each (mean)" if self.cycles else
+             "cycles              none after the launch cycle (which counts in the power above, not here: "
+             "it starts at zenith, not at the shortest line)"),
+            f"duty cycle          {self.duty_cycle:.2f} (traction time / cycle time)" if self.cycles else
+            "duty cycle          - (no cycle after the launch cycle)",
             f"reel-out factor     {self.reel_out_factor:.2f} (Loyd's optimum 1/3)",
             f"peak line tension   {self.peak_tension:.0f} N (four lines)",
         ]
@@ -121,23 +125,26 @@ def succeeded(flight) -> bool:
     return bool(f["cycle_power"] > 0 and not (f["crashed"] or f["diverged"]))
 
 
-def assess_policy(kite, make_policy, task, wind, traces: int = 20, seconds: float = 180.0,
+def assess_policy(kite, make_policy, task, wind, traces: int = 20, seconds: float | None = None,
                   first_seed: int = 10**9, progress=None) -> tuple[dict, dict]:
     """A pumping policy for n kites, make_policy(n), on `traces` fresh traces
     in one batch: per-flight PowerAnalysis fields and their summary
     (JSON-able), and the flight record. 'positive_without_crash': every
     flight succeeded()."""
     from kite_mj.rollout import fly
+    from kite_mj.sim import steps as to_steps
 
-    if traces < 1 or not seconds > 0:
-        raise ValueError(f"need traces >= 1 and seconds > 0, got {traces}, {seconds}")
+    seconds = task.default_seconds if seconds is None else seconds
+    if traces < 1:
+        raise ValueError(f"need traces >= 1, got {traces}")
     seeds = first_seed + np.arange(traces)
-    steps = int(round(seconds / kite.timestep))
+    steps = to_steps(seconds, kite.timestep)
     flight = fly(kite, make_policy(traces), wind.traces(steps, kite.timestep, seeds), seeds, record=True,
                  task=task, progress=progress)
     area, rho = kite_area(kite), kite.geometry.air_density
     flights = [analyze_power(flight.record, i, kite.polar, area, rho) for i in range(traces)]
     failed = [f.crashed or f.diverged for f in flights]
+    ledger = flight.ledger  # kept with the record (kite_mj.energy)
 
     def median(field):
         values = [getattr(f, field) for f in flights if math.isfinite(getattr(f, field))]
@@ -156,11 +163,15 @@ def assess_policy(kite, make_policy, task, wind, traces: int = 20, seconds: floa
         "cycle_time": median("cycle_time"), "energy_per_cycle": median("energy_per_cycle"),
         "duty_cycle": median("duty_cycle"), "reel_out_factor": median("reel_out_factor"),
         "cycles": float(np.mean([f.cycles for f in flights])),
+        # the energy ledger: the largest |residual| over the flights as a fraction of its largest term
+        # (positive: energy the model made), and the ground's net energy less the actuators' work, as power
+        "ledger_residual_fraction_max": float(ledger["residual_fraction"][np.argmax(np.abs(ledger["residual_fraction"]))]),
+        "ledger_net_power_mean": float(np.mean(ledger["net_energy"]) / seconds),
         "flights": [dataclasses.asdict(f) for f in flights],
     }, flight.record
 
 
-def assess_pumping(kite, spec, genome, task, wind, traces: int = 20, seconds: float = 180.0,
+def assess_pumping(kite, spec, genome, task, wind, traces: int = 20, seconds: float | None = None,
                    first_seed: int = 10**9, progress=None) -> dict:
     """assess_policy's summary for one network controller (spec, genome)."""
     from kite_mj.controllers import NetworkPolicy
@@ -183,19 +194,22 @@ def assessment_lines(result: dict) -> list[str]:
         f"cycles              {result['cycles']:.1f} per flight, {result['cycle_time']:.1f} s, "
         f"{result['energy_per_cycle'] / 1e3:.2f} kJ each (medians)",
         f"duty cycle          {result['duty_cycle']:.2f}; reel-out factor {result['reel_out_factor']:.2f}",
-    ]
+    ] + ([f"energy ledger       net power after the actuators' work {result['ledger_net_power_mean']:.0f} W mean; "
+          f"worst residual {100 * result['ledger_residual_fraction_max']:+.1f} % of the largest term"]
+         if "ledger_net_power_mean" in result else [])
 
 
 def power_curve(kite, task, make_policy, speeds=(6, 7, 8, 9, 10, 11, 12), traces: int = 5,
-                seconds: float = 180.0, first_seed: int = 3 * 10**9) -> list[dict]:
+                seconds: float | None = None, first_seed: int = 3 * 10**9) -> list[dict]:
     """Net power against base wind speed: the gusty preset's gusts around each
     speed, `traces` fresh traces each, all flown in one batch by
     make_policy(n_kites) (a pumping controller, or a baseline)."""
     from kite_mj.rollout import fly
+    from kite_mj.sim import steps as to_steps
     from kite_mj.wind import PRESETS, Wind
 
     gusty = PRESETS["gusty"]
-    steps = int(round(seconds / kite.timestep))
+    steps = to_steps(task.default_seconds if seconds is None else seconds, kite.timestep)
     winds, seeds = [], []
     for k, v in enumerate(speeds):
         model = dataclasses.replace(gusty, base_speed=float(v), max_speed=max(gusty.max_speed, float(v)))
