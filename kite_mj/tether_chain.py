@@ -25,7 +25,8 @@ import numba
 
 
 @numba.njit(cache=True, nogil=True)
-def _profile(table, dz, z):
+def profile_factor(table, dz, z):
+    """f(z) from a table of the profile on heights 0, dz, 2 dz, ... (linear, clamped at both ends)."""
     x = z / dz
     if x <= 0.0:
         return table[0]
@@ -76,7 +77,7 @@ def chain_forces(qpos, qvel, reference, nodes, rest_length, stiffness, damping, 
                     rate = u0 * (vh[0] - vl[0]) + u1 * (vh[1] - vl[1]) + u2 * (vh[2] - vl[2])
                     t = max(0.0, (stiffness * (length - l0) + damping * rate) / l0)
                 # drag at the midpoint
-                f = _profile(profile, profile_dz, 0.5 * (zl + zh))
+                f = profile_factor(profile, profile_dz, 0.5 * (zl + zh))
                 w0 = wind_ref[i, 0] * f - 0.5 * (vl[0] + vh[0])
                 w1 = wind_ref[i, 1] * f - 0.5 * (vl[1] + vh[1])
                 w2 = wind_ref[i, 2] * f - 0.5 * (vl[2] + vh[2])
@@ -94,7 +95,7 @@ def chain_forces(qpos, qvel, reference, nodes, rest_length, stiffness, damping, 
             tension[i, k] = t
         # the KCU: a bluff body in the apparent wind at its height
         z = reference[kcu, 2] + qpos[i, 3 * kcu + 2]
-        f = _profile(profile, profile_dz, z)
+        f = profile_factor(profile, profile_dz, z)
         w0 = wind_ref[i, 0] * f - qvel[i, 3 * kcu]
         w1 = wind_ref[i, 1] * f - qvel[i, 3 * kcu + 1]
         w2 = wind_ref[i, 2] * f - qvel[i, 3 * kcu + 2]

@@ -432,7 +432,7 @@ class V3Kite:
         return d + s, d - s
 
     @functools.cached_property
-    def _bridle_groups(self) -> tuple[np.ndarray, ...]:
+    def bridle_groups(self) -> tuple[np.ndarray, ...]:
         """Tendon ids: front left, front right, rear left, rear right (left: the kite's own, body +y)."""
         g = self.geometry
         half = g.n_cols // 2
@@ -446,7 +446,7 @@ class V3Kite:
         g = self.geometry
         base = self.bridle_rest_lengths
         left, right = self.tape_offsets(depower, steering)
-        fl, fr, rl, rr = self._bridle_groups
+        fl, fr, rl, rr = self.bridle_groups
         tendon_range[rl, 1] = base[rl] + left
         tendon_range[rr, 1] = base[rr] + right
         if g.steering_mode == "roll":

@@ -12,7 +12,7 @@ Values:
     "Representative roughness parameters for homogeneous terrain", Boundary-Layer Meteorology 63, 1993,
     table; the Davenport-Wieringa classification) for the Valkenburg airfield: flat open land with some
     vegetation (the data's README). Nothing in it is fitted to the flight.
-  A fit to the given cycles is tuning: `fit_log_roughness` returns one and says so; the replay records which
+  A fit to the given cycles would be tuning (none is made: WindProfile.fitted marks one); the replay records which
   profile it used.
 
 Sources of v_ref(t), `reference_speed`:
@@ -108,12 +108,6 @@ def kite_wind_estimate(velocity: np.ndarray, airspeed: np.ndarray) -> np.ndarray
     return out
 
 
-def running_median(x: np.ndarray, samples: int) -> np.ndarray:
-    """Centred running median over `samples`, ignoring NaN, shrinking at the ends."""
-    half = max(samples, 1) // 2
-    return np.array([np.nanmedian(x[max(i - half, 0):i + half + 1]) for i in range(len(x))])
-
-
 def fitted_kite_wind(velocity: np.ndarray, airspeed: np.ndarray, iterations: int = 30) -> np.ndarray:
     """(2,) m/s: the one horizontal wind W (x, y) for which |W - v_k| best matches the Pitot airspeed over the
     samples given, in least squares (Gauss-Newton from W = (median single-sample estimate, 0)). Over a
@@ -152,11 +146,3 @@ def reference_speed(profile: WindProfile, cycle, sample_time: float = 0.1) -> np
     w = fitted_kite_wind(cycle.velocity[use], cycle.airspeed[use])
     w = w / float(profile.factor(np.median(cycle.position[use, 2])))
     return np.tile(w, (cycle.n, 1))
-
-
-def fit_log_roughness(heights: np.ndarray, ratios: np.ndarray) -> float:
-    """TUNING: the z0 (m) whose log law best matches speed ratios v(z)/v(6 m) at heights z (least squares
-    in the ratio over a log grid of z0). Report any use of it as fitted, with the cycles it saw."""
-    grid = np.logspace(-8, math.log10(REFERENCE_HEIGHT / 2), 400)
-    err = [np.nanmean((WindProfile(roughness=z0).factor(heights) - ratios) ** 2) for z0 in grid]
-    return float(grid[int(np.argmin(err))])

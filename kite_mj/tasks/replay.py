@@ -19,7 +19,7 @@ import numba
 import numpy as np
 
 from kite_mj.sim import push
-from kite_mj.tether_chain import _profile, chain_forces
+from kite_mj.tether_chain import chain_forces, profile_factor
 
 
 @numba.njit(cache=True, nogil=True)
@@ -90,7 +90,7 @@ def replay_step(i, state, lines, aero, chain, bridle, tracker, inputs, kite_wind
         cmd = steer_meas[i]
     memory[0] += min(max_step, max(-max_step, cmd - memory[0]))
     _set_bridle(tendon_range, base, groups, depower[i], memory[0], tapes)
-    f = _profile(profile, dz, reference[0, 2] + qpos[0, 2])
+    f = profile_factor(profile, dz, reference[0, 2] + qpos[0, 2])
     for k in range(3):
         kite_wind[0, k] = wind_ref[i, k] * f
     push(state, lines, aero, kite_wind)
@@ -115,7 +115,7 @@ class ReplayRun:
         self.chain = (kite.reference_positions, kite.chain_nodes, self.rest, g.tether_stiffness, g.tether_damping,
                       float(g.air_density), g.tether_drag_coefficient, g.tether_diameter, g.kcu_index,
                       g.kcu_drag_area, self.tension, float(config.profile_step), self.profile)
-        groups = tuple(np.ascontiguousarray(a, dtype=np.int64) for a in kite._bridle_groups)
+        groups = tuple(np.ascontiguousarray(a, dtype=np.int64) for a in kite.bridle_groups)
         self.bridle = (kite.bridle_rest_lengths, groups,
                        (g.design_depower, g.depower_tape_range, g.depower_pulley_ratio, g.rig_trim,
                         g.steering_tape_range, g.steering_mode == "roll"))
