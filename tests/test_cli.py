@@ -14,7 +14,8 @@ from kite_mj.energy import TERMS  # noqa: E402
 FLIGHT_KEYS = {"time", "positions", "velocities", "alpha", "slice_force", "aero_force", "line_force", "tensions",
                "wind", "command", "motor", "readings", "flying", "crashed", "diverged", "crash_time", "timestep",
                "model_hash", "wind_name", "steering", "seed", "steps_asked", "task"}
-PUMPING_KEYS = {"line_length", "reel_speed", "phase", "steer", "depower", "winch_tension", "power"}
+PUMPING_KEYS = {"line_length", "reel_speed", "phase", "steer", "depower", "winch_tension", "power", "winch_power",
+                "actuator_power"}
 
 
 def test_fly_writes_the_documented_record_then_plot_and_analyze_read_it(tmp_path, capsys):
@@ -38,7 +39,7 @@ def test_pumping_evolve_fly_analyze_plot_assess(tmp_path, capsys):
     import json
 
     info = json.loads((run / "run.json").read_text())
-    assert info["config"]["task"] == "pumping" and info["config"]["kite"] == "pumping"
+    assert info["config"]["task"] == "pumping" and info["config"]["kite"] == "pumping-implicit"
     assert info["config"]["fitness"] == "power" and info["task_config"]["outputs"] == 2
     out = tmp_path / "p.npz"
     assert main(["fly", "--controller", str(run / "champion.json"), "--duration", "3", "--out", str(out)]) == 0

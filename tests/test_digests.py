@@ -70,17 +70,23 @@ FLIGHTS = {
     "pumping heading": ("pumping", "pumping", lambda k, n: HeadingBaseline(k.timestep), 60.0, 1),
     "pumping figure-eight": ("pumping", "pumping",
                              lambda k, n: FigureEightBaseline(_network("dtrnn_seed2.json")(k, n)), 30.0, 1),
+    # the pumping champion on the line model that makes no energy (the pumping task's kite since issue 18)
+    "pumping champion, implicit lines": ("pumping", "pumping-implicit", _network("pumping_dtrnn_seed5.json"), 60.0, 2),
     # a figure-eight network on the elastic-lined kite, no task (rollout's elastic path)
     "figure8 on elastic lines": ("figure8", "pumping", _network("dtrnn_seed2.json"), 20.0, 1),
 }
 
-EXPECTED = {  # (record, summary) digests, main at a0dc235
+EXPECTED = {  # (record, summary) digests: main at a0dc235, but for the pumping task's books (below)
     "figure8 champion": ("08f512e3c5c8ea2f", "8020ed8c22379325"),
     "figure8 on elastic lines": ("a03cbed975ba117d", "84e4fe52ebeef276"),
     "figure8 sine": ("0fca545cb5a87c09", "65b2608cc97213bd"),
-    "pumping champion": ("b625bd8cb4534a13", "4e3dbec27192bba0"),
-    "pumping figure-eight": ("d23de9739860ac67", "72aae4ecd1c032ea"),
-    "pumping heading": ("22d5011f06b2072c", "2f27d77edd221927"),
+    # Retaken when the ground station began to charge its motors' positive work (issue 18): the flights'
+    # positions, tensions and line lengths are bit for bit a0dc235's and its power is the record's
+    # winch_power now, bit for bit (checked once against a0dc235); power and the energies are net.
+    "pumping champion": ("69d75191569abe62", "a8e6a3ad6882496a"),
+    "pumping champion, implicit lines": ("d404f964129c8324", "f47c46e9c76da3f4"),
+    "pumping figure-eight": ("7906d55ca812c2fc", "08ecc55ff466f2eb"),
+    "pumping heading": ("424ca4841c2673b6", "1262185f45a79925"),
 }
 
 
@@ -101,7 +107,8 @@ def _evolution(task, tmp_path):
     return digest({"genome": genome, "log": np.array(json.dumps(log)), "champion": np.array(json.dumps(doc["champion"]))})
 
 
-EXPECTED_EVOLUTIONS = {"figure8": "65021ae607dcebca", "pumping": "e307af500a430a31"}  # main at a0dc235
+# figure8: main at a0dc235; pumping: retaken for its net power and its kite's implicit lines (issue 18)
+EXPECTED_EVOLUTIONS = {"figure8": "65021ae607dcebca", "pumping": "3c79ff1b7dca0f66"}
 
 
 @pytest.mark.parametrize("task", ["figure8", "pumping"])

@@ -122,7 +122,8 @@ def test_implicit_lines_never_make_energy(kind):
 def test_pumping_ledger_books_the_winch_as_the_task_does_and_closes_for_the_heading_baseline(pumping_kite):
     k = pumping_kite
     led = energy.measure(k, make_task("pumping"), HeadingBaseline(k.timestep), 20.0, [4242, 3131])
-    assert led["winch"] == pytest.approx(led["task_energy"], rel=1e-9, abs=1e-6)
+    # the task books the winch less the actuators' positive work (the ground station's net), as the ledger
+    assert led["net_energy"] == pytest.approx(led["task_energy"], rel=1e-9, abs=1e-6)
     assert np.all(np.abs(led["integrator"]) < 1e-9 * led["largest_term"])
     assert np.all(np.abs(led["residual_fraction"]) < 0.01)
     assert np.all(led["line_damping"] > 0)
@@ -167,7 +168,7 @@ def test_the_ledger_only_watches(pumping_kite):
     flown, crashed, summary, led = energy.fly_with_ledger(k, _champion(k, task, 2), winds, [7, 8], task=task)
     assert np.array_equal(flown, flight.steps_flown)
     assert np.array_equal(summary["energy"], flight.task_summary["energy"])
-    assert led["winch"] == pytest.approx(summary["energy"], rel=1e-9)
+    assert led["net_energy"] == pytest.approx(summary["energy"], rel=1e-9)
 
 
 def test_probe_policies_reject_bad_input():

@@ -200,7 +200,7 @@ def test_a_pumping_grid_runs_its_stages_and_is_judged_on_power(tmp_path, capsys,
     assert main(["grid", str(toml), "--out", str(root), "--no-ray"]) == 0
     assert "positive power, no crash" in capsys.readouterr().out
     cell = root / "pumping" / "seed1"  # the staged run kite-mj evolve makes
-    assert json.loads((cell / "stage1" / "run.json").read_text())["config"]["kite"] == "pumping"  # task defaults
+    assert json.loads((cell / "stage1" / "run.json").read_text())["config"]["kite"] == "pumping-implicit"  # task defaults
     assert (cell / "champion.json").read_text() == (cell / "stage2" / "champion.json").read_text()
     assessment = json.loads((cell / "assessment.json").read_text())
     assert assessment["traces"] == 2 and assessment["seconds"] == 2.0 and "positive_without_crash" in assessment

@@ -172,7 +172,11 @@ def test_energy_equals_the_work_of_the_recorded_tensions(pumping_kite):
     work = (r["tensions"].sum(axis=2) * np.diff(length, axis=0)).sum(axis=0)
     assert np.abs(r["line_length"] - kite.geometry.line_length).max() > 1.0  # the winch did move
     assert np.array_equal(r["motor"], r["steer"]) and np.abs(r["steer"]).max() > 0.1  # the steering motor recorded
-    assert flight.task_summary["energy"] == pytest.approx(work, rel=1e-9)
+    assert (r["winch_power"].sum(axis=0) * kite.timestep) == pytest.approx(work, rel=1e-9)
+    # the task's energy is the winch's less the motors' positive work, which is never negative
+    assert r["actuator_power"].min() >= 0 and r["actuator_power"].max() > 0
+    net = ((r["winch_power"] - r["actuator_power"]).sum(axis=0) * kite.timestep)
+    assert flight.task_summary["energy"] == pytest.approx(net, rel=1e-9)
     s = flight.task_summary
     assert s["energy"] == pytest.approx(s["traction_energy"] + s["retraction_energy"])
     seconds = steps * kite.timestep

@@ -23,14 +23,17 @@ def short_stages(monkeypatch):
     monkeypatch.setattr(PumpingTask, "further_stages", ({"generations": 2, "task_options": {"crash_cost": 500.0}},))
 
 
-def test_the_pumping_default_second_stage_is_the_committed_results_stage():
-    # results/pumping-safe/seed<S> were made with this file and --init-from (scripts/pumping_seeds.sh at a0dc235, results/README.md):
-    # the default staged run's second stage is that run
-    committed = EvolutionConfig.from_toml(ROOT / "results" / "pumping-safe" / "stage.toml")
+def test_the_pumping_default_second_stage_is_the_committed_results_stage_but_for_the_lines():
+    # results/pumping-safe/seed<S> were made with --init-from results/pumping/seed<S> (scripts/pumping_seeds.sh
+    # at a0dc235, results/README.md): the default staged run's second stage is that run, on the kite with the
+    # line model that makes no energy instead of the one it was made on
     for seed in (1, 5):
+        info = json.loads((ROOT / "results" / "pumping-safe" / f"seed{seed}" / "run.json").read_text())
+        committed = EvolutionConfig.from_dict({**info["config"], "init_from": ""})
         first, second = stage_configs(EvolutionConfig.for_task("pumping", seed=seed))
         assert first == EvolutionConfig.for_task("pumping", seed=seed)
-        assert second == dataclasses.replace(committed, seed=seed)
+        assert committed.kite == "pumping" and second.kite == "pumping-implicit"
+        assert second == dataclasses.replace(committed, kite="pumping-implicit")
     assert stage_configs(EvolutionConfig()) == [EvolutionConfig()]  # figure8: one stage
 
 

@@ -64,10 +64,10 @@ def test_line_model_is_checked_and_leaves_the_shipped_hashes_alone():
     assert Kite.build(dataclasses.replace(KiteGeometry(), line_model="implicit")).xml == Kite.build().xml
 
 
-def test_implicit_lines_fly_in_a_kite_sim_only():
+def test_implicit_lines_have_each_kite_s_own_tendon_dampers():
     kite = Kite.build(kite_geometry("pumping-implicit"))
     data = mujoco.MjData(kite.model)
-    with pytest.raises(ValueError, match="KiteSim"):
-        SimState.of_data(kite, kite.model, data)
+    one = SimState.of_data(kite, kite.model, data)  # the dm_control env's: the model's own dampers
+    assert np.shares_memory(one.lines[-1], kite.model.tendon_damping)
     sim = KiteSim(kite, 2, nthread=1)
     assert sim.lines[-1].shape == (2, kite.model.ntendon)  # each kite's own tendon dampers

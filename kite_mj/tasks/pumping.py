@@ -28,8 +28,12 @@ Per step, for each kite still flying (kernel `ground_station`):
     stays within [-max_reel_in_speed, max_reel_out_speed];
   - line rest lengths: front L, rear L + rear trim + depower * depower_max
     +- steering * steer_length_difference (left longer for positive steering);
-  - ground mechanical power P = (sum of line tensions) * dL / dt: positive
-    reeling out, negative reeling in; energy is its sum times dt.
+  - ground mechanical power P = (sum of line tensions) * dL / dt (the winch's:
+    positive reeling out, negative reeling in) less the positive power the
+    steering and depower motors spend pulling rear line in under tension
+    (rear tensions times their rest lengths' shortening beyond the winch's;
+    a motor that lets line out under tension gains nothing); energy is its
+    sum times dt. The record keeps both parts (winch_power, actuator_power).
 """
 
 from __future__ import annotations
@@ -179,10 +183,14 @@ class PumpingConfig:
 # its bookkeeping, kept in one array so the compiled step takes one argument.
 # banked_energy is the energy at the end of the last whole cycle (the last
 # return to L_min): line paid out and not yet reeled back is energy owed.
+# power is the ground station's net mechanical power: the winch's (winch_power) less the positive
+# power its steering and depower motors spend (actuator_power; energy an actuator receives is lost in
+# its brake: neither may generate, kite_mj.energy books the same), so the energies are net too.
 STATE = ("steer", "depower", "length", "speed", "phase", "power", "tension", "energy", "traction_energy",
-         "retraction_energy", "traction_time", "retraction_time", "cycles", "banked_energy")
+         "retraction_energy", "traction_time", "retraction_time", "cycles", "banked_energy", "winch_power",
+         "actuator_power")
 (STEER, DEPOWER, LENGTH, SPEED, PHASE, POWER, TENSION, ENERGY, TRACTION_ENERGY, RETRACTION_ENERGY, TRACTION_TIME,
- RETRACTION_TIME, CYCLES, BANKED_ENERGY) = range(len(STATE))
+ RETRACTION_TIME, CYCLES, BANKED_ENERGY, WINCH_POWER, ACTUATOR_POWER) = range(len(STATE))
 # Order of the ground station's constants (PumpingRun.params).
 PARAMS = ("dt", "gain", "throw", "depower_max", "reel_out_factor", "max_factor", "n_outputs", "min_force",
           "reel_in_speed", "max_out", "max_in", "acceleration", "min_length", "max_length", "rear_offset",
@@ -211,12 +219,18 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
     for i in range(command.shape[0]):
         s = state[i]
         if not flying[i]:
-            s[POWER] = 0.0
+            s[POWER] = s[WINCH_POWER] = s[ACTUATOR_POWER] = 0.0
             continue
         for k in range(n_outputs):
             command[i, k] = min(max(command[i, k], -COMMAND_LIMIT), COMMAND_LIMIT)
+        steer, depower = s[STEER], s[DEPOWER]
         s[STEER] += gain * (command[i, 0] - s[STEER])
         s[DEPOWER] += gain * (command[i, 1] + COMMAND_LIMIT - s[DEPOWER])
+        # The motors' work on the rear lines this step (their rest lengths change by dD +- dS beyond
+        # the winch's), counted only when they pull line in under tension: energy spent, never gained.
+        rear_sum, rear_difference = tensions[i, 2] + tensions[i, 3], tensions[i, 2] - tensions[i, 3]
+        spent = (max(0.0, -rear_sum * (s[DEPOWER] - depower) * depower_max)
+                 + max(0.0, -rear_difference * (s[STEER] - steer) * throw))
         factor = reel_out_factor if n_outputs < 3 else (command[i, 2] + COMMAND_LIMIT) * max_factor
         total = tensions[i, 0] + tensions[i, 1] + tensions[i, 2] + tensions[i, 3]
         wind_speed = math.sqrt(wind[i, 0] * wind[i, 0] + wind[i, 1] * wind[i, 1])  # the anemometer
@@ -242,8 +256,10 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
         if length > max_length or length < min_length:  # the drum's end stops
             length = min(max(length, min_length), max_length)
             speed = 0.0
-        power = total * (length - before) / dt
+        winch = total * (length - before) / dt
+        power = winch - spent / dt
         s[SPEED], s[LENGTH], s[PHASE], s[POWER], s[TENSION] = speed, length, phase, power, total
+        s[WINCH_POWER], s[ACTUATOR_POWER] = winch, spent / dt
         s[ENERGY] += power * dt
         if phase == 0.0:
             s[TRACTION_ENERGY] += power * dt
@@ -306,6 +322,7 @@ INPUT_NAMES = SENSOR_NAMES + ("phase", "reeled_out_length", "reel_speed")
 INPUT_SCALE = np.concatenate([SENSOR_SCALE, [1.0, 25.0, 8.0]])
 # Per-step record fields (T, N) of a pumping flight, from the state columns.
 RECORD_FIELDS = {"line_length": LENGTH, "reel_speed": SPEED, "phase": PHASE, "steer": STEER, "depower": DEPOWER,
+                 "winch_power": WINCH_POWER, "actuator_power": ACTUATOR_POWER,
                  "winch_tension": TENSION, "power": POWER}
 SUMMARY_FIELDS = ("energy", "traction_energy", "retraction_energy", "cycles", "traction_time", "retraction_time",
                   "banked_energy", "length")
@@ -317,7 +334,9 @@ class PumpingTask:
 
     config: PumpingConfig = PumpingConfig()
     name = "pumping"
-    kite = "pumping"  # geometry.KITES: elastic lines
+    # geometry.KITES: elastic lines on the line model that makes no energy (docs/energy.md); the
+    # results and champions evolved before it flew "pumping", whose lines made energy at each snap.
+    kite = "pumping-implicit"
     default_seconds = 180.0  # 10-12 cycles of 15-20 s
     # The champion has the most successful flights (champion_success) less
     # crashed ones, then the best mean fitness. Crashes are rare events: a
