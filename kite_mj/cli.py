@@ -538,6 +538,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--kite", help="a kite variant: default or flat-plate")
     p.add_argument("--optimizer", choices=("ga", "cmaes"), help="the microbial GA (default, the paper's) or CMA-ES")
     p.add_argument("--cma-sigma", dest="cma_sigma", type=float, help="CMA-ES initial step size in gene units")
+    p.add_argument("--cma-protocol", dest="cma_protocol", choices=("shared", "fair"),
+                   help="CMA-ES: shared (default; the first study's: one trace a generation) or fair (pairs on "
+                   "their own traces as the GA's, the distribution mean a champion candidate)")
     p.add_argument("--init-from", dest="init_from", metavar="PATH",
                    help="start from this run directory's population (or a population file) instead of a random one")
     p.add_argument("--single-stage", dest="single_stage", action="store_true",

@@ -39,7 +39,7 @@ from kite_mj.controllers import NetworkPolicy, NetworkSpec, save_controller
 from kite_mj.ga import GAParams
 from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
-from kite_mj.optimizers import CMA_SIGMA0, CMAES, MicrobialGA
+from kite_mj.optimizers import CMA_PROTOCOLS, CMA_SIGMA0, CMAES, MicrobialGA
 from kite_mj.rollout import fly, parse_start, start_positions
 from kite_mj.tasks import make_task
 from kite_mj.wind import parse_wind
@@ -110,6 +110,11 @@ class EvolutionConfig:
     # deme then do not apply (kite_mj.optimizers).
     optimizer: str = "ga"
     cma_sigma: float = CMA_SIGMA0
+    # 'shared' (the first study's CMA-ES: one trace a generation, the champion
+    # among the last samples; absent from its run.json files, hence the
+    # default) or 'fair' (pairs on their own traces as the GA's, the
+    # distribution mean a champion candidate): kite_mj.optimizers.
+    cma_protocol: str = "shared"
     # Not the paper's: start from another run's population instead of a
     # random one (incremental evolution: the same genomes under a changed
     # task, e.g. a crash cost). A run directory (its checkpoint's population)
@@ -140,6 +145,11 @@ class EvolutionConfig:
             problems.append(f"optimizer must be ga or cmaes, got {self.optimizer!r}")
         if self.optimizer == "cmaes" and self.mode != "batch":
             problems.append("the cmaes optimizer flies each generation as one batch: mode must be batch")
+        if self.cma_protocol not in CMA_PROTOCOLS:
+            problems.append(f"cma_protocol must be {' or '.join(CMA_PROTOCOLS)}, got {self.cma_protocol!r}")
+        elif self.cma_protocol == "fair" and self.optimizer == "cmaes" and self.population % 2:
+            problems.append(f"the fair CMA-ES flies candidates in pairs: population must be even, "
+                            f"got {self.population}")
         if not self.cma_sigma > 0:
             problems.append(f"cma_sigma must be > 0, got {self.cma_sigma}")
         if self.init_from and self.optimizer != "ga":
@@ -228,7 +238,7 @@ class Evolution:
         self.rng = np.random.default_rng(config.seed)
         initial = self.spec.random_genomes(self.rng, config.population, config.centre_crossing)
         if config.optimizer == "cmaes":
-            self.optimizer = CMAES(initial, config.cma_sigma)
+            self.optimizer = CMAES(initial, config.cma_sigma, config.cma_protocol)
         else:
             self.optimizer = self._ga(initial)
         self.generation = 0
@@ -418,7 +428,8 @@ class Evolution:
         m = cfg.champion_traces
         rng = np.random.default_rng([cfg.seed, self.generation, 7])  # apart from the GA's stream
         seeds = rng.integers(0, 2**62, size=(m, 2))
-        genomes = np.tile(self.population, (m, 1))  # (m * P, G): trace-major
+        pool, kinds = self.optimizer.champion_pool()  # (P, G): the GA's population; CMA-ES's, kite_mj.optimizers
+        genomes = np.tile(pool, (m, 1))  # (m * P, G): trace-major
         starts = self._starts(m, rng)
         if starts is not None:
             starts = np.repeat(starts, cfg.population, axis=0)
@@ -438,10 +449,12 @@ class Evolution:
         summary = {"index": i, "mean_fitness": float(mean[i]), "crashes": int(failed[i]), "traces": m,
                    "generation": self.generation, "chosen_by": f"{rule}, then best mean fitness, "
                    f"over {m} fresh traces shared by the final population"}
+        if set(kinds) != {"member"}:  # CMA-ES: a sample, or (the fair protocol) the distribution mean
+            summary["candidate"] = kinds[i]
         if success is not None:  # and every member's, so that another rule needs no re-flight
             summary["successes"] = int(successes[i])
             summary["members"] = {"successes": successes.tolist(), "crashes": failed.tolist(),
                                   "mean_fitness": mean.tolist()}
-        save_controller(self.dir / "champion.json", self.spec, self.population[i], champion=summary,
+        save_controller(self.dir / "champion.json", self.spec, pool[i], champion=summary,
                         evolved_under=cfg.to_dict(), model_hash=self.kite.model_hash)
         return summary

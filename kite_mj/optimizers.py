@@ -7,8 +7,13 @@ returns each member's fitness (mean over the group's traces) to `tell`.
 - `MicrobialGA` (the paper, section 2.3; operators in kite_mj.ga): a group
   is a tournament pair; `batch` mode asks all P/2 disjoint pairs at once,
   `sequential` one pair per ask, P/2 asks a generation.
-- `CMAES` (Hansen's CMA-ES through pycma, the field's standard baseline):
-  one group of `population` candidates per generation, sharing one trace.
+- `CMAES` (Hansen's CMA-ES through pycma, the field's standard baseline),
+  under one of two protocols (CMA_PROTOCOLS): 'shared', the first study's
+  (issue 7): one group of `population` candidates per generation sharing one
+  trace, the champion chosen among the last samples; 'fair' (issue 21):
+  the candidates fly in pairs, each pair on its own fresh trace, as many
+  traces a generation as the GA's batch mode, and the distribution mean is
+  one of the champion's candidates.
 
 Randomness comes only from the generator handed to ask and tell (the run's
 own); each optimiser's state is a JSON-able dict for checkpoints.
@@ -23,6 +28,14 @@ from kite_mj.ga import GAParams, disjoint_pairs, draw_pair, settle
 # pycma's initial step size, in gene units (genes live in [-1, 1]): a quarter
 # of the range, as pycma's documentation advises for a box of known width.
 CMA_SIGMA0 = 0.5
+
+# How CMA-ES meets the task. 'shared' keeps the first study's runs
+# reproducible (a run.json without the key means it); 'fair' matches the GA:
+# its P/2 tournaments fly P/2 traces a generation (kite_mj.evolve.step), so
+# pairs of candidates fly P/2 traces here too, and the final choice
+# (Evolution.choose_champion, same P re-flights as the GA's) is among the
+# distribution mean and the P - 1 best of the last generation.
+CMA_PROTOCOLS = ("shared", "fair")
 
 
 class MicrobialGA:
@@ -44,6 +57,10 @@ class MicrobialGA:
     def tell(self, rng: np.random.Generator, fitness: np.ndarray) -> None:
         """fitness (groups, 2): the losers become infected copies of the winners."""
         settle(rng, self.population, self._pairs, fitness, self.params)
+
+    def champion_pool(self) -> tuple[np.ndarray, list[str]]:
+        """(P, G) the genomes the champion is chosen among, and what each is: the final population."""
+        return self.population, ["member"] * len(self.population)
 
     def state(self) -> dict:
         return {"population": self.population.tolist()}
@@ -68,9 +85,16 @@ class CMAES:
     next ask differs after a round trip).
     """
 
-    def __init__(self, population: np.ndarray, sigma: float = CMA_SIGMA0):
+    def __init__(self, population: np.ndarray, sigma: float = CMA_SIGMA0, protocol: str = "shared"):
+        if protocol not in CMA_PROTOCOLS:
+            raise ValueError(f"cma_protocol must be {' or '.join(CMA_PROTOCOLS)}, got {protocol!r}")
+        if protocol == "fair" and population.shape[0] % 2:
+            raise ValueError(f"the fair CMA-ES flies candidates in pairs: population must be even, "
+                             f"got {population.shape[0]}")
         self.x0 = np.array(population[0], dtype=float)
         self.sigma = float(sigma)
+        self.protocol = protocol
+        self.members = 2 if protocol == "fair" else population.shape[0]  # candidates sharing a trace
         self.size = population.shape[0]
         self.population = np.array(population, dtype=float)
         self.asks_per_generation = 1
@@ -97,11 +121,23 @@ class CMAES:
         self.history.append([self._seed, fitness])
 
     def ask(self, rng: np.random.Generator) -> np.ndarray:
-        """(1, P, G): one group of candidates."""
-        return self._ask(int(rng.integers(2**32)))[None]
+        """(groups, members, G): 'shared' one group of P candidates, 'fair' P/2 pairs."""
+        candidates = self._ask(int(rng.integers(2**32)))
+        return candidates.reshape(self.size // self.members, self.members, -1)
 
     def tell(self, rng: np.random.Generator, fitness: np.ndarray) -> None:
         self._tell([float(f) for f in np.asarray(fitness).reshape(-1)])
+
+    def champion_pool(self) -> tuple[np.ndarray, list[str]]:
+        """(P, G) the genomes the champion is chosen among, and what each is.
+        'shared': the last samples. 'fair': the distribution mean (pycma's
+        xfavorite, in the box), then the last generation's P - 1 best samples
+        by their training fitness (P in all: the GA's selection budget)."""
+        if self.protocol == "shared" or not self.history:
+            return self.population, ["sample"] * self.size
+        mean = np.clip(np.asarray(self.es.result.xfavorite, dtype=float), -1.0, 1.0)
+        best = np.argsort(-np.asarray(self.history[-1][1]), kind="stable")[: self.size - 1]
+        return np.vstack([mean, self.population[best]]), ["mean"] + ["sample"] * (self.size - 1)
 
     def state(self) -> dict:
         return {"population": self.population.tolist(), "history": self.history}

@@ -229,3 +229,41 @@ def test_a_run_extended_with_more_generations_resumes_to_them_without_being_told
     np.testing.assert_array_equal(resumed.population, whole.population)
     with pytest.raises(ValueError, match="below the 5 already run"):
         Evolution.resume(tmp_path / "part", generations=3)
+
+
+def test_fair_cmaes_flies_pairs_on_their_own_traces_and_offers_the_mean_as_champion(tmp_path, monkeypatch):
+    seen = []
+    real_fly = Evolution._fly
+
+    def spy(self, genomes, trace_seeds, noise_seeds, starts=None):
+        seen.append(np.asarray(trace_seeds).copy())
+        return real_fly(self, genomes, trace_seeds, noise_seeds, starts)
+
+    monkeypatch.setattr(Evolution, "_fly", spy)
+    fair, summary = run(tmp_path, "fair", optimizer="cmaes", cma_protocol="fair", population=6, generations=2)
+    # a generation: 6 candidates, 3 pairs, each pair on its own trace (the GA's batch mode: P/2 traces)
+    for traces in seen[:2]:
+        assert traces.size == 6 and len(set(traces.tolist())) == 3
+        assert np.all(traces[0::2] == traces[1::2])
+    _, shared_summary = run(tmp_path, "shared", optimizer="cmaes", population=6, generations=2)
+    assert len(set(seen[3].tolist())) == 1  # the first study's protocol: one trace for all
+    pool, kinds = fair.optimizer.champion_pool()
+    assert pool.shape == fair.population.shape and kinds == ["mean"] + ["sample"] * 5
+    np.testing.assert_allclose(pool[0], np.clip(fair.optimizer.es.result.xfavorite, -1, 1))
+    last = np.asarray(fair.optimizer.history[-1][1])
+    np.testing.assert_array_equal(pool[1:], fair.population[np.argsort(-last, kind="stable")[:5]])
+    assert summary["candidate"] == kinds[summary["index"]] and shared_summary["candidate"] == "sample"
+    np.testing.assert_array_equal(load_controller(tmp_path / "fair" / "champion.json")[1], pool[summary["index"]])
+    # resuming replays the history: the same pool, mean included
+    part = Evolution(EvolutionConfig(**{**SMALL, "optimizer": "cmaes", "cma_protocol": "fair", "population": 6,
+                                        "generations": 2}), tmp_path / "part")
+    part.start()
+    part.step()
+    part.save()
+    resumed = Evolution.resume(tmp_path / "part")
+    resumed.run()
+    np.testing.assert_array_equal(resumed.optimizer.champion_pool()[0], pool)
+    with pytest.raises(ValueError, match="population must be even"):
+        EvolutionConfig(optimizer="cmaes", cma_protocol="fair", population=5)
+    with pytest.raises(ValueError, match="cma_protocol must be shared or fair"):
+        EvolutionConfig(cma_protocol="paired")
