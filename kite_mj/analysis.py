@@ -47,13 +47,22 @@ class PathAnalysis:
     centre_azimuth_deg: float
     azimuth_span_deg: float
     elevation_span_deg: float
+    # The training fitness's reading (kite_mj.rollout.Flight.fitness): the sum
+    # over the steps flown over the trial's steps, zero after a crash, zero for
+    # a diverged trial. A trial that crashes at t of T scores its flown mean
+    # times t / T, so a crash costs what it costs in evolution.
+    trial_seconds: float = math.nan  # s, the trial's asked length
+    trial_force: float = math.nan  # N, |aero force| over the whole trial
+    trial_line_force: float = math.nan  # N, aero force along the lines, likewise
 
     def lines(self) -> list[str]:
         state = "diverged" if self.diverged else "crashed" if self.crashed else "flew to the end"
         return [
             f"time flown          {self.seconds_flown:.2f} s ({state})",
             f"mean aero force     {self.mean_force:.1f} N",
-            f"mean line force     {self.mean_line_force:.1f} N (aero force along the lines)",
+            f"mean line force     {self.mean_line_force:.1f} N (aero force along the lines, over the time flown)",
+            f"trial line force    {self.trial_line_force:.1f} N (over the {self.trial_seconds:g} s trial, "
+            "zero after a crash: the fitness)",
             f"figure-eight cycles {self.cycles}",
             f"loops               {self.loops}",
             f"turning lobes       {self.lobes}",
@@ -160,10 +169,15 @@ def count_patterns(azimuth: np.ndarray, elevation: np.ndarray, timestep: float) 
     return out
 
 
-def analyze_record(record: dict, kite_index: int = 0) -> PathAnalysis:
-    """Analyse one kite of a flight record (kite_mj.rollout.Flight.record or its NPZ)."""
+def analyze_record(record: dict, kite_index: int = 0, trial_steps: int | None = None) -> PathAnalysis:
+    """Analyse one kite of a flight record (kite_mj.rollout.Flight.record or its NPZ).
+    trial_steps: the steps the trial was asked to fly (a record ends with its
+    last kite's flight, so it may be shorter); default the record's length."""
     dt = float(record["timestep"])
     flying = np.asarray(record["flying"])[:, kite_index]
+    trial_steps = len(flying) if trial_steps is None else int(trial_steps)
+    if trial_steps < len(flying) or trial_steps < 1:
+        raise ValueError(f"trial_steps must be at least the record's {len(flying)} steps, got {trial_steps}")
     steps = int(flying.sum())
     pos = np.asarray(record["positions"])[:steps, kite_index]
     az, el = path_angles(pos)
@@ -174,12 +188,16 @@ def analyze_record(record: dict, kite_index: int = 0) -> PathAnalysis:
     seg_az, seg_el = np.degrees(az[lo:hi]), np.degrees(el[lo:hi])
     force = np.linalg.norm(np.asarray(record["aero_force"])[:steps, kite_index], axis=1)
     line_force = np.asarray(record["line_force"])[:steps, kite_index]
+    diverged = bool(np.asarray(record["diverged"])[kite_index])
     return PathAnalysis(
         seconds_flown=steps * dt,
         crashed=bool(np.asarray(record["crashed"])[kite_index]),
-        diverged=bool(np.asarray(record["diverged"])[kite_index]),
+        diverged=diverged,
         mean_force=float(force.mean()) if steps else 0.0,
         mean_line_force=float(line_force.mean()) if steps else 0.0,
+        trial_seconds=trial_steps * dt,
+        trial_force=0.0 if diverged else float(force.sum() / trial_steps),
+        trial_line_force=0.0 if diverged else float(line_force.sum() / trial_steps),
         cycles=patterns["cycles"],
         loops=patterns["loops"],
         lobes=patterns["lobes"],

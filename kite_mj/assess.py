@@ -1,5 +1,9 @@
 """Judge a controller on wind it never saw: many fresh traces, one summary.
 
+Force is judged as evolution judged it (kite_mj.analysis.PathAnalysis:
+trial_line_force, zero after a crash); the mean over the time flown, which a
+crash does not lower, is kept beside it as line_force.
+
 Fresh traces are seeded from FRESH_SEED up; evolution draws its trace seeds
 as 62-bit integers from its own generator, so a collision is vanishingly
 unlikely (not impossible).
@@ -8,6 +12,7 @@ unlikely (not impossible).
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -52,7 +57,8 @@ class Assessment:
             f"{self.launch_crash_rate:.2f})",
             f"figure-eight cycles {self.mean('cycles'):.1f} per flight (mean)",
             f"loops               {self.mean('loops'):.1f} per flight (mean)",
-            f"mean line force     {self.mean('mean_line_force'):.0f} N",
+            f"mean line force     {self.mean('trial_line_force'):.0f} N over the whole trial, zero after a crash "
+            f"(the fitness); {self.mean('mean_line_force'):.0f} N over the time flown",
             f"pattern centre      {self.median_of_patterns('centre_azimuth_deg'):+.0f} deg azimuth (median)",
             f"azimuth span        {self.median_of_patterns('azimuth_span_deg'):.0f} deg (median)",
             f"elevation span      {self.median_of_patterns('elevation_span_deg'):.0f} deg (median)",
@@ -72,7 +78,7 @@ def assess(kite: Kite, spec: NetworkSpec, genome: np.ndarray, wind: Wind, traces
     steps = int(round(seconds / kite.timestep))
     policy = NetworkPolicy.copies(spec, genome, traces, kite.timestep)
     flight = fly(kite, policy, wind.traces(steps, kite.timestep, seeds), seeds, record=True, progress=progress)
-    return Assessment(tuple(analyze_record(flight.record, i) for i in range(traces)), launch_seconds,
+    return Assessment(tuple(analyze_record(flight.record, i, steps) for i in range(traces)), launch_seconds,
                       stall_share(flight.record, kite.polar.summary()["cl_max_deg"]))
 
 
@@ -95,6 +101,11 @@ FIG5_PHASES = ((0.0, 40.0), (40.0, 80.0), (80.0, 120.0))  # A constant, B storm,
 # Return to trajectory skips the launch dive at the start of A and the first
 # seconds of C, where the kite leaves the storm's pattern.
 RETURN_SKIP = (8.0, 5.0)
+# A kite whose path in phase A (after the skip) stays within this many
+# degrees on the sphere of directions (azimuth times cos elevation, and
+# elevation) is parked: its return to trajectory is not a return, and is
+# left out of the median (a figure-eight spans some 100 degrees of azimuth).
+PARKED_SPAN_DEG = 10.0
 
 
 def return_to_trajectory(azimuth_a, elevation_a, azimuth_c, elevation_c) -> float:
@@ -127,6 +138,9 @@ def _fig5_phases(record: dict, i: int, dt: float) -> dict:
         out[f"cycles_{name}"] = count_patterns(az[a:b], el[a:b], dt)["cycles"] if len(az) > a else 0
     n_a0, n_a1 = int(round(RETURN_SKIP[0] / dt)), int(round(FIG5_PHASES[0][1] / dt))
     n_c0 = int(round((FIG5_PHASES[2][0] + RETURN_SKIP[1]) / dt))
+    seg_az, seg_el = az[n_a0:n_a1], el[n_a0:n_a1]
+    span = (max(np.ptp(seg_az * np.cos(seg_el)), np.ptp(seg_el)) if len(seg_az) else math.nan)
+    out["parked"] = bool(np.degrees(span) < PARKED_SPAN_DEG)
     step = max(1, int(round(0.1 / dt)))  # 10 samples a second are plenty for a path
     out["return_deg"] = (return_to_trajectory(az[n_a0:n_a1:step], el[n_a0:n_a1:step], az[n_c0::step],
                                               el[n_c0::step]) if len(az) > n_c0 else float("nan"))
@@ -144,12 +158,15 @@ def battery(kite: Kite, spec: NetworkSpec, genome: np.ndarray, traces: int = 20,
         steps = int(round(seconds / kite.timestep))
         policy = NetworkPolicy.copies(spec, genome, traces, kite.timestep)
         flight = fly(kite, policy, parse_wind(wind_name).traces(steps, kite.timestep, seeds), seeds, record=True)
-        flights = [analyze_record(flight.record, i) for i in range(traces)]
+        flights = [analyze_record(flight.record, i, steps) for i in range(traces)]
         a = Assessment(tuple(flights), 8.0, stall_share(flight.record, kite.polar.summary()["cl_max_deg"]))
         entry = {"traces": traces, "seconds": seconds, "crash_rate": a.crash_rate,
                  "launch_crash_rate": a.launch_crash_rate, "diverged": int(sum(f.diverged for f in flights)),
                  "cycles_per_42s": float(np.mean([f.cycles * 42.0 / seconds for f in flights])),
-                 "loops": a.mean("loops"), "line_force": a.mean("mean_line_force"),
+                 "loops": a.mean("loops"),
+                 # N over the whole trial, zero after a crash (the training fitness): the study's force
+                 "trial_line_force": a.mean("trial_line_force"),
+                 "line_force": a.mean("mean_line_force"),  # N over the time flown only: a crash costs nothing
                  "centre_azimuth_deg": a.median_of_patterns("centre_azimuth_deg"),
                  "azimuth_span_deg": a.median_of_patterns("azimuth_span_deg"),
                  "elevation_span_deg": a.median_of_patterns("elevation_span_deg"), "stall_share": a.stall_share}
@@ -158,8 +175,11 @@ def battery(kite: Kite, spec: NetworkSpec, genome: np.ndarray, traces: int = 20,
             entry["completion"] = float(np.mean([not (f.crashed or f.diverged) for f in flights]))
             for key in ("cycles_A", "cycles_B", "cycles_C"):
                 entry[key] = float(np.mean([p[key] for p in phases]))
-            returns = [p["return_deg"] for p in phases if np.isfinite(p["return_deg"])]
+            # the median over the flights that reached phase C flying a pattern in A (not parked)
+            returns = [p["return_deg"] for p in phases if np.isfinite(p["return_deg"]) and not p["parked"]]
             entry["return_deg"] = float(np.median(returns)) if returns else float("nan")
+            entry["return_n"] = len(returns)
+            entry["parked"] = int(sum(p["parked"] and np.isfinite(p["return_deg"]) for p in phases))
         result[name] = entry
         if progress is not None:
             progress(k + 1, len(test_set))

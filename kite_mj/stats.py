@@ -1,136 +1,117 @@
-"""Small-sample statistics for comparing conditions (n = 10 runs or so).
+"""Small-sample statistics for comparing conditions (n = 10 runs or so), by scipy.stats.
 
-Pure functions of plain arrays, no SciPy: the Wilson score interval for a
-rate, exact Fisher and Mann-Whitney tests (exact distributions at these
-sizes; a normal approximation with tie correction when ties or large samples
-make the exact one unavailable), a percentile bootstrap for a
-difference of medians, and Holm's correction for a family of tests.
+Independent samples: the Mann-Whitney U test (exact without ties; with ties
+the exact permutation distribution of U over every split of the pooled
+sample, which scipy enumerates while there are at most EXACT_SPLITS), Fisher's
+exact test. Seed-paired samples (two conditions started from the same
+random draw): the Wilcoxon signed-rank test (identical pairs dropped: they
+say nothing about a direction; exact over every sign flip), McNemar's exact
+test (the binomial test on the discordant pairs). A rate's 95 % Wilson
+interval, a percentile bootstrap for a difference of medians, and Holm's
+correction for a family of tests.
+
+Each test returns NaN where it cannot say anything (an empty sample, or a
+sample of one where the test needs two).
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
+from scipy import stats
 
-Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile
+EXACT_SPLITS = 200_000  # 10 + 10 runs have 184,756 splits, 10 pairs 1,024 sign flips: both exact
 
 
-def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+def wilson_interval(successes: int, n: int) -> tuple[float, float]:
     """95 % Wilson score interval of a binomial rate (E. B. Wilson, 1927)."""
     if n <= 0:
         return (math.nan, math.nan)
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    ci = stats.binomtest(int(successes), int(n)).proportion_ci(0.95, method="wilson")
+    return (float(ci.low), float(ci.high))
 
 
 def fisher_exact(a: int, b: int, c: int, d: int) -> float:
-    """Two-sided p of Fisher's exact test on [[a, b], [c, d]]: the sum of the
-    probabilities of all tables with the same margins no more likely than
-    the one observed."""
-    row1, row2, col1 = a + b, c + d, a + c
-    n = row1 + row2
-
-    def prob(x):
-        return math.comb(row1, x) * math.comb(row2, col1 - x) / math.comb(n, col1)
-
-    observed = prob(a)
-    lo, hi = max(0, col1 - row2), min(row1, col1)
-    return min(1.0, sum(p for p in (prob(x) for x in range(lo, hi + 1)) if p <= observed * (1 + 1e-9)))
+    """Two-sided p of Fisher's exact test on [[a, b], [c, d]]."""
+    return float(stats.fisher_exact([[a, b], [c, d]]).pvalue)
 
 
-EXACT_SPLITS = 200_000  # up to this many ways to split the pooled sample, ties get an exact permutation p
+def _has_ties(values: np.ndarray) -> bool:
+    return len(np.unique(values)) < len(values)
 
 
 def mann_whitney(x, y) -> tuple[float, float]:
-    """(U of x, two-sided p) of the Mann-Whitney U test.
-
-    Exact: without ties, the distribution of U by counting (both samples of
-    at most 25); with ties, the permutation distribution of U over every
-    split of the pooled sample (midranks), while there are at most
-    EXACT_SPLITS of them (n = 10 + 10 has 184,756). Otherwise the normal
-    approximation with tie and continuity corrections, which small tied
-    samples would fool (one run against ten gives p >= 2/11 exactly).
-    """
+    """(U of x, two-sided p) of the Mann-Whitney U test: exact, ties included."""
     x, y = np.asarray(x, float), np.asarray(y, float)
-    n1, n2 = len(x), len(y)
-    if not n1 or not n2:
+    if not len(x) or not len(y):
         return (math.nan, math.nan)
+    if not _has_ties(np.concatenate([x, y])):
+        r = stats.mannwhitneyu(x, y, method="exact")
+    elif min(len(x), len(y)) < 2:  # scipy's permutation needs two a side; count the splits here
+        return _mann_whitney_one(x, y)
+    else:  # scipy's "exact" ignores ties; the permutation distribution is exact once exhaustive
+        r = stats.mannwhitneyu(x, y, method=stats.PermutationMethod(n_resamples=EXACT_SPLITS))
+    return (float(r.statistic), float(r.pvalue))
+
+
+def _mann_whitney_one(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """A sample of one against another, ties allowed: each of the n + 1 splits is equally likely."""
     both = np.concatenate([x, y])
-    ranks = _ranks(both)
-    u = float(ranks[:n1].sum() - n1 * (n1 + 1) / 2)
-    ties = len(np.unique(both)) < len(both)
-    if not ties and n1 <= 25 and n2 <= 25:
-        counts = _u_distribution(n1, n2)
-        total = counts.sum()
-        k = int(round(min(u, n1 * n2 - u)))
-        return (u, float(min(1.0, 2 * counts[: k + 1].sum() / total)))
-    mean = n1 * n2 / 2
-    if math.comb(n1 + n2, n1) <= EXACT_SPLITS:
-        splits = np.fromiter(itertools.chain.from_iterable(itertools.combinations(range(n1 + n2), n1)),
-                             dtype=np.int64).reshape(-1, n1)
-        us = ranks[splits].sum(axis=1) - n1 * (n1 + 1) / 2
-        extreme = np.abs(us - mean) >= abs(u - mean) - 1e-9
-        return (u, float(extreme.mean()))
-    _, t = np.unique(both, return_counts=True)
-    n = n1 + n2
-    var = n1 * n2 / 12 * ((n + 1) - (t**3 - t).sum() / (n * (n - 1)))
-    if var <= 0:
-        return (u, 1.0)
-    z = (abs(u - mean) - 0.5) / math.sqrt(var)
-    return (u, float(min(1.0, math.erfc(max(z, 0.0) / math.sqrt(2)))))
+    n1 = len(x)
+    ranks = stats.rankdata(both)
+
+    def u(split_ranks):
+        return split_ranks.sum() - n1 * (n1 + 1) / 2
+
+    observed = u(ranks[:n1])
+    centre = n1 * (len(both) - n1) / 2
+    if n1 == 1:
+        splits = [ranks[[i]] for i in range(len(both))]
+    else:
+        splits = [ranks[np.arange(len(both)) != i] for i in range(len(both))]
+    extreme = [abs(u(s) - centre) >= abs(observed - centre) - 1e-9 for s in splits]
+    return (float(observed), float(np.mean(extreme)))
 
 
-def _ranks(values: np.ndarray) -> np.ndarray:
-    """Ranks from 1, ties given their mean rank."""
-    order = np.argsort(values, kind="mergesort")
-    ranks = np.empty(len(values))
-    sorted_values = values[order]
-    i = 0
-    while i < len(values):
-        j = i
-        while j + 1 < len(values) and sorted_values[j + 1] == sorted_values[i]:
-            j += 1
-        ranks[order[i:j + 1]] = (i + j) / 2 + 1
-        i = j + 1
-    return ranks
+def wilcoxon_signed_rank(x, y) -> tuple[float, float, int]:
+    """(W, two-sided p, pairs left) of the Wilcoxon signed-rank test on the
+    pairs (x_i, y_i); identical pairs are dropped (zero_method 'wilcox').
+    Exact: every sign flip of the remaining differences."""
+    d = np.asarray(x, float) - np.asarray(y, float)
+    d = d[d != 0]
+    if len(d) < 1:
+        return (math.nan, math.nan, 0)
+    if len(d) == 1:  # two sign flips, each as extreme: p = 1
+        return (0.0, 1.0, 1)
+    r = stats.wilcoxon(d, method=stats.PermutationMethod(n_resamples=EXACT_SPLITS))
+    return (float(r.statistic), float(r.pvalue), int(len(d)))
 
 
-def _u_distribution(n1: int, n2: int) -> np.ndarray:
-    """Number of arrangements giving each U = 0 .. n1 n2 (no ties)."""
-    # f(m, n) over u: f(m, n, u) = f(m-1, n, u-n) + f(m, n-1, u)
-    table = {}
-
-    def f(m, n):
-        if (m, n) in table:
-            return table[(m, n)]
-        if m == 0 or n == 0:
-            out = np.zeros(m * n + 1)
-            out[0] = 1
-        else:
-            out = np.zeros(m * n + 1)
-            a = f(m - 1, n)
-            out[n:n + len(a)] += a
-            b = f(m, n - 1)
-            out[:len(b)] += b
-        table[(m, n)] = out
-        return out
-
-    return f(n1, n2)
+def mcnemar_exact(a_only: int, b_only: int) -> float:
+    """Two-sided p of McNemar's exact test from the discordant pairs: a_only
+    pairs where only A succeeded, b_only where only B did (binomial, 1/2)."""
+    n = int(a_only) + int(b_only)
+    return 1.0 if n == 0 else float(stats.binomtest(int(a_only), n, 0.5).pvalue)
 
 
-def bootstrap_median_difference(x, y, rng: np.random.Generator, resamples: int = 10000) -> tuple[float, float, float]:
-    """(median(x) - median(y), and its 95 % percentile bootstrap interval)."""
+def _median_difference(x, y, axis=-1):
+    return np.median(x, axis=axis) - np.median(y, axis=axis)
+
+
+def bootstrap_median_difference(x, y, rng: np.random.Generator, resamples: int = 10000,
+                                paired: bool = False) -> tuple[float, float, float]:
+    """(median(x) - median(y), and its 95 % percentile bootstrap interval).
+    paired: resample the pairs (x_i, y_i) together."""
     x, y = np.asarray(x, float), np.asarray(y, float)
     if not len(x) or not len(y):
         return (math.nan, math.nan, math.nan)
-    bx = np.median(rng.choice(x, (resamples, len(x))), axis=1)
-    by = np.median(rng.choice(y, (resamples, len(y))), axis=1)
-    diff = bx - by
-    return (float(np.median(x) - np.median(y)), float(np.percentile(diff, 2.5)), float(np.percentile(diff, 97.5)))
+    effect = float(np.median(x) - np.median(y))
+    if min(len(x), len(y)) < 2 or (np.ptp(x) == 0 and np.ptp(y) == 0):
+        return (effect, effect, effect)  # nothing to resample: the interval is the point
+    r = stats.bootstrap((x, y), _median_difference, paired=paired, vectorized=True, n_resamples=resamples,
+                        method="percentile", rng=rng)
+    return (effect, float(r.confidence_interval.low), float(r.confidence_interval.high))
 
 
 def holm(pvalues) -> list[float]:
@@ -139,9 +120,8 @@ def holm(pvalues) -> list[float]:
     order, capped at 1. Rejecting where the adjusted p < alpha keeps the
     chance of any false rejection in the family below alpha."""
     p = np.asarray(pvalues, float)
-    m = len(p)
     order = np.argsort(p, kind="stable")
-    adjusted = np.minimum(1.0, np.maximum.accumulate(p[order] * (m - np.arange(m))))
-    out = np.empty(m)
+    adjusted = np.minimum(1.0, np.maximum.accumulate(p[order] * (len(p) - np.arange(len(p)))))
+    out = np.empty(len(p))
     out[order] = adjusted
     return out.tolist()

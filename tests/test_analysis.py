@@ -74,3 +74,40 @@ def test_crashed_record_counts_only_the_flight_before_the_crash():
     a = analyze_record(synthetic_record(50 * np.sin(W * T), 35 + 12 * np.sin(2 * W * T), crash_at=15.0))
     assert a.crashed and a.seconds_flown == pytest.approx(15.0)
     assert a.cycles == 2
+
+
+def test_a_crash_costs_the_force_it_costs_in_training():
+    # crashed at t = 15 s of T = 42 s: credited the force over [0, t] times t / T (the fitness), not
+    # the force over [0, t]; the record may end before T (it stops with its last kite)
+    record = synthetic_record(50 * np.sin(W * T), 35 + 12 * np.sin(2 * W * T), crash_at=15.0)
+    a = analyze_record(record, trial_steps=len(T))
+    assert a.mean_line_force == pytest.approx(280) and a.mean_force == pytest.approx(300)
+    assert a.trial_line_force == pytest.approx(280 * 15.0 / 42.0, rel=1e-3)
+    assert a.trial_force == pytest.approx(300 * 15.0 / 42.0, rel=1e-3)
+    short = {k: (v[: int(15.0 / DT)] if k in ("flying", "positions", "aero_force", "line_force") else v)
+             for k, v in record.items()}
+    assert analyze_record(short, trial_steps=len(T)).trial_line_force == pytest.approx(a.trial_line_force)
+    whole = analyze_record(synthetic_record(50 * np.sin(W * T), 35 + 12 * np.sin(2 * W * T)))
+    assert whole.trial_line_force == pytest.approx(whole.mean_line_force)  # no crash: the same
+    record["diverged"] = np.array([True])
+    assert analyze_record(record, trial_steps=len(T)).trial_line_force == 0.0  # as the fitness scores it
+    with pytest.raises(ValueError, match="trial_steps must be at least"):
+        analyze_record(record, trial_steps=10)
+
+
+def test_the_held_out_force_is_the_training_fitness():
+    from kite_mj.controllers import NetworkPolicy, NetworkSpec
+    from kite_mj.kite import Kite
+    from kite_mj.rollout import fly
+    from kite_mj.wind import parse_wind
+
+    kite = Kite.build()
+    spec = NetworkSpec(kind="dtrnn")
+    genomes = spec.random_genomes(np.random.default_rng(3), 4)
+    steps = int(round(6.0 / kite.timestep))
+    seeds = np.arange(4)
+    flight = fly(kite, NetworkPolicy(spec, genomes, kite.timestep), parse_wind("gusty").traces(steps, kite.timestep,
+                                                                                             seeds), seeds, record=True)
+    assert flight.crashed.any()  # random controllers crash: the test sees a crash
+    trial = [analyze_record(flight.record, i, trial_steps=steps).trial_line_force for i in range(4)]
+    np.testing.assert_allclose(trial, flight.fitness("line"), rtol=1e-9, atol=1e-9)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from kite_mj.assess import return_to_trajectory
-from kite_mj.stats import bootstrap_median_difference, fisher_exact, holm, mann_whitney, wilson_interval
+from kite_mj.stats import (bootstrap_median_difference, fisher_exact, holm, mann_whitney, mcnemar_exact,
+                            wilcoxon_signed_rank, wilson_interval)
 
 
 def test_wilson_interval_known_values():
@@ -31,8 +32,20 @@ def test_mann_whitney_exact_and_approximate():
     u, p = mann_whitney([0.3], [0.0] * 10)  # one run against ten can never be significant
     assert u == 10.0 and p == pytest.approx(1 / 11)
     u, p = mann_whitney([1, 1, 2, 3], [2, 3, 4, 4])
-    assert u == 2.0 and 0.05 < p < 0.2
+    assert u == 2.0 and p == pytest.approx(10 / 70)  # ties: 10 of the C(8, 4) = 70 splits are as extreme
+    assert mann_whitney([0.0] * 10, [0.3])[1] == pytest.approx(1 / 11)  # the lone run on the other side
+    assert math.isnan(mann_whitney([], [1, 2])[1])
     assert mann_whitney([1, 2, 3], [1, 2, 3])[1] == pytest.approx(1.0)
+
+
+def test_paired_tests_known_values():
+    # six pairs all one way: 2 of the 2^6 sign flips are as extreme
+    assert wilcoxon_signed_rank([1, 2, 3, 4, 5, 6], [0] * 6)[1] == pytest.approx(2 / 64)
+    w, p, left = wilcoxon_signed_rank([5, 5, 1, 2], [5, 5, 0, 0])  # identical pairs are dropped
+    assert left == 2 and p == pytest.approx(0.5)
+    assert math.isnan(wilcoxon_signed_rank([1, 2], [1, 2])[1])  # all pairs identical: no test
+    assert mcnemar_exact(0, 6) == pytest.approx(2 / 64) and mcnemar_exact(0, 0) == 1.0
+    assert mcnemar_exact(7, 0) == pytest.approx(2 / 128)
 
 
 def test_bootstrap_interval_covers_the_shift():
@@ -40,6 +53,8 @@ def test_bootstrap_interval_covers_the_shift():
     x, y = rng.normal(10, 1, 30), rng.normal(7, 1, 30)
     effect, lo, hi = bootstrap_median_difference(x, y, np.random.default_rng(1))
     assert lo < effect < hi and lo < 3 < hi and lo > 1.5
+    paired = bootstrap_median_difference(x, x - 3 + rng.normal(0, 0.1, 30), np.random.default_rng(1), paired=True)
+    assert paired[1] < 3 < paired[2] and paired[2] - paired[1] < hi - lo  # pairing removes the spread
 
 
 def circle(centre_az, centre_el, radius, phase=0.0, n=400):
