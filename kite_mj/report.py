@@ -223,6 +223,9 @@ def compare(a_runs: list[dict], b_runs: list[dict], name: str, expect: str, rng)
     if level:
         same = sum(ra["champion"]["genome"] == rb["champion"]["genome"] for ra, rb in zip(a_runs, b_runs))
         described += f"; {len(a)} seed pairs, {same} with identical champions"
+    if pairs:
+        agree = [_generations_alike(ra["log"], rb["log"]) for ra, rb in zip(a_runs, b_runs)]
+        described += f", crash counts alike for a median {np.median(agree):.0f} generations"
     if level == "genomes":  # the same first genomes only: the paired reading, for the record
         p_paired, paired_test = _test(a, b, name, True)
         described += f"; seed-paired reading: {paired_test}, p = {p_paired:.3g}"
@@ -240,6 +243,18 @@ def compare(a_runs: list[dict], b_runs: list[dict], name: str, expect: str, rng)
         verdict = f"inconclusive at n = {len(a)}, {len(b)}"
     return {"described": described, "effect": float(effect), "lo": float(lo), "hi": float(hi), "p": p,
             "test": test, "verdict": verdict}
+
+
+def _generations_alike(a: list[dict], b: list[dict]) -> int:
+    """Generations from the first with the same crash counts in both logs: a proxy for the same
+    flights where the fitness values differ by construction (line against total force)."""
+    keys = ("crashes", "diverged")
+    n = 0
+    for ra, rb in zip(a, b):
+        if any(ra[k] != rb[k] for k in keys):
+            break
+        n += 1
+    return n
 
 
 def _first_claim(base: list[dict]) -> list[str]:
