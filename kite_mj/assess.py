@@ -147,13 +147,22 @@ def _fig5_phases(record: dict, i: int, dt: float) -> dict:
     return out
 
 
-def battery(kite: Kite, spec: NetworkSpec, genome: np.ndarray, traces: int = 20, progress=None) -> dict:
+def battery(kite: Kite, spec: NetworkSpec, genome: np.ndarray, traces: int = 20, progress=None,
+            only: tuple[str, ...] | None = None) -> dict:
     """The champion on the fixed held-out test set (BATTERY), all traces of a
     wind in one batch; `traces` scales BATTERY's counts (20: as listed, at
-    least 1 each). Returns the JSON-able summary written as assessment.json."""
+    least 1 each). Returns the JSON-able summary written as assessment.json.
+    only: fly just these parts of the test set (their seeds as in the whole;
+    robust_figure_eights needs 'gusty'), e.g. to re-judge a part whose measure changed."""
     test_set = [(name, wind, max(1, count * traces // 20), seconds) for name, wind, count, seconds in BATTERY]
+    unknown = set(only or ()) - {b[0] for b in BATTERY}
+    if unknown:
+        raise ValueError(f"only: unknown test-set part(s) {', '.join(sorted(unknown))}; "
+                         f"known: {', '.join(b[0] for b in BATTERY)}")
     result = {"test_set": [list(b) for b in test_set], "first_seed": BATTERY_SEED, "model_hash": kite.model_hash}
     for k, (name, wind_name, traces, seconds) in enumerate(test_set):
+        if only is not None and name not in only:
+            continue
         seeds = BATTERY_SEED + 1000 * k + np.arange(traces)
         steps = int(round(seconds / kite.timestep))
         policy = NetworkPolicy.copies(spec, genome, traces, kite.timestep)
@@ -183,6 +192,8 @@ def battery(kite: Kite, spec: NetworkSpec, genome: np.ndarray, traces: int = 20,
         result[name] = entry
         if progress is not None:
             progress(k + 1, len(test_set))
+    if "gusty" not in result:
+        return result
     g = result["gusty"]
     result["robust_figure_eights"] = bool(g["cycles_per_42s"] >= 3 and g["crash_rate"] <= 0.10)
     return result

@@ -2,11 +2,16 @@
 
 For every cell of DIR/GRID.toml whose assessment.json exists but predates
 the crash-aware force (no gusty.trial_line_force), the champion flies the
-test set again (kite_mj.assess.battery: no evolution) and assessment.json is
-rewritten. The flight is deterministic, so every field the old file held
-must come out the same, except the Fig. 5 return, whose median now leaves
-out parked kites: a field that differs otherwise stops the script (the
-model or the code changed under the study). Cells still running (no
+parts of the test set whose measures changed again (kite_mj.assess.battery,
+REFLOWN: the gusty traces, for the force over the trial, and the fig5 wind,
+for the return without parked kites; no evolution), and those parts of
+assessment.json are rewritten; the light and storm entries are kept as they
+were (nothing of theirs changed but the new trial_line_force, which the
+report does not read for them; flying them too would double the CPU). The
+flight is deterministic, so every field the old file held must come out
+the same, except the Fig. 5 return, whose median now leaves out parked
+kites: a field that differs otherwise stops the script (the model or the
+code changed under the study). Cells still running (no
 assessment.json yet) are left to the grid. Rerunning skips cells already done.
 
     python scripts/reassess.py results/paper-claims [CONDITION ...]
@@ -29,6 +34,7 @@ from kite_mj.grid import GRID_FILE, Grid
 from kite_mj.kite import Kite
 
 CHANGED_ON_PURPOSE = {("fig5", "return_deg")}  # parked kites now left out of its median
+REFLOWN = ("gusty", "fig5")
 
 
 def same(old, new) -> bool:
@@ -59,7 +65,8 @@ def main() -> int:
         kite = kites.setdefault(config.kite, Kite.build(kite_geometry(config.kite)))
         spec, genome, _ = load_controller(d / "champion.json")
         start = time.perf_counter()
-        new = battery(kite, spec, genome, cell.test_traces)
+        new = {**old, **battery(kite, spec, genome, cell.test_traces, only=REFLOWN)}
+        new["reflown"] = list(REFLOWN)  # the parts judged by the current assessment; the others as before
         for wind, entry in old.items():
             if isinstance(entry, dict):
                 for key, value in entry.items():
