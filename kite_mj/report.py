@@ -289,8 +289,9 @@ def claim_table(runs: dict[str, list[dict]], continuations: dict[str, str], rng)
 
     def row(claim, a, b, name, c, p_holm):
         verdict = c["verdict"]
-        if verdict == "supported" and not p_holm < ALPHA:
-            verdict = f"supported (not after Holm's correction for the {family} tests)"
+        if verdict in ("supported", "not supported (the opposite holds)") and not p_holm < ALPHA:
+            verdict = verdict.replace(" (the opposite holds)", ": the opposite holds") + \
+                f" (not after Holm's correction for the {family} tests)"
         return (f"| {claim} | {a} vs {b} | {name} | {c['described']} | {c['effect']:+.3g} "
                 f"({c['lo']:+.3g}..{c['hi']:+.3g}) | {c['test']}, {c['p']:.3g} | {p_holm:.3g} | {verdict} |")
 
@@ -338,7 +339,7 @@ def claim_table(runs: dict[str, list[dict]], continuations: dict[str, str], rng)
                  "(not in the Holm family): its pairs share only a start. Effects are differences of medians (rates for "
                  "robust figure-eights) with percentile bootstrap intervals over seeds (over seed pairs when "
                  f"paired). Holm p: each p adjusted for all {family} tests of both tables (Holm 1979), which keeps "
-                 f"the chance of any false 'supported' below {ALPHA}; a claim supported only before it is marked so.")
+                 f"the chance of any false verdict either way below {ALPHA}; a verdict reached only before the correction is marked so.")
     return lines
 
 
