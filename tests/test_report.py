@@ -10,7 +10,8 @@ GA = {"controller": "dtrnn", "population": 20, "seed": 1}
 def runs(values, metric="crash_rate", config=None, genomes=None):
     out = []
     for k, v in enumerate(values):
-        out.append({"seed": k + 1, "source": None, "run": {"config": {**GA, **(config or {}), "seed": k + 1}},
+        log = [{"crashes": 3.0, "diverged": 0.0}] * 4 + [{"crashes": float(k + len(config or {})), "diverged": 0.0}]  # apart from here
+        out.append({"seed": k + 1, "source": None, "log": log, "run": {"config": {**GA, **(config or {}), "seed": k + 1}},
                     "champion": {"genome": (genomes or [[float(k)]] * len(values))[k], "champion": {}},
                     "assessment": {"gusty": {"crash_rate": float(v)}, "robust_figure_eights": bool(v > 0)}})
     return out
@@ -36,7 +37,7 @@ def test_runs_that_fly_the_same_first_generation_are_tested_as_pairs():
     c = compare(a, b, "gusty.crash_rate", "A", np.random.default_rng(0))
     # six pairs all one way by 1: the exact signed-rank p is 2 / 2^6; unpaired it would not be significant
     assert c["test"].startswith("Wilcoxon signed-rank") and c["p"] == 2 / 64
-    assert "6 seed pairs, 2 with identical champions" in c["described"]
+    assert "6 seed pairs, 2 with identical champions, crash counts alike for a median 4 generations" in c["described"]
     other_wind = compare(a, runs([2, 3, 4, 5, 6, 7], config={"wind": "constant"}), "gusty.crash_rate", "A",
                          np.random.default_rng(0))
     assert other_wind["test"] == "Mann-Whitney U" and "seed-paired reading: Wilcoxon" in other_wind["described"]
