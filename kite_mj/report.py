@@ -116,11 +116,19 @@ def fig5_return(rs: list[dict]) -> str:
     return f"{text}; n = {n}" + (f", {parked} parked" if parked else "")
 
 
+def _late_crashes(log: list[dict], width: int = 20) -> float:
+    """Share of the training trials that crashed in the run's last `width` generations."""
+    rows = log[-width:]
+    trials = sum(r["trials"] for r in rows)
+    return sum(r["crashes"] for r in rows) / trials if trials else math.nan
+
+
 def condition_table(runs: dict[str, list[dict]]) -> list[str]:
     lines = ["| condition | runs | robust figure-eights (95 % Wilson) | crash rate gusty / light / storm | "
              "cycles per 42 s (gusty) | loops per 42 s (gusty); loopers | line force over the trial, N (gusty) | "
-             "line force over the time flown, N (gusty) | fig5 completion | fig5 return (deg); champions |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "line force over the time flown, N (gusty) | fig5 completion | fig5 return (deg); champions | "
+             "training trials crashed, last 20 generations |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, rs in runs.items():
         k = sum(r["assessment"]["robust_figure_eights"] for r in rs)
         lo, hi = wilson_interval(k, len(rs))
@@ -131,7 +139,8 @@ def condition_table(runs: dict[str, list[dict]]) -> list[str]:
                      f"{_median_iqr(loops)}; {sum(map(is_looper, rs))} of {len(rs)} | "
                      f"{_median_iqr([metric(r, FORCE) for r in rs])} | "
                      f"{_median_iqr([metric(r, 'gusty.line_force') for r in rs])} | "
-                     f"{_median_iqr([metric(r, 'fig5.completion') for r in rs])} | {fig5_return(rs)} |")
+                     f"{_median_iqr([metric(r, 'fig5.completion') for r in rs])} | {fig5_return(rs)} | "
+                     f"{_median_iqr([_late_crashes(r['log']) for r in rs])} |")
     lines.append("")
     lines.append("Medians with interquartile ranges across seeds. Robust figure-eights: at least 3 cycles per "
                  "42 s on average and at most 10 % crashes on the 20 held-out gusty traces. Line force over the "
@@ -142,7 +151,8 @@ def condition_table(runs: dict[str, list[dict]]) -> list[str]:
                  "force too). Fig. 5 return: each champion's median over its flights that reached phase C "
                  "without being parked in phase A (its path within kite_mj.assess.PARKED_SPAN_DEG), then the "
                  "median over the n champions with such a flight; parked: champions all of whose flights were "
-                 "parked (left out: staying still is not returning).")
+                 "parked (left out: staying still is not returning). Training trials crashed: from the run's log, "
+                 "the share of its last 20 generations' trials that crashed (how wide the search still is).")
     return lines
 
 
