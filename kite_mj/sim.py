@@ -217,6 +217,7 @@ class SimState:
         self.aero_kernel = AeroKernel(kite, n)  # holds each kite's latest alpha (N, S) and slice forces (N, S, 3)
         self.lines = tuple(LineConstants.of(kite, n, tendon_damping))
         self.elastic = kite.geometry.elastic_lines
+        self.implicit = self.elastic and self.lines[9] == IMPLICIT
         self.state = (qpos, qvel, applied, sensordata, tendon_range, self.tensions, self.line_force)
         self.aero = (*self.aero_kernel.constants, self.aero_kernel.alpha, self.aero_kernel.slice_force)
 
@@ -246,7 +247,8 @@ class SimState:
 
     def finish_lines(self) -> None:
         """After MuJoCo's step: the tensions implicit lines acted with (nothing for other lines)."""
-        finish_lines(self.state, self.lines, self.flying)
+        if self.implicit:  # no compiled call a step for the other lines
+            finish_lines(self.state, self.lines, self.flying)
 
     def line_tensions(self) -> np.ndarray:
         """(N, 4) N after a step: MuJoCo's tension sensors of that step's solve, or the elastic lines'
