@@ -20,6 +20,7 @@ from kite_mj.analysis import PathAnalysis, analyze_record, count_patterns, path_
 from kite_mj.controllers import NetworkPolicy, NetworkSpec
 from kite_mj.kite import Kite
 from kite_mj.rollout import fly
+from kite_mj.sim import steps as to_steps
 from kite_mj.wind import Wind, parse_wind
 
 FRESH_SEED = 10**9
@@ -75,7 +76,7 @@ def assess(kite: Kite, spec: NetworkSpec, genome: np.ndarray, wind: Wind, traces
     if not seconds > 0:
         raise ValueError(f"seconds must be > 0, got {seconds}")
     seeds = first_seed + np.arange(traces)
-    steps = int(round(seconds / kite.timestep))
+    steps = to_steps(seconds, kite.timestep)
     policy = NetworkPolicy.copies(spec, genome, traces, kite.timestep)
     flight = fly(kite, policy, wind.traces(steps, kite.timestep, seeds), seeds, record=True, progress=progress)
     return Assessment(tuple(analyze_record(flight.record, i, steps) for i in range(traces)), launch_seconds,
@@ -164,7 +165,7 @@ def battery(kite: Kite, spec: NetworkSpec, genome: np.ndarray, traces: int = 20,
         if only is not None and name not in only:
             continue
         seeds = BATTERY_SEED + 1000 * k + np.arange(traces)
-        steps = int(round(seconds / kite.timestep))
+        steps = to_steps(seconds, kite.timestep)
         policy = NetworkPolicy.copies(spec, genome, traces, kite.timestep)
         flight = fly(kite, policy, parse_wind(wind_name).traces(steps, kite.timestep, seeds), seeds, record=True)
         flights = [analyze_record(flight.record, i, steps) for i in range(traces)]

@@ -17,7 +17,9 @@ import pathlib
 import numpy as np
 from scipy.stats import rankdata
 
+from kite_mj import rundir
 from kite_mj.grid import Grid, GRID_FILE
+from kite_mj.sim import steps as to_steps
 from kite_mj.stats import (bootstrap_median_difference, fisher_exact, holm, mann_whitney, mcnemar_exact,
                            wilcoxon_signed_rank, wilson_interval)
 
@@ -63,22 +65,22 @@ def load_runs(root: pathlib.Path) -> dict[str, list[dict]]:
     runs: dict[str, list[dict]] = {}
     for cell in grid.cells():
         d = cell.directory(root)
-        if not (d / "assessment.json").exists():
+        if not (d / rundir.ASSESSMENT).exists():
             continue
         if cell.config.get("task", "figure8") != "figure8":
             raise ValueError(f"{d} is a {cell.config['task']} run: kite-mj report covers figure-eight grids "
                              "(for pumping runs: scripts/pumping_report.py)")
-        with open(d / "log.csv", newline="", encoding="utf-8") as f:
+        with open(d / rundir.LOG, newline="", encoding="utf-8") as f:
             log = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
-        assessment = json.loads((d / "assessment.json").read_text(encoding="utf-8"))
+        assessment = json.loads((d / rundir.ASSESSMENT).read_text(encoding="utf-8"))
         if "trial_line_force" not in assessment["gusty"]:
             raise ValueError(f"{d}/assessment.json predates the crash-aware force: "
                              f"python scripts/reassess.py {root}")
         runs.setdefault(cell.name, []).append({
             "seed": cell.seed, "dir": d, "log": log, "source": cell.source,
-            "champion": json.loads((d / "champion.json").read_text(encoding="utf-8")),
+            "champion": json.loads((d / rundir.CHAMPION).read_text(encoding="utf-8")),
             "assessment": assessment,
-            "run": json.loads((d / "run.json").read_text(encoding="utf-8")),
+            "run": json.loads((d / rundir.RUN).read_text(encoding="utf-8")),
         })
     return runs
 
@@ -392,10 +394,10 @@ def paper_figures(best: dict, root: pathlib.Path, suffix: str = "", polar: bool 
     from kite_mj.wind import parse_wind
 
     kite = Kite.build(kite_geometry(best["run"]["config"].get("kite", "default")))
-    spec, genome, _ = load_controller(best["dir"] / "champion.json")
+    spec, genome, _ = load_controller(best["dir"] / rundir.CHAMPION)
     out, notes = ([plot_polar([kite.polar], root / "fig3_polar.png")] if polar else []), []
     for wind, seconds, name in (("gusty", 42.0, "fig4_flight"), ("fig5", 120.0, "fig5_flight")):
-        steps = int(round(seconds / kite.timestep))
+        steps = to_steps(seconds, kite.timestep)
         record = fly(kite, NetworkPolicy(spec, genome[None], kite.timestep),
                      parse_wind(wind).trace(steps, kite.timestep, 1)[None], [1], record=True).record
         ended = record["crash_time"][0]
