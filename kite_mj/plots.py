@@ -12,6 +12,7 @@ matplotlib.use("Agg")  # files only: no screen is assumed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from kite_mj import rundir  # noqa: E402
 from kite_mj.analysis import path_angles  # noqa: E402
 
 MAX_PHASES = 12  # plot_phases: panels side by side
@@ -168,7 +169,7 @@ def plot_polar(polars, out: pathlib.Path) -> pathlib.Path:
 
 def _fitness_unit(run_dir: pathlib.Path) -> str:
     """W for a run of power fitness (pumping), else N (the paper's force fitnesses)."""
-    for name, key in (("run.json", "config"), ("stages.json", "stages")):
+    for name, key in ((rundir.RUN, "config"), (rundir.STAGES, "stages")):
         try:
             config = json.loads((pathlib.Path(run_dir) / name).read_text(encoding="utf-8"))[key]
         except (OSError, ValueError, KeyError):
@@ -180,7 +181,7 @@ def _fitness_unit(run_dir: pathlib.Path) -> str:
 
 def plot_log(run_dir: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
     """Best, mean and median trial fitness per generation of a run directory."""
-    path = pathlib.Path(run_dir) / "log.csv"
+    path = pathlib.Path(run_dir) / rundir.LOG
     try:
         with open(path, newline="", encoding="utf-8") as f:
             rows = list(csv.DictReader(f))
