@@ -24,6 +24,15 @@ LINES = ("front_left", "front_right", "rear_left", "rear_right")
 REAR_LEFT, REAR_RIGHT = 2, 3
 
 
+def slice_areas(positions: np.ndarray, leading: np.ndarray, trailing: np.ndarray) -> np.ndarray:
+    """(S,) m^2: each slice's leading-edge segment times its mean chord (positions (P, 3) m;
+    leading, trailing (S, 2) particle indices), the area the aero kernel's slices carry."""
+    span = positions[leading[:, 1]] - positions[leading[:, 0]]
+    chord = 0.5 * (positions[trailing[:, 0]] + positions[trailing[:, 1]] - positions[leading[:, 0]]
+                   - positions[leading[:, 1]])
+    return np.linalg.norm(np.cross(span, chord), axis=1)
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class Kite:
     """A kite model ready to fly. Build one with `Kite.build(geometry)`."""
@@ -123,11 +132,7 @@ class Kite:
     @functools.cached_property
     def slice_areas(self) -> np.ndarray:
         """(S,) m^2: leading-edge segment length times chord, at the build pose."""
-        p = self.reference_positions
-        le, te = self.slice_leading_edge, self.slice_trailing_edge
-        span = p[le[:, 1]] - p[le[:, 0]]
-        chord = 0.5 * (p[te[:, 0]] + p[te[:, 1]] - p[le[:, 0]] - p[le[:, 1]])
-        return np.linalg.norm(np.cross(span, chord), axis=1)
+        return slice_areas(self.reference_positions, self.slice_leading_edge, self.slice_trailing_edge)
 
     @functools.cached_property
     def line_tendon_ids(self) -> np.ndarray:

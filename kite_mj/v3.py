@@ -28,6 +28,7 @@ import pathlib
 import mujoco
 import numpy as np
 
+from kite_mj.kite import slice_areas
 from kite_mj.polar import Polar
 
 V3_DIR = pathlib.Path(__file__).resolve().parent.parent / "models" / "v3"
@@ -370,11 +371,7 @@ class V3Kite:
 
     @functools.cached_property
     def slice_areas(self) -> np.ndarray:
-        p = self.reference_positions
-        le, te = self.slice_leading_edge, self.slice_trailing_edge
-        span = p[le[:, 1]] - p[le[:, 0]]
-        chord = 0.5 * (p[te[:, 0]] + p[te[:, 1]] - p[le[:, 0]] - p[le[:, 1]])
-        return np.linalg.norm(np.cross(span, chord), axis=1)
+        return slice_areas(self.reference_positions, self.slice_leading_edge, self.slice_trailing_edge)
 
     # --- KiteSim's four 'lines' (kite_mj.sim.LineConstants, kite_mj.kite.LINES order: front left, front right,
     # rear left, rear right): the outermost bridle lines of each group, seen from the ground station. KiteSim
