@@ -152,7 +152,7 @@ class KiteControl(control.Task):
         self.step_index += 1
 
     def after_step(self, physics: KitePhysics) -> None:
-        self.sim.finish_lines()
+        self.sim.after_step()
 
     def get_observation(self, physics: KitePhysics):
         readings = self.sim.sense(self.noise_rng.standard_normal((1, 5)))

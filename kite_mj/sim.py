@@ -218,13 +218,14 @@ class SimState:
         self.lines = tuple(LineConstants.of(kite, n, tendon_damping))
         self.elastic = kite.geometry.elastic_lines
         self.implicit = self.elastic and self.lines[9] == IMPLICIT
+        self.after_step_hook = None  # set by a task's run that books the step after it (kite_mj.tasks)
         self.state = (qpos, qvel, applied, sensordata, tendon_range, self.tensions, self.line_force)
         self.aero = (*self.aero_kernel.constants, self.aero_kernel.alpha, self.aero_kernel.slice_force)
 
     @classmethod
     def of_data(cls, kite: Kite, model, data) -> "SimState":
         """One kite's state over an MjData (and the model whose tendon_range, and for implicit lines
-        tendon_damping, it steps with); call finish_lines() after each of its steps."""
+        tendon_damping, it steps with); call after_step() after each of its steps."""
         return cls(kite, data.qpos[None], data.qvel[None], data.qfrc_applied[None], data.sensordata[None],
                    model.tendon_range[None], model.tendon_damping[None])
 
@@ -245,10 +246,13 @@ class SimState:
             _implicit_push(self.state, self.lines)
         self.applied[:] = self.line_force if self.elastic else 0.0
 
-    def finish_lines(self) -> None:
-        """After MuJoCo's step: the tensions implicit lines acted with (nothing for other lines)."""
+    def after_step(self) -> None:
+        """After MuJoCo's step, before the books: the tensions implicit lines acted with (nothing for
+        other lines), then the task run's hook (after_step_hook: the ground station books its work)."""
         if self.implicit:  # no compiled call a step for the other lines
             finish_lines(self.state, self.lines, self.flying)
+        if self.after_step_hook is not None:
+            self.after_step_hook()
 
     def line_tensions(self) -> np.ndarray:
         """(N, 4) N after a step: MuJoCo's tension sensors of that step's solve, or the elastic lines'
@@ -345,7 +349,7 @@ class KiteSim(SimState):
         if ledger is not None:
             ledger.before(self.qpos, self.qvel, self.applied, self.line_force, self.flying)
         self.batch.step(ids=self._active)
-        self.finish_lines()
+        self.after_step()
         if ledger is not None:
             ledger.after(self.qpos, self.qvel, self._constraint, self.line_tensions(), self.lines[12],
                          self.line_force, self.tendon_range)

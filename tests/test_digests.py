@@ -84,7 +84,8 @@ EXPECTED = {  # (record, summary) digests: main at a0dc235, but for the pumping 
     # positions, tensions and line lengths are bit for bit a0dc235's and its power is the record's
     # winch_power now, bit for bit (checked once against a0dc235); power and the energies are net.
     "pumping champion": ("69d75191569abe62", "a8e6a3ad6882496a"),
-    "pumping champion, implicit lines": ("d404f964129c8324", "f47c46e9c76da3f4"),
+    # on implicit lines the step is booked after MuJoCo's, with the tensions that acted (retaken then)
+    "pumping champion, implicit lines": ("41b64af6bac0515f", "d5f7ab2e49260110"),
     "pumping figure-eight": ("7906d55ca812c2fc", "08ecc55ff466f2eb"),
     "pumping heading": ("424ca4841c2673b6", "1262185f45a79925"),
 }
@@ -108,7 +109,7 @@ def _evolution(task, tmp_path):
 
 
 # figure8: main at a0dc235; pumping: retaken for its net power and its kite's implicit lines (issue 18)
-EXPECTED_EVOLUTIONS = {"figure8": "65021ae607dcebca", "pumping": "3c79ff1b7dca0f66"}
+EXPECTED_EVOLUTIONS = {"figure8": "65021ae607dcebca", "pumping": "4600434f234d4b80"}
 
 
 @pytest.mark.parametrize("task", ["figure8", "pumping"])

@@ -179,3 +179,19 @@ def test_probe_policies_reject_bad_input():
     p = energy.ProbePolicy("bang-bang", 2, period=1.0)
     p.reset(2)
     assert np.array_equal(p(0.5, None), [[0.5, -0.5]] * 2) and np.array_equal(p(1.5, None), [[-0.5, 0.5]] * 2)
+
+
+def test_on_implicit_lines_the_task_books_what_the_ledger_does():
+    # the ground station books its step after MuJoCo's, with the tensions that acted (finish_lines):
+    # a fitness booked with the last step's tensions let the shipped champion's 'net power' read +63 W
+    # where the ledger gave -4 W (20 test traces)
+    from kite_mj.geometry import kite_geometry
+    from kite_mj.kite import Kite
+    from kite_mj.rollout import fly
+    from kite_mj.wind import parse_wind
+
+    k, task = Kite.build(kite_geometry("pumping-implicit")), make_task("pumping")
+    winds = parse_wind("gusty").traces(5000, k.timestep, np.array([7, 8]))
+    flight = fly(k, _champion(k, task, 2), winds, [7, 8], task=task, ledger=True)
+    assert np.abs(flight.task_summary["energy"]).max() > 100  # the winch did work
+    assert flight.ledger["net_energy"] == pytest.approx(flight.task_summary["energy"], rel=1e-9, abs=1e-6)

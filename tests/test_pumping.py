@@ -101,6 +101,7 @@ def _station(config, tension, wind_speed=8.0, steps=20_000, dt=0.004, depower=0.
         total = tension if retraction_tension is None or run.state[0, PHASE] == 0 else retraction_tension
         sim.tensions[:] = total / 4
         run.actuate(np.array([[0.0, depower]]), np.array([[wind_speed, 0.0, 0.0]]))
+        run.book()  # as after MuJoCo's step, the same tensions
         out[k] = run.state[0, [LENGTH, SPEED, PHASE, POWER]]
     return out, tendon_range[:, kite.line_tendon_ids]
 

@@ -188,9 +188,13 @@ class PumpingConfig:
 # its brake: neither may generate, kite_mj.energy books the same), so the energies are net too.
 STATE = ("steer", "depower", "length", "speed", "phase", "power", "tension", "energy", "traction_energy",
          "retraction_energy", "traction_time", "retraction_time", "cycles", "banked_energy", "winch_power",
-         "actuator_power")
+         "actuator_power", "step_length", "step_depower", "step_steer", "cycle_closed")
 (STEER, DEPOWER, LENGTH, SPEED, PHASE, POWER, TENSION, ENERGY, TRACTION_ENERGY, RETRACTION_ENERGY, TRACTION_TIME,
- RETRACTION_TIME, CYCLES, BANKED_ENERGY, WINCH_POWER, ACTUATOR_POWER) = range(len(STATE))
+ RETRACTION_TIME, CYCLES, BANKED_ENERGY, WINCH_POWER, ACTUATOR_POWER, STEP_LENGTH, STEP_DEPOWER, STEP_STEER,
+ CYCLE_CLOSED) = range(len(STATE))
+# ground_station sets the step's controls (the step_* columns: this step's reel-out, and the depower and
+# steering motors' moves) from the tensions it measured; book_step, after MuJoCo's step, books their work
+# with the tensions that acted during it (implicit lines: finish_lines'; the others: the same ones).
 # Order of the ground station's constants (PumpingRun.params).
 PARAMS = ("dt", "gain", "throw", "depower_max", "reel_out_factor", "max_factor", "n_outputs", "min_force",
           "reel_in_speed", "max_out", "max_in", "acceleration", "min_length", "max_length", "rear_offset",
@@ -219,18 +223,13 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
     for i in range(command.shape[0]):
         s = state[i]
         if not flying[i]:
-            s[POWER] = s[WINCH_POWER] = s[ACTUATOR_POWER] = 0.0
             continue
         for k in range(n_outputs):
             command[i, k] = min(max(command[i, k], -COMMAND_LIMIT), COMMAND_LIMIT)
         steer, depower = s[STEER], s[DEPOWER]
         s[STEER] += gain * (command[i, 0] - s[STEER])
         s[DEPOWER] += gain * (command[i, 1] + COMMAND_LIMIT - s[DEPOWER])
-        # The motors' work on the rear lines this step (their rest lengths change by dD +- dS beyond
-        # the winch's), counted only when they pull line in under tension: energy spent, never gained.
-        rear_sum, rear_difference = tensions[i, 2] + tensions[i, 3], tensions[i, 2] - tensions[i, 3]
-        spent = (max(0.0, -rear_sum * (s[DEPOWER] - depower) * depower_max)
-                 + max(0.0, -rear_difference * (s[STEER] - steer) * throw))
+
         factor = reel_out_factor if n_outputs < 3 else (command[i, 2] + COMMAND_LIMIT) * max_factor
         total = tensions[i, 0] + tensions[i, 1] + tensions[i, 2] + tensions[i, 3]
         wind_speed = math.sqrt(wind[i, 0] * wind[i, 0] + wind[i, 1] * wind[i, 1])  # the anemometer
@@ -256,25 +255,46 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
         if length > max_length or length < min_length:  # the drum's end stops
             length = min(max(length, min_length), max_length)
             speed = 0.0
-        winch = total * (length - before) / dt
-        power = winch - spent / dt
-        s[SPEED], s[LENGTH], s[PHASE], s[POWER], s[TENSION] = speed, length, phase, power, total
-        s[WINCH_POWER], s[ACTUATOR_POWER] = winch, spent / dt
-        s[ENERGY] += power * dt
-        if phase == 0.0:
-            s[TRACTION_ENERGY] += power * dt
-            s[TRACTION_TIME] += dt
-            if retracting:  # back at L_min: a whole cycle
-                s[CYCLES] += 1.0
-                s[BANKED_ENERGY] = s[ENERGY]
-        else:
-            s[RETRACTION_ENERGY] += power * dt
-            s[RETRACTION_TIME] += dt
+        s[SPEED], s[LENGTH], s[PHASE], s[TENSION] = speed, length, phase, total
+        s[STEP_LENGTH], s[STEP_DEPOWER], s[STEP_STEER] = length - before, s[DEPOWER] - depower, s[STEER] - steer
+        s[CYCLE_CLOSED] = 1.0 if phase == 0.0 and retracting else 0.0  # back at L_min: a whole cycle
         for k in range(2):
             tendon_range[i, front_ids[k], 1] = length
         rear = length + rear_offset + s[DEPOWER] * depower_max
         tendon_range[i, rear_ids[0], 1] = rear + throw * s[STEER]
         tendon_range[i, rear_ids[1], 1] = rear - throw * s[STEER]
+
+
+@numba.njit(cache=True, nogil=True)
+def book_step(state, tensions, flying, params):
+    """After MuJoCo's step: the ground station's net power and energies for N kites from the tensions
+    (N, 4) N that acted during it. The winch receives total tension x reel-out; the depower and
+    steering motors moved the rear lines' rest lengths by dD +- dS beyond the winch's, which costs
+    work only when they pull line in under tension (energy spent, never gained: a motor letting line
+    out under tension is braked). flying (N,): the kites that flew the step."""
+    dt, throw, depower_max = params[0], params[2], params[3]
+    for i in range(state.shape[0]):
+        s = state[i]
+        if not flying[i]:
+            s[POWER] = s[WINCH_POWER] = s[ACTUATOR_POWER] = 0.0
+            continue
+        total = tensions[i, 0] + tensions[i, 1] + tensions[i, 2] + tensions[i, 3]
+        rear_sum, rear_difference = tensions[i, 2] + tensions[i, 3], tensions[i, 2] - tensions[i, 3]
+        spent = (max(0.0, -rear_sum * s[STEP_DEPOWER] * depower_max)
+                 + max(0.0, -rear_difference * s[STEP_STEER] * throw))
+        winch = total * s[STEP_LENGTH] / dt
+        power = winch - spent / dt
+        s[POWER], s[WINCH_POWER], s[ACTUATOR_POWER] = power, winch, spent / dt
+        s[ENERGY] += power * dt
+        if s[PHASE] == 0.0:
+            s[TRACTION_ENERGY] += power * dt
+            s[TRACTION_TIME] += dt
+            if s[CYCLE_CLOSED] == 1.0:
+                s[CYCLES] += 1.0
+                s[BANKED_ENERGY] = s[ENERGY]
+        else:
+            s[RETRACTION_ENERGY] += power * dt
+            s[RETRACTION_TIME] += dt
 
 
 @numba.njit(cache=True, nogil=True)
@@ -466,10 +486,15 @@ class PumpingRun:
         self.x = np.zeros((n, len(INPUT_NAMES)))
         self.sheared = np.zeros((n, 3))
         self.reset(np.arange(n))
+        sim.after_step_hook = self.book  # the step's work, booked with the tensions that acted
         # the kernels' groups: the ground station, the wind shear, the tethers' drag
         self.station = (self.params, self.front_ids, self.rear_ids, self.state, c.min_length, self.x)
         self.shear = (c.shear, c.shear_reference_height, self.sheared)
         self.drag = (c.tether_drag, float(g.air_density), c.line_drag_coefficient, c.line_diameter)
+
+    def book(self) -> None:
+        """After MuJoCo's step (kite_mj.sim: SimState.after_step): book_step for this run's kites."""
+        book_step(self.state, self.sim.tensions, self.sim.flying, self.params)
 
     def reset(self, ids: np.ndarray) -> None:
         """Ground stations `ids` back at the start: line at the kite's length, nothing banked."""
