@@ -235,6 +235,10 @@ def cmd_fly(args) -> int:
     print(f"{what}, task {task.name}, wind {wind.name}, seed {args.seed}: wrote {out}")
     for line in _analysis_lines(record):
         print("  " + line)
+    residual = float(record.get("ledger_residual_fraction", np.zeros(1))[0])
+    if residual > 0.01:  # the energy ledger: more than 1 % of its largest term made by the model
+        print(f"warning: the model made energy in this flight ({100 * residual:+.0f} % of the energy ledger's "
+              "largest term): its numbers are not physical (docs/energy.md)", file=sys.stderr)
     return 0
 
 

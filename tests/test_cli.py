@@ -294,3 +294,12 @@ def test_ctrl_c_and_memory_errors_are_one_line(monkeypatch, capsys):
     assert main(["analyze", "f.npz"]) == 130 and "kite-mj analyze: interrupted" in capsys.readouterr().err
     monkeypatch.setattr(cli, "cmd_analyze", too_big)
     assert main(["analyze", "f.npz"]) == 2 and "not enough memory" in capsys.readouterr().err
+
+
+def test_fly_warns_when_the_model_made_energy(tmp_path, capsys):
+    # the shipped pumping champion on its own kite: the explicit elastic lines that snap (docs/energy.md)
+    champion = str(pathlib.Path(__file__).resolve().parent.parent / "models/controllers/pumping_dtrnn_seed5.json")
+    assert main(["fly", "--controller", champion, "--duration", "60", "--out", str(tmp_path / "p.npz")]) == 0
+    assert "warning: the model made energy" in capsys.readouterr().err
+    assert main(["fly", "--steer", "sine:0.2:8", "--duration", "5", "--out", str(tmp_path / "f.npz")]) == 0
+    assert "warning: the model made energy" not in capsys.readouterr().err
