@@ -14,11 +14,13 @@ One step, for every kite still flying (world frame, SI units):
              (motor, ground station: rest lengths into tendon_range), wind();
   push(wind) the aero forces (kite_mj.aero) plus the elastic lines' forces
              into qfrc_applied; the run adds its own (tether drag);
-  advance()  MuJoCo's step (with KiteSim(ledger=True) the energy ledger,
-             kite_mj.energy, books it; implicit lines read the tension that
-             acted, finish_lines), then the books: a particle at z <= 0 has crashed,
-             a bad-acceleration warning or a non-finite state has diverged
-             (flagged, never reset); stopped kites keep their last state.
+  advance()  MuJoCo's step; after_step(): implicit lines read the tension
+             that acted (finish_lines) and the run books the step with it
+             (the ground station's work); with KiteSim(ledger=True) the energy
+             ledger (kite_mj.energy) books it too; then the books: a particle
+             at z <= 0 has crashed, a bad-acceleration warning or a non-finite
+             state has diverged (flagged, never reset); stopped kites keep
+             their last state.
 A task with networks does sense .. push in one compiled call a step
 (Task.compile), on the same kernels; tests/test_digests.py holds every path
 to its digest.
