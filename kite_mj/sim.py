@@ -307,11 +307,13 @@ class KiteSim(SimState):
 
             self.ledger = Ledger(kite, n)
             self._constraint = b.bind("qfrc_constraint")
-        self._books = _Books(kite, n)
-        self.crashed, self.diverged = self._books.crashed, self._books.diverged
-        self.steps_flown, self.sums, self.step_force = (self._books.steps_flown, self._books.sums,
-                                                        self._books.step_force)
+        self._bind_books(_Books(kite, n))
         self._active = None  # the ids to step, None for all: recomputed when a kite stops
+
+    def _bind_books(self, books: "_Books") -> None:
+        self._books = books
+        self.crashed, self.diverged = books.crashed, books.diverged
+        self.steps_flown, self.sums, self.step_force = books.steps_flown, books.sums, books.step_force
 
     def start(self, qpos0: np.ndarray) -> None:
         """Every kite at rest at qpos0 (N, nq), flying, books cleared."""
@@ -380,10 +382,7 @@ class CallbackSim(KiteSim):
         nq, ns = kite.model.nq, kite.model.nsensor
         SimState.__init__(self, kite, np.zeros((n, nq)), np.zeros((n, nq)), np.zeros((n, nq)), np.zeros((n, ns)),
                           np.stack([m.tendon_range for m in self.models]))
-        self._books = _Books(kite, n)
-        self.crashed, self.diverged = self._books.crashed, self._books.diverged
-        self.steps_flown, self.sums, self.step_force = (self._books.steps_flown, self._books.sums,
-                                                        self._books.step_force)
+        self._bind_books(_Books(kite, n))
         self._active = None
         self.ledger = None  # the energy ledger is KiteSim's
         self._wind = np.zeros((n, 3))
