@@ -397,7 +397,8 @@ def cmd_grid(args) -> int:
         return 0
     start = time.perf_counter()
     try:
-        results = run_grid(grid, pathlib.Path(args.out), use_ray=not args.no_ray, address=args.address)
+        results = run_grid(grid, pathlib.Path(args.out), use_ray=not args.no_ray, address=args.address,
+                           workers=args.workers)
     except CheckpointError as err:
         raise ValueError(str(err)) from None
     robust = sum(r["robust"] for r in results)
@@ -720,6 +721,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--address", help="an existing Ray cluster (auto, or ray://HOST:PORT); default: a local "
                    "instance on 127.0.0.1 with one run per core")
     p.add_argument("--no-ray", action="store_true", help="run the cells one after another in this process")
+    p.add_argument("--workers", type=int, help="the local instance's runs at once (default: one per core; more "
+                   "lets the last runs finish together)")
     p.add_argument("--status", action="store_true", help="only say how far each condition is; run nothing")
     p.set_defaults(func=cmd_grid)
 

@@ -36,7 +36,10 @@ this machine, listening on 127.0.0.1 only, with as many workers as cores, so
 that each core evolves one run (the runs are independent; a one-thread batch
 is the most efficient use of a core). `address` reaches an existing cluster
 instead; `use_ray=False` runs the cells one after another in this process
-with all cores. The results are the same bit for bit either way.
+with all cores. `workers` sets the local instance's count instead of the
+cores': fewer leaves a core free; more runs more cells at once, each slower,
+so that the last cells of a grid finish together rather than one after
+another on a single busy core. The results are the same bit for bit either way.
 """
 
 from __future__ import annotations
@@ -263,8 +266,12 @@ def _line(result: dict, done: int, total: int, started: float, work_done: int, w
 
 
 def run_grid(grid: Grid, root: pathlib.Path, use_ray: bool = True, address: str | None = None,
-             echo=print) -> list[dict]:
+             echo=print, workers: int | None = None) -> list[dict]:
     """Run every unfinished cell of the grid; returns the cells' summaries in grid order."""
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"workers must be a whole number >= 1, got {workers!r}")
+    if workers is not None and (address is not None or not use_ray):
+        raise ValueError("workers sets the local Ray instance's size; it cannot go with an --address or --no-ray")
     root = pathlib.Path(root)
     prepare(grid, root)
     cells = grid.cells()
@@ -293,7 +300,7 @@ def run_grid(grid: Grid, root: pathlib.Path, use_ray: bool = True, address: str 
             echo(line(c, r))
         return [results[(c.name, c.seed)] for c in cells]
 
-    ray = _ray(address)
+    ray = _ray(address, workers)
     # A worker lost to the system (killed, out of memory, a node gone) is retried: a
     # retried cell resumes from its last checkpoint, so the result is the same.
     remote = ray.remote(num_cpus=1, max_retries=3)(run_cell)
@@ -334,8 +341,9 @@ def run_grid(grid: Grid, root: pathlib.Path, use_ray: bool = True, address: str 
     return [results[(c.name, c.seed)] for c in cells]
 
 
-def _ray(address: str | None):
-    """Ray, connected: to `address`, or to a new local instance on loopback."""
+def _ray(address: str | None, workers: int | None = None):
+    """Ray, connected: to `address`, or to a new local instance on loopback with `workers` CPUs
+    (default: the cores)."""
     if address is None:
         # Before Ray starts: every Ray process of a local instance then
         # listens on 127.0.0.1 only (measured with ray 2.61).
@@ -346,7 +354,7 @@ def _ray(address: str | None):
         raise ValueError(f"kite-mj grid runs on Ray: {_pip_install_ray()}, or give --no-ray") from None
     if not ray.is_initialized():
         if address is None:
-            ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
+            ray.init(num_cpus=workers or os.cpu_count(), include_dashboard=False, log_to_driver=False,
                      configure_logging=False)
         else:
             _check_address(address)

@@ -257,3 +257,26 @@ def test_an_address_without_a_cluster_is_one_clear_error_not_a_wait(monkeypatch)
     with pytest.raises(ValueError, match="nothing answers at --address 127.0.0.1:1"):
         grid_module._ray("127.0.0.1:1")
     assert time.perf_counter() - start < 30
+
+
+def test_workers_sizes_the_local_instance_and_bad_counts_are_refused(monkeypatch, tmp_path):
+    """--workers N gives the local Ray instance N CPUs (one run each); a count below 1, or with an
+    --address or --no-ray, is one clear error before anything runs."""
+    import ray
+
+    from kite_mj import grid as grid_module
+
+    seen = {}
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)
+    monkeypatch.setattr(ray, "init", lambda **kwargs: seen.update(kwargs))
+    grid_module._ray(None, 3)
+    assert seen["num_cpus"] == 3
+    grid_module._ray(None)
+    assert seen["num_cpus"] == os.cpu_count()
+    grid = Grid.parse("seeds = [1]\n[conditions.a]\n")
+    for kwargs, message in (({"workers": 0}, "workers must be a whole number >= 1, got 0"),
+                            ({"workers": 2, "address": "auto"}, "cannot go with an --address or --no-ray"),
+                            ({"workers": 2, "use_ray": False}, "cannot go with an --address or --no-ray")):
+        with pytest.raises(ValueError, match=message):
+            run_grid(grid, tmp_path / "g", **kwargs)
+    assert not (tmp_path / "g").exists()
