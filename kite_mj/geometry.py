@@ -55,6 +55,19 @@ class KiteGeometry:
     # Which row the front and rear lines attach to (their wingtip particles).
     front_row: int = 0
     rear_row: int = -1
+    # Which column each front line attaches to, counted from its wingtip
+    # inward: 0 the wingtips (the paper's), 1 on the 5-column arc the leading
+    # edge 45 deg up it. A real LEI kite's front bridle spreads along its
+    # leading edge, so the line pulls inboard of the tip. It sets how far the
+    # kite depowers: hung from the front lines alone (rear lines slack) the
+    # kite pitches about the line through the front attachments, and the arc's
+    # crown, 2 m above the wingtips, has drag that pitches it up. From the tips
+    # that stops it at about 3 deg (whole-kite CL 0.15-0.25); from column 1 the
+    # aero moment is nose-down down to about -5 deg, so the rear lines stay
+    # taut and the depower sets the angle (scripts/measure_pumping.py
+    # --depower-only; docs/pumping.md). The rear lines' rest length adds what
+    # keeps the zenith pose's chord level (rear_line_length).
+    front_line_column: int = 0
     # Paper, section 2.1: "the time step ... is kept relatively small at 0.004".
     timestep: float = 0.004
     gravity: float = 9.81
@@ -74,7 +87,7 @@ class KiteGeometry:
     # symmetric flat plate (scripts/make_polar.py writes both, with sources).
     polar: str = "polar.csv"
     # Constraint stiffness: solref time constant 2 * timestep (MuJoCo's
-    # minimum) and a hard impedance; MUJOCO-NOTES.md measured 1.4 mm link
+    # minimum) and a hard impedance; measured on this model, 1.4 mm link
     # drift and 15.6 mm line overshoot under ~1 kN with these.
     solref: tuple[float, float] = (0.008, 1.0)
     solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.001, 0.5, 2.0)
@@ -110,6 +123,9 @@ class KiteGeometry:
                 problems.append(f"{name} must be positive, got {getattr(self, name)}")
         if not -self.n_rows <= self.front_row < self.n_rows or not -self.n_rows <= self.rear_row < self.n_rows:
             problems.append(f"front_row and rear_row must index one of the {self.n_rows} rows")
+        if not 0 <= self.front_line_column < (self.n_cols - 1) / 2:
+            problems.append(f"front_line_column must be in [0, {(self.n_cols - 1) / 2:g}) (from the wingtip to short "
+                            f"of the centre), got {self.front_line_column}")
         if self.anchor_half_spacing < 0 or self.anchor_half_spacing >= self.arc_radius:
             problems.append("anchor_half_spacing must be in [0, arc_radius)")
         if not 0 <= self.pressure_centre <= 1:
@@ -149,7 +165,24 @@ class KiteGeometry:
 
     @property
     def rear_line_length(self) -> float:
-        return self.line_length + self.rear_trim
+        """Rest length of the rear lines (m): line_length + rear_trim, plus, for front lines
+        inboard of the tips, what the rear lines need to hold the zenith pose's chord level."""
+        if self.front_line_column == 0:  # equal lines by symmetry (the older models' numbers, bit for bit)
+            return self.line_length + self.rear_trim
+        tip = self._attachment_offset(0)
+        height = self._height_for(self.line_length, self._attachment_offset(self.front_line_column))
+        return math.hypot(self.chord / 2, tip[0], height + tip[1]) + self.rear_trim
+
+    def _attachment_offset(self, column: int) -> tuple[float, float]:
+        """(dy, dz) m of the right-hand particle `column` from its anchor sideways and from the
+        arc centre's height (dz >= 0: up the arc)."""
+        y, z = self.arc_offsets()[column]
+        return abs(y) - self.anchor_half_spacing, z
+
+    def _height_for(self, length: float, offset: tuple[float, float]) -> float:
+        """Arc centre's height (m) at zenith with a line of `length` exactly taut to a particle
+        at `offset` (_attachment_offset) half a chord from the anchor along x."""
+        return math.sqrt(length**2 - (self.chord / 2) ** 2 - offset[0] ** 2) - offset[1]
 
     def row_force_shares(self) -> np.ndarray:
         """(n_rows,) each row's share of a slice's force, summing to 1.
@@ -181,9 +214,12 @@ class KiteGeometry:
 
     def tether_height(self) -> float:
         """Height (m) of the wingtips at zenith with the shorter lines exactly taut."""
-        dy = self.arc_radius - self.anchor_half_spacing
-        dx = self.chord / 2
-        return math.sqrt(min(self.line_length, self.rear_line_length) ** 2 - dx**2 - dy**2)
+        if self.front_line_column == 0:
+            dy = self.arc_radius - self.anchor_half_spacing
+            dx = self.chord / 2
+            return math.sqrt(min(self.line_length, self.rear_line_length) ** 2 - dx**2 - dy**2)
+        return min(self._height_for(self.line_length, self._attachment_offset(self.front_line_column)),
+                   self._height_for(self.rear_line_length, self._attachment_offset(0)))
 
     def zenith_positions(self) -> np.ndarray:
         """(n_rows, n_cols, 3) m: the kite directly above the anchors, lines taut.
@@ -224,10 +260,10 @@ class KiteGeometry:
 
         Left is +y (column n_cols-1), right is -y (column 0).
         """
-        last = self.n_cols - 1
+        last, f = self.n_cols - 1, self.front_line_column
         return {
-            "front_left": ((self.front_row, last), "anchor_front_left"),
-            "front_right": ((self.front_row, 0), "anchor_front_right"),
+            "front_left": ((self.front_row, last - f), "anchor_front_left"),
+            "front_right": ((self.front_row, f), "anchor_front_right"),
             "rear_left": ((self.rear_row, last), "anchor_rear_left"),
             "rear_right": ((self.rear_row, 0), "anchor_rear_right"),
         }
@@ -259,6 +295,11 @@ KITES = {
     # only (MuJoCo's implicit integrator, per-kite tendon dampers).
     "pumping-implicit": lambda: KiteGeometry(line_stiffness=614_600.0 * 0.25, line_damping=473.0 * 0.25,
                                              line_model="implicit"),
+    # pumping-implicit with the front lines on the leading edge 45 deg up the arc (front_line_column 1),
+    # as an LEI kite's front bridle pulls inboard of the tips: it depowers to no lift with its rear
+    # lines still taut (docs/pumping.md, "A depower that depowers").
+    "pumping-inboard": lambda: KiteGeometry(line_stiffness=614_600.0 * 0.25, line_damping=473.0 * 0.25,
+                                            line_model="implicit", front_line_column=1),
 }
 
 

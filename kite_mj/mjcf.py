@@ -40,7 +40,7 @@ def build_spec(geometry: KiteGeometry = KiteGeometry()) -> mujoco.MjSpec:
     opt = spec.option
     opt.timestep = g.timestep
     opt.gravity = [0.0, 0.0, -g.gravity]
-    # Euler + Newton: stable with these stiff constraints (MUJOCO-NOTES.md);
+    # Euler + Newton: stable with these stiff constraints (measured on this model while it was designed);
     # CG and implicitfast blew up, PGS drifted.
     opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     if g.elastic_lines and g.line_model == "implicit":

@@ -116,7 +116,7 @@ class V3Geometry:
     tether_segments: int = 8
     # Length of the tether in the build pose (m); a replay sets the real one.
     build_tether_length: float = 250.0
-    # The canopy's constraints as the default kite's (MUJOCO-NOTES.md), timestep 4 ms as the paper's.
+    # The canopy's constraints as the default kite's (models/README.md), timestep 4 ms as the paper's.
     timestep: float = 0.004
     gravity: float = 9.81
     air_density: float = 1.225  # ISA sea level; the flight: 15 C at sea level (1.225)

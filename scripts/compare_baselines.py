@@ -1,6 +1,7 @@
 """The pumping task's two hand-written baselines (kite_mj.baselines) on the same unseen traces.
 
   python scripts/compare_baselines.py --traces 20 --station default field
+  python scripts/compare_baselines.py --traces 20 --station field --kite pumping-inboard --depower-max 0.8
 prints one markdown row per station and baseline: whole-cycle power (mean and worst flight), crash rate,
 whole cycles per flight, and the medians of traction power, reel-out factor and duty cycle
 (kite_mj.power.assess_policy), on gusty 180 s traces from kite_mj.tasks.pumping.TEST_SEED.
@@ -44,13 +45,16 @@ def main(argv=None) -> int:
     p.add_argument("--seconds", type=float, default=180.0)
     p.add_argument("--first-seed", type=int, default=TEST_SEED)
     p.add_argument("--station", nargs="+", choices=sorted(STATIONS), default=["default", "field"])
+    p.add_argument("--kite", help="a geometry.KITES variant (default: the pumping task's)")
+    p.add_argument("--depower-max", type=float, help="the depower throw, m (default: the task's)")
     args = p.parse_args(argv)
     print("| station | baseline | whole cycles, mean (W) | worst flight (W) | crash rate | cycles per flight | "
           "traction power (W) | reel-out factor | duty cycle |")
     print("|---|---|---|---|---|---|---|---|---|")
     for station in args.station:
-        task = make_task("pumping", STATIONS[station])
-        kite = Kite.build(dataclasses.replace(kite_geometry(task.kite), line_length=task.config.min_length))
+        options = STATIONS[station] if args.depower_max is None else {**STATIONS[station], "depower_max": args.depower_max}
+        task = make_task("pumping", options)
+        kite = Kite.build(dataclasses.replace(kite_geometry(args.kite or task.kite), line_length=task.config.min_length))
         for name, make in baselines(kite, task).items():
             r, _ = assess_policy(kite, make, task, parse_wind("gusty"), args.traces, args.seconds, args.first_seed)
             print(f"| {station} | {name} | {r['cycle_power_mean']:.0f} | {r['cycle_power_min']:.0f} | "

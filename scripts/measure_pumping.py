@@ -13,6 +13,8 @@ more than 100 N in one step, and the share of steps in which a line is slack
 
     .venv/bin/python scripts/measure_pumping.py [--traces 10]
     .venv/bin/python scripts/measure_pumping.py --depower-only --depower-max 0.8 --wind-speed 14
+    .venv/bin/python scripts/measure_pumping.py --depower-only --kite pumping-inboard --depower-max 0.8
+    .venv/bin/python scripts/measure_pumping.py --steering-step pumping-implicit pumping-inboard
 """
 
 import argparse
@@ -44,10 +46,11 @@ def chatter(tensions: np.ndarray, flying: np.ndarray) -> tuple[np.ndarray, np.nd
     return jumps / steps, bounces / steps
 
 
-def depower_curve(levels=np.linspace(0.0, 1.0, 11), depower_max=None, wind_speed=8.0):
+def depower_curve(levels=np.linspace(0.0, 1.0, 11), depower_max=None, wind_speed=8.0, kite_name=None):
     """The kite held at 25 m in constant wind of `wind_speed` m/s at fixed depower levels (fractions of
     depower_max, m; default the task's): mean angle of attack, the whole kite's CL at its centre slices'
-    angle (kite_mj.references), elevation, tension and the rear lines' share."""
+    angle (kite_mj.references), elevation, tension and the rear lines' share. `kite_name`: a
+    geometry.KITES variant (default: the task's)."""
     import dataclasses
     import math
 
@@ -58,7 +61,7 @@ def depower_curve(levels=np.linspace(0.0, 1.0, 11), depower_max=None, wind_speed
     if depower_max is not None:
         options["depower_max"] = depower_max
     task = make_task("pumping", options)
-    kite = Kite.build(kite_geometry(task.kite))
+    kite = Kite.build(kite_geometry(kite_name or task.kite))
     whole = whole_kite_polar(kite)
     steps = int(round(30.0 / kite.timestep))
     c = PRESETS["constant"]
@@ -93,14 +96,53 @@ def depower_curve(levels=np.linspace(0.0, 1.0, 11), depower_max=None, wind_speed
               + (" crashed" if flight.crashed[i] or flight.diverged[i] else ""))
 
 
+def steering_step(kite_names, levels=(0.05, 0.1, 0.2)):
+    """Each kite hovering at 25 m in constant 8 m/s wind, then a steering step at 10 s: the azimuth
+    (deg) 1 s after the step, how fast it turns."""
+    import dataclasses
+    import math
+
+    from kite_mj.wind import PRESETS, Wind
+
+    levels = np.asarray(levels, float)
+    task = make_task("pumping", {"reel_out_factor": 0.0})
+    wind = Wind(phases=((dataclasses.replace(PRESETS["constant"], base_speed=8.0), math.inf),), name="constant 8")
+
+    class Step:
+        def reset(self, n):
+            self.out = np.zeros((n, 2))
+            self.out[:, 1] = -0.5
+
+        def __call__(self, t, x):
+            self.out[:, 0] = levels if t >= 10.0 else 0.0
+            return self.out
+
+    print("Steering step at 10 s from a hover at 25 m, constant 8 m/s: azimuth (deg) at 11 s")
+    print("| kite | " + " | ".join(f"steering {s:g}" for s in levels) + " |")
+    print("|---|" + "---|" * len(levels))
+    for name in kite_names:
+        kite = Kite.build(kite_geometry(name))
+        steps = int(round(11.0 / kite.timestep))
+        flight = fly(kite, Step(), wind.traces(steps, kite.timestep, range(len(levels))), np.arange(len(levels)),
+                     task=task, record=True)
+        az = [math.degrees(path_angles(flight.record["positions"][:, i])[0][-1]) for i in range(len(levels))]
+        print(f"| {name} | " + " | ".join(f"{a:.1f}" for a in az) + " |")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--traces", type=int, default=10)
     parser.add_argument("--depower-max", type=float, help="the depower throw, m (default: the task's)")
     parser.add_argument("--wind-speed", type=float, default=8.0, help="the depower curve's constant wind, m/s")
     parser.add_argument("--depower-only", action="store_true", help="skip the chatter measurement")
+    parser.add_argument("--kite", help="the depower curve's kite variant (default: the pumping task's)")
+    parser.add_argument("--steering-step", nargs="+", metavar="KITE",
+                        help="only the steering step (steering_step) of these kite variants")
     args = parser.parse_args()
-    depower_curve(depower_max=args.depower_max, wind_speed=args.wind_speed)
+    if args.steering_step:
+        steering_step(args.steering_step)
+        return
+    depower_curve(depower_max=args.depower_max, wind_speed=args.wind_speed, kite_name=args.kite)
     if args.depower_only:
         return
     print()

@@ -13,17 +13,21 @@ def test_default_kite_is_the_papers_two_rows_of_five():
     assert g.particle_masses().sum() == pytest.approx(g.total_mass)
 
 
+@pytest.mark.parametrize("column", [0, 1])
 @pytest.mark.parametrize("trim", [-0.05, 0.0, 0.1])
-def test_shorter_lines_are_exactly_taut_at_zenith(trim):
-    g = KiteGeometry(rear_trim=trim)
+def test_shorter_lines_are_exactly_taut_at_zenith(trim, column):
+    """One pair of lines is exactly taut, the other slack by about |rear_trim|; none stretched."""
+    g = KiteGeometry(rear_trim=trim, front_line_column=column)
     pos = g.zenith_positions()
     anchors = g.anchors()
-    shorter = min(g.line_length, g.rear_line_length)
+    slack = {}
     for name, (row_col, anchor) in g.lines().items():
-        length = np.linalg.norm(pos[row_col] - anchors[anchor])
-        limit = g.rear_line_length if name.startswith("rear") else g.line_length
-        assert length == pytest.approx(shorter, abs=1e-12)
-        assert length <= limit + 1e-12  # no line starts stretched past its limit
+        rest = g.rear_line_length if name.startswith("rear") else g.line_length
+        slack[name] = rest - np.linalg.norm(pos[row_col] - anchors[anchor])
+    assert min(slack.values()) == pytest.approx(0.0, abs=1e-12)  # no line starts stretched past its limit
+    assert max(slack.values()) <= 1.01 * abs(trim) + 1e-12  # the pairs' directions differ a little inboard
+    if trim == 0:
+        assert max(slack.values()) == pytest.approx(0.0, abs=1e-12)
 
 
 def test_zenith_arc_is_a_semicircle_seen_from_the_front():
@@ -39,6 +43,7 @@ def test_zenith_arc_is_a_semicircle_seen_from_the_front():
 @pytest.mark.parametrize("change, word", [
     ({"n_rows": 1}, "n_rows"), ({"row_masses": (1.0,)}, "row_masses"), ({"chord": -1.0}, "chord"),
     ({"anchor_half_spacing": 5.0}, "anchor_half_spacing"), ({"rear_row": 7}, "rear_row"),
+    ({"front_line_column": 2}, "front_line_column"), ({"front_line_column": -1}, "front_line_column"),
 ])
 def test_bad_geometry_is_refused_by_name(change, word):
     with pytest.raises(ValueError, match=word):
@@ -49,3 +54,18 @@ def test_variants_are_one_argument_away():
     g = KiteGeometry(n_rows=3, n_cols=7, row_masses=(1.0, 0.6, 0.4))
     assert len(g.zenith_positions().reshape(-1, 3)) == 21
     assert g.n_slices == 6
+
+
+def test_inboard_front_lines_pull_on_the_leading_edge_45_deg_up_the_arc_with_all_lines_taut():
+    """front_line_column 1: the front lines end on the leading edge one column in from each tip, and
+    at trim 0 the rear lines are just as taut, the chord level (the zenith pose the kite starts from)."""
+    g = KiteGeometry(front_line_column=1)
+    lines = g.lines()
+    assert lines["front_left"][0] == (0, g.n_cols - 2) and lines["front_right"][0] == (0, 1)
+    assert lines["rear_left"][0] == (g.rear_row, g.n_cols - 1)
+    pos, anchors = g.zenith_positions(), g.anchors()
+    for name, (row_col, anchor) in lines.items():
+        rest = g.rear_line_length if name.startswith("rear") else g.line_length
+        assert np.linalg.norm(pos[row_col] - anchors[anchor]) == pytest.approx(rest, abs=1e-12)
+    assert g.rear_line_length < g.line_length - 1.0  # the tips hang 1.41 m below the front attachments
+    assert KiteGeometry(front_line_column=0).rear_line_length == KiteGeometry().line_length

@@ -1,5 +1,6 @@
 """The pumping task's physics: winch, ground station, depower, elastic lines, tether drag."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -13,7 +14,7 @@ from kite_mj.rollout import fly
 from kite_mj.sim import KiteSim
 from kite_mj.tasks import make_task
 from kite_mj.tether import elastic_line_forces, line_drag_forces
-from kite_mj.wind import parse_wind
+from kite_mj.wind import PRESETS, Wind, parse_wind
 
 
 @pytest.fixture(scope="module")
@@ -269,6 +270,34 @@ def test_depower_lowers_the_angle_of_attack_monotonically(pumping_kite):
     alpha = np.degrees(flight.record["alpha"][steps // 2:]).mean(axis=(0, 2))
     assert np.all(np.diff(alpha) < 0), alpha
     assert alpha[0] - alpha[-1] > 4.0
+
+
+def test_inboard_front_lines_depower_below_the_wingtip_kites_floor_with_the_rear_lines_taut():
+    """Past about 0.3 m of depower the wingtip-bridled kite's rear lines go slack and its pull stops
+    falling (the floor: hung from the front lines alone, its crown's drag pitches it up); with the front
+    lines inboard (pumping-inboard) the rear lines stay taut and the pull keeps falling
+    (scripts/measure_pumping.py --depower-only). Constant 14 m/s, held at 25 m, 0.4 and 0.8 m."""
+    levels = np.array([0.5, 1.0])  # of depower_max 0.8 m
+    task = make_task("pumping", {"reel_out_factor": 0.0, "depower_max": 0.8})
+    pulls = {}
+    for name in ("pumping-implicit", "pumping-inboard"):
+        kite = Kite.build(kite_geometry(name))
+        steps = int(12 / kite.timestep)
+        c = PRESETS["constant"]
+        wind = Wind(phases=((dataclasses.replace(c, base_speed=14.0, max_speed=14.0), math.inf),), name="14")
+        flight = fly(kite, Scripted(depower=lambda t, x: levels - 0.5), wind.traces(steps, kite.timestep, [0, 1]),
+                     np.arange(2), task=task, record=True)
+        assert not (flight.crashed | flight.diverged).any()
+        tensions = flight.record["tensions"][steps // 2:]  # (T, 2, 4)
+        pulls[name] = tensions.sum(axis=2).mean(axis=0)
+        rear = tensions[:, :, 2:].sum(axis=2).mean(axis=0)
+        if name == "pumping-implicit":
+            assert rear[1] < 1.0  # slack at 0.8 m
+            assert pulls[name][1] == pytest.approx(pulls[name][0], rel=0.05)  # the floor
+        else:
+            assert np.all(rear > 10.0)  # taut
+            assert pulls[name][1] < 0.8 * pulls[name][0]  # still falling
+    assert pulls["pumping-inboard"][1] < 0.7 * pulls["pumping-implicit"][1]
 
 
 def test_elastic_lines_stretch_a_little_and_do_not_chatter(pumping_kite):

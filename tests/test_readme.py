@@ -7,7 +7,7 @@ import re
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), *sorted((ROOT / "models").glob("**/README.md"))]
 EXAMPLES = [(page, code) for page in PAGES
             for code in re.findall(r"```python\n(.*?)```", page.read_text(encoding="utf-8"), flags=re.S)]
 
@@ -90,7 +90,7 @@ def test_named_modules_files_and_attributes_exist():
                     obj = getattr(obj, name)
             except AttributeError:
                 missing.append(f"{page.name}: {dotted}")
-        for path in set(re.findall(r"`((?:kite_mj|scripts|models|results|tests|docs)/[\w./-]+\.(?:py|md|json|toml|"
+        for path in set(re.findall(r"`((?:kite_mj|scripts|models|results|tests|docs)/[\w./-]+\.(?:py|md|json|toml|csv\.gz|"
                                    r"png|csv|sh|xml))", text)):
             if not (ROOT / path).exists():
                 missing.append(f"{page.name}: {path}")
