@@ -115,7 +115,27 @@ def _task(args):
         under = load_controller(args.controller)[2].get("evolved_under", {})
         if name is None or name == under.get("task", "figure8"):
             name, options = under.get("task", "figure8"), under.get("task_options", {})
-    return make_task(name or "figure8", options)
+    return make_task(name or "figure8", {**options, **_task_options(getattr(args, "task_option", []))})
+
+
+def _task_options(pairs: list[str]) -> dict:
+    """--task-option KEY=VALUE pairs as task options: a number where VALUE reads as one, true/false
+    as a bool, else the text (make_task checks each against its field)."""
+    options = {}
+    for pair in pairs:
+        key, sep, text = pair.partition("=")
+        if not sep or not key.strip() or not text.strip():
+            raise ValueError(f"--task-option must be KEY=VALUE, got {pair!r}")
+        text = text.strip()
+        if text.lower() in ("true", "false"):
+            value = text.lower() == "true"
+        else:
+            try:
+                value = int(text) if text.lstrip("+-").isdigit() else float(text)
+            except ValueError:
+                value = text
+        options[key.strip()] = value
+    return options
 
 
 def _policy(args, kite, task):
@@ -633,6 +653,9 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("fly", help="fly one kite and write its record as NPZ")
     _add_flight_options(p)
     p.add_argument("--start", help="AZIMUTH,ELEVATION in degrees (default: zenith)")
+    p.add_argument("--task-option", action="append", default=[], metavar="KEY=VALUE",
+                   help="a pumping-task setting (a PumpingConfig field), over the controller's own; repeatable. "
+                   "The field station: --task-option reel_out_law=force --task-option retraction_reference_wind=8")
     p.add_argument("--out", default="flight.npz", help="an .npz path (a directory gets flight.npz in it)")
     p.add_argument("--force", action="store_true", help="overwrite --out even if it is not a flight record")
     p.set_defaults(func=cmd_fly)

@@ -13,7 +13,8 @@ station):
     v = speed_at_high sqrt((F - force_low) / (force_high - force_low)), and below force_low its lower
     force controller, reeling in up to full speed at zero force (kite_mj.tasks.pumping.reel_out_law);
     in reel-in full reel_in_speed up to reel_in_force, falling to none at twice it (the lower force
-    controller's set force, holding the kite's pull); the speed moves by at most acceleration dt a step;
+    controller's set force, holding the kite's pull), that band optionally scaled with the wind's
+    dynamic pressure (reel_in_reference_wind); the speed moves by at most acceleration dt a step;
   - steering: kite_mj.tasks.replay's path tracker (replay's gains) aimed at turn points: in traction
     (+-target_azimuth, target_elevation), the side switching when the kite passes +-switch_azimuth
     (figure-eights, as HeadingBaseline and KiteControllers.jl's planner fly them); in the transition and
@@ -61,6 +62,14 @@ class V3PumpingConfig:
     # 808-1291 N 5-95 %) at -3.4 m/s median.
     reel_in_force: float = 950.0
     reel_in_speed: float = 5.0
+    # None: that band at every wind. A speed W0 (m/s, at the wind profile's reference height): the band
+    # scaled by (W / W0)^2, W the wind flown in, so that it follows the dynamic pressure the depowered
+    # kite pulls with (Luchsinger 2013's quasi-steady reel-in force; the paper kite's station has the same,
+    # PumpingConfig.retraction_reference_wind). 6.16 m/s is the given cycles' median 6 m wind, at which the
+    # flight held its 950 N; across those cycles the reel-in force correlates with the 6 m wind squared at
+    # 0.65. With the fixed band the depowered kite pulls more than twice 950 N from 9 m/s at 6 m and
+    # the reel-in never ends.
+    reel_in_reference_wind: float | None = None
     # Depower, fractions of the tape: the flight's set values in traction and reel-in (22 % and 30 %, every
     # given cycle).
     depower_traction: float = 0.22
@@ -97,6 +106,8 @@ class V3PumpingConfig:
                      "reel_in_speed"):
             if not getattr(self, name) > 0:
                 problems.append(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.reel_in_reference_wind is not None and not self.reel_in_reference_wind > 0:
+            problems.append(f"reel_in_reference_wind must be > 0 m/s or None, got {self.reel_in_reference_wind}")
         if self.reel_in_speed > self.max_reel_in_speed:
             problems.append("reel_in_speed must not exceed max_reel_in_speed")
         for name in ("depower_traction", "depower_retraction"):
@@ -159,6 +170,8 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     time_in = {TRACTION: 0.0, TRANSITION: 0.0, REEL_IN: 0.0}
     cycle_starts, cycle_energy = [], []  # the steps at which traction began again, and the energy then
     force = float(cycle.ground_force[0])
+    band = c.reel_in_force if c.reel_in_reference_wind is None else \
+        c.reel_in_force * (float(np.linalg.norm(wind)) / c.reel_in_reference_wind) ** 2
     for i in range(n_steps):
         if i % int(round(1.0 / dt)) == 0:  # the tether's mass follows its length, once a second
             run.carry_tether(length)
@@ -175,7 +188,7 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
             cycle_starts.append(i)
             cycle_energy.append(sum(energy.values()))
         if phase == REEL_IN:
-            wanted = -c.reel_in_speed * min(1.0, max(0.0, 2.0 - force / c.reel_in_force))
+            wanted = -c.reel_in_speed * min(1.0, max(0.0, 2.0 - force / band))
             depower_in[i] = c.depower_retraction
         else:  # traction and the powered climb of the transition: the reel-out law
             wanted = reel_out_law(force, c.force_low, c.force_high, c.speed_at_high, c.max_reel_in_speed)

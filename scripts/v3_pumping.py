@@ -2,6 +2,8 @@
 
     python scripts/v3_pumping.py cycles FLIGHTDATA --out results/v3/pumping [--seconds 450] [--processes 2]
     python scripts/v3_pumping.py curve FLIGHTDATA/20191008_0013.csv.gz --out results/v3/pumping [--speeds 5 6 ... 12]
+    python scripts/v3_pumping.py curve FLIGHTDATA/20191008_0013.csv.gz --out results/v3/pumping-scaled \
+        --reel-in-reference-wind 6.16
 
 `cycles`: for every cycle file of a folder, the model flies its own cycles for `--seconds` from that cycle's
 measured start, in that cycle's wind (kite_mj.windprofile, the kite's airspeed), and is compared with the
@@ -58,9 +60,10 @@ def _one_cycle(job):
 def _one_speed(job):
     from kite_mj import v3_pumping
 
-    path, seconds, speed = job
-    result = v3_pumping.fly(load_cycle(path), seconds, profile=WindProfile(source="6m"), wind_speed=speed)
-    return {"wind_at_6m": speed, **_flight_numbers(result)}
+    path, seconds, speed, reference = job
+    config = v3_pumping.V3PumpingConfig(reel_in_reference_wind=reference)
+    result = v3_pumping.fly(load_cycle(path), seconds, config, profile=WindProfile(source="6m"), wind_speed=speed)
+    return {"wind_at_6m": speed, "reel_in_reference_wind": reference, **_flight_numbers(result)}
 
 
 def _run(jobs, worker, out: pathlib.Path, name, processes):
@@ -93,6 +96,9 @@ def main(argv=None) -> int:
     k = sub.add_parser("curve")
     k.add_argument("cycle")
     k.add_argument("--speeds", type=float, nargs="+", default=[5, 6, 7, 8, 9, 10, 11, 12])
+    k.add_argument("--reel-in-reference-wind", type=float,
+                   help="scale the reel-in band by (wind / this)^2, m/s at 6 m (V3PumpingConfig; the flight's "
+                   "median: 6.16); default: the fixed 950 N band")
     for p in (c, k):
         p.add_argument("--out", required=True)
         p.add_argument("--seconds", type=float, default=450.0)
@@ -108,7 +114,10 @@ def main(argv=None) -> int:
             print(f"{len(table)} cycles, {len(table) - len(flown)} crashed; whole-cycle power over the measured "
                   f"cycle's (median) {np.median(ratio):.2f}" if ratio else "no whole cycle flown")
         else:
-            jobs = [(f"wind{v:g}", (args.cycle, args.seconds, v)) for v in args.speeds]
+            from kite_mj.v3_pumping import V3PumpingConfig
+
+            V3PumpingConfig(reel_in_reference_wind=args.reel_in_reference_wind)  # bad values refused before any process
+            jobs = [(f"wind{v:g}", (args.cycle, args.seconds, v, args.reel_in_reference_wind)) for v in args.speeds]
             _run(jobs, _one_speed, out / "curve", "curve.csv", args.processes)
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)

@@ -306,3 +306,25 @@ def test_fly_warns_when_the_model_made_energy(tmp_path, capsys):
     assert "warning: the model made energy" in capsys.readouterr().err
     assert main(["fly", "--steer", "sine:0.2:8", "--duration", "5", "--out", str(tmp_path / "f.npz")]) == 0
     assert "warning: the model made energy" not in capsys.readouterr().err
+
+
+def test_fly_takes_task_options_over_the_defaults_and_refuses_bad_ones(tmp_path, capsys):
+    """--task-option KEY=VALUE sets a PumpingConfig field for one flight: a 26 m stroke ends the first
+    reel-out within 20 s where the default 50 m does not; unknown keys and bad values are one clear error."""
+    from kite_mj.cli import _task_options
+
+    assert _task_options(["reel_out_law=force", "max_length=26", "tether_drag=false", "depower_max=0.5"]) == {
+        "reel_out_law": "force", "max_length": 26, "tether_drag": False, "depower_max": 0.5}
+    lengths = {}
+    for extra in ([], ["--task-option", "max_length=26"]):
+        out = tmp_path / f"p{len(extra)}.npz"
+        assert main(["fly", "--task", "pumping", "--steer", "flightpath", "--duration", "20", "--out", str(out),
+                     *extra]) == 0
+        lengths[len(extra)] = np.load(out)["line_length"][:, 0].max()
+    assert lengths[2] <= 26.0 + 1e-6 < lengths[0]
+    capsys.readouterr()
+    for bad, message in ((["--task-option", "bogus=1"], "unknown pumping option(s) bogus"),
+                         (["--task-option", "max_length"], "--task-option must be KEY=VALUE"),
+                         (["--task-option", "max_length=long"], "max_length must be a float")):
+        assert main(["fly", "--task", "pumping", "--duration", "5", "--out", str(tmp_path / "x.npz"), *bad]) == 2
+        assert message in capsys.readouterr().err
