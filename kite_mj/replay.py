@@ -139,8 +139,10 @@ class Replay:
 
 
 def replay(cycle: FlightCycle, config: ReplayConfig = ReplayConfig(), geometry: V3Geometry = V3Geometry(),
-           seconds: float | None = None) -> Replay:
-    """Fly `cycle` (or its first `seconds`) on the V3 model through KiteSim; see the module docstring."""
+           seconds: float | None = None, observer=None) -> Replay:
+    """Fly `cycle` (or its first `seconds`) on the V3 model through KiteSim; see the module docstring.
+    `observer(sim, run, length)`, if given, returns an object whose before(i) is called once step i's
+    forces are written and after(i) once MuJoCo has stepped (scripts/measure_v3_energy.py)."""
     kite = V3Kite.build(geometry)
     g = geometry
     dt = kite.timestep
@@ -169,6 +171,7 @@ def replay(cycle: FlightCycle, config: ReplayConfig = ReplayConfig(), geometry: 
     sim.qvel[:] = qvel0  # KiteSim.start leaves the kites at rest: the cycle starts in flight
     sim.batch.forward()
     run = ReplayRun(sim, inputs, config, TURN_SIGN)
+    watch = observer(sim, run, length) if observer is not None else None
     rec = {k: np.full(n_samples, np.nan) for k in ("ground_force", "steering", "length", "alpha_centre")}
     for k, shape in (("position", (3,)), ("velocity", (3,)), ("wind", (3,)), ("particles", (g.n_particles, 3))):
         rec[k] = np.full((n_samples,) + shape, np.nan)
@@ -188,7 +191,14 @@ def replay(cycle: FlightCycle, config: ReplayConfig = ReplayConfig(), geometry: 
             rec["length"][s] = length[i]
             rec["alpha_centre"][s] = sim.alpha[0, g.n_slices // 2]
             rec["wind"][s] = run.kite_wind[0]
-        if i == n_steps - 1 or sim.advance():
+        if i == n_steps - 1:
+            break
+        if watch is not None:
+            watch.before(i)
+        stopped = sim.advance()
+        if watch is not None:
+            watch.after(i)
+        if stopped:
             break
     wall = _time.perf_counter() - t0
     crashed, diverged = bool(sim.crashed[0]), bool(sim.diverged[0])

@@ -131,13 +131,14 @@ def _direction(azimuth_deg: float, elevation_deg: float) -> np.ndarray:
 
 def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingConfig(),
         geometry: V3Geometry = V3Geometry(), profile: WindProfile = WindProfile(source="kite"),
-        wind_speed: float | None = None, record_every: float = 0.1) -> dict:
+        wind_speed: float | None = None, record_every: float = 0.1, observer=None) -> dict:
     """Fly the module docstring's pumping cycles for `seconds` from `cycle`'s start, in its wind (its mean
     reference wind, `profile` carrying it over heights) or, given `wind_speed` (m/s at the profile's
     reference height), in that wind along +x. Returns samples every `record_every` s (time, phase,
     length, reel_speed, force, and the canopy's position, velocity and steering), each phase's time and
     winch energy, the whole cycles (from the first return to min_length to the last: their number, time
-    and mean power), crashed, diverged."""
+    and mean power), crashed, diverged. `observer`: as kite_mj.replay.replay's, with the tether's
+    unstretched length per step (scripts/measure_v3_energy.py)."""
     if not seconds > 0:
         raise ValueError(f"seconds must be > 0, got {seconds}")
     if wind_speed is not None and not wind_speed > 0:
@@ -163,6 +164,7 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     sim.batch.forward()
     run = ReplayRun(sim, inputs, dataclasses.replace(ReplayConfig(), limit=c.steering_limit), TURN_SIGN)
     _, length_in, depower_in, _, target_in, _ = run.inputs
+    watch = observer(sim, run, length_in) if observer is not None else None
     every = max(1, int(round(record_every / dt)))
     rec = {k: [] for k in ("time", "phase", "length", "reel_speed", "force", "position", "steering", "velocity")}
     phase, side, length, speed = TRACTION, 1.0, max(length0, c.min_length), 0.0
@@ -207,7 +209,11 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
         length += speed * dt
         length_in[i] = length
         run.step(i)
+        if watch is not None:
+            watch.before(i)
         stopped = sim.advance()
+        if watch is not None:
+            watch.after(i)
         force = run.ground_force
         energy[phase] += force * speed * dt
         time_in[phase] += dt

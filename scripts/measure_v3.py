@@ -5,6 +5,14 @@ prints the mean ground force and its change against the next count: the model's 
 after which more segments change the force by less than 2 %.
 
 Run: python scripts/measure_v3.py --segments 4,8,12,16 --cycle CYCLE.csv.gz [--start 20 --stop 50]
+
+--rig-fit CYCLE [CYCLE ...]: the rig trim and depower pulley ratio (V3Geometry.rig_trim,
+depower_pulley_ratio) over the grid trims {0.1, 0.15, 0.175, 0.2, 0.225} m x ratios {0.5, 0.75, 1.0}, each
+replaying the whole given cycles; the fit is the smallest sum over them of the absolute reel-out and
+reel-in mean force errors (docs/v3.md, "What was fitted"). --bridle-solref T Z fits it on that bridle.
+
+Run: python scripts/measure_v3.py --rig-fit FLIGHTDATA/20191008_0013.csv.gz FLIGHTDATA/20191008_0043.csv.gz
+         [--bridle-solref 0.008 4]
 """
 
 from __future__ import annotations
@@ -29,13 +37,44 @@ def segment_study(cycle, counts, config=ReplayConfig()) -> list[dict]:
     return rows
 
 
+def rig_fit(paths, geometry: V3Geometry, trims=(0.1, 0.15, 0.175, 0.2, 0.225), ratios=(0.5, 0.75, 1.0)):
+    """Print each (trim, ratio)'s reel-out and reel-in force errors per cycle and the sum; return the best."""
+    cycles = [load_cycle(p) for p in paths]
+    best = None
+    print(f"rig fit on {', '.join(c.name for c in cycles)}; bridle_solref {geometry.bridle_solref}")
+    print("| rig trim (m) | pulley ratio | " + " | ".join(f"{c.name} out / in" for c in cycles) + " | sum | crashes |")
+    print("|---|---|" + "---|" * len(cycles) + "---|---|")
+    for trim in trims:
+        for ratio in ratios:
+            g = dataclasses.replace(geometry, rig_trim=trim, depower_pulley_ratio=ratio)
+            errors, crashes, total = [], 0, 0.0
+            for c in cycles:
+                m = replay(c, geometry=g).metrics
+                out, inn = m["phases"]["reel-out"]["force_mean_rel_error"], m["phases"]["reel-in"]["force_mean_rel_error"]
+                errors.append(f"{out:+.2f} / {inn:+.2f}")
+                crashes += m["crashed"] or m["diverged"]
+                total += abs(out) + abs(inn)
+            print(f"| {trim} | {ratio} | " + " | ".join(errors) + f" | {total:.2f} | {crashes} |", flush=True)
+            if crashes == 0 and (best is None or total < best[0]):
+                best = (total, trim, ratio)
+    print(f"fit: rig_trim {best[1]}, depower_pulley_ratio {best[2]} (sum {best[0]:.2f})" if best else "no fit flew")
+    return best
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--segments", required=True, help="comma-separated counts, e.g. 4,8,12,16")
-    p.add_argument("--cycle", required=True, help="a cycle file")
+    p.add_argument("--segments", help="comma-separated counts, e.g. 4,8,12,16")
+    p.add_argument("--cycle", help="a cycle file (with --segments)")
     p.add_argument("--start", type=float, default=20.0)
     p.add_argument("--stop", type=float, default=50.0)
+    p.add_argument("--rig-fit", nargs="+", metavar="CYCLE", help="fit the rig trim and pulley ratio on these cycles")
+    p.add_argument("--bridle-solref", type=float, nargs=2, metavar=("TIME", "DAMPING"))
     a = p.parse_args()
+    if a.rig_fit:
+        rig_fit(a.rig_fit, V3Geometry(bridle_solref=tuple(a.bridle_solref) if a.bridle_solref else None))
+        return
+    if not a.segments or not a.cycle:
+        p.error("give --segments and --cycle, or --rig-fit")
     counts = [int(x) for x in a.segments.split(",")]
     cycle = load_cycle(a.cycle).window(a.start, a.stop)
     rows = segment_study(cycle, counts)

@@ -115,3 +115,27 @@ def test_retraction_guidance_switches_on_the_measured_phase(stretch):
     sample = np.floor(t / 0.1 + 1e-6).astype(int)
     assert np.array_equal(los > 0.5, (sample >= 50) & (sample < 120))
     assert np.all(_los_steps("point", c, t) == 0) and np.all(_los_steps("los", c, t) == 1)
+
+
+def test_energy_books_close_and_watching_changes_nothing():
+    """kite_mj.v3_energy's books over 3 s of the committed stretch: every term named, the kinetic identity
+    closes (residual below 1e-6 of the largest term), and the observed replay is the unobserved one."""
+    from kite_mj.v3_energy import EnergyBooks
+
+    cycle = load_cycle(DATA)
+    books = {}
+
+    def observe(sim, run, length):
+        books["b"] = EnergyBooks(sim, run, length)
+        return books["b"]
+
+    watched = replay(cycle, seconds=3.0, observer=observe)
+    plain = replay(cycle, seconds=3.0)
+    np.testing.assert_array_equal(watched.samples["ground_force"], plain.samples["ground_force"])
+    b = books["b"].close()
+    largest = max(abs(v) for k, v in b.items() if k != "residual")
+    assert largest > 1e3  # a real flight's worth of joules
+    assert abs(b["residual"]) < 1e-6 * largest
+    assert b["winch_springs"] < 0 < b["ground_winch"]  # reeling out: the ground station receives
+    assert b["winch_springs"] == pytest.approx(-b["ground_winch"], rel=0.05)  # the springs' loss is the winch's gain
+    assert b["links"] < 0 and b["bridle_limits"] < 0  # soft constraints dissipate

@@ -159,6 +159,10 @@ class ReplayRun:
         self._body_mass[0, self._kcu_body] = g.kcu_mass + segment / 2
         self.sim.batch.set_const()
 
+    def dof_masses(self) -> np.ndarray:
+        """(3P,) kg: each particle's mass (as the tether's length now gives it) on its three slide joints."""
+        return np.repeat(self._body_mass[0, self.kite.body_ids], 3)
+
     def canopy(self) -> tuple[np.ndarray, np.ndarray]:
         """The canopy's centre of mass, world frame: position (3,) m and velocity (3,) m/s."""
         g = self.kite.geometry

@@ -1,0 +1,153 @@
+"""The V3's energy books, step by step: where a replayed or self-flown cycle's energy comes from and goes.
+
+`EnergyBooks` observes kite_mj.replay.replay or kite_mj.v3_pumping.fly (their `observer`) and keeps, per
+4 ms step, the books of the whole model (canopy, bridle, KCU and tether chain; world frame, SI, J), as
+kite_mj.energy keeps the four-line kites'. MuJoCo's Euler step on these slide joints is semi-implicit
+(v1 = v0 + dt M^-1 F, q1 = q0 + dt v1), so with the step-average velocity v_avg = (v0 + v1) / 2 the kinetic
+energy changes by exactly the sum of every force's dt F . v_avg. The forces: the canopy's aero, the
+chain's dampers and drag with the KCU's drag (`aero_and_drag`), the chain's springs, gravity, and the
+constraints (the bridle's one-way limits and the canopy's links, MuJoCo's soft constraints; split below).
+The state functions are the potential energy m g z and the chain's spring energy
+E_el = sum 1/2 EA/l0 (l - l0)^2 over its taut segments (l0 = L/n). Against them the forces' work leaves
+numerical terms:
+  - `spring_stepping`: E_el(q1, L) - E_el(q0, L) + dt F_spring . v_avg, what the explicit springs made
+    (positive) or lost beyond their potential;
+  - `gravity_stepping`: m g (z1 - z0) - m g dt v_avg,z = m g dt (v1z - v0z) / 2;
+  - `winch_springs`: E_el(q, L_next) - E_el(q, L) between steps, what the reeling takes out of the springs
+    (negative: the ground station receives it).
+The constraints' work splits by the bridle lines' limit forces T (their MuJoCo sensors, at q0) into
+  - `tapes`: -sum T dL, L a line's length limit, which depower and steering move every step: the KCU's
+    tapes' work on the kite (positive when they reel in a taut line);
+  - `bridle_limits`: the limits' own, -sum T dt u . (v_particle - v_kcu)_avg less `tapes`: what the soft
+    one-way limits dissipate (negative) or make;
+  - `links`: the rest of the constraint work, the canopy's equality links.
+The tether's mass follows its length once a second (ReplayRun.carry_tether): that step's jump in kinetic
+and potential energy is `tether_mass`. `residual`: stored change less every term, the check that the books
+are whole (the kinetic identity). The winch's energy from the ground force, the sum of T_0 x reel speed x
+dt, is printed beside them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kite_mj.tether_chain import chain_forces
+
+TERMS = ("aero_and_drag", "links", "bridle_limits", "tapes", "spring_stepping", "gravity_stepping", "winch_springs",
+         "tether_mass", "kinetic", "potential", "elastic", "residual")
+
+
+class EnergyBooks:
+    """replay()'s observer: before(i) after the step's forces are written, after(i) after MuJoCo's step.
+    The reeling between two steps is booked at the second's before(), when its length is known (the V3's
+    own cycles set each step's length just before it)."""
+
+    def __init__(self, sim, run, length):
+        self.sim, self.run, self.length = sim, run, length
+        kite = sim.kite
+        self.g = kite.geometry
+        self.reference = kite.reference_positions
+        self.body_ids = kite.body_ids
+        self.nodes = kite.chain_nodes
+        self.sums = dict.fromkeys(TERMS, 0.0)
+        self.ground_winch = 0.0
+        self.constraint = sim.batch.bind("qfrc_constraint")  # the step's constraint forces, at q0
+        self._masses = None
+        self.pending = None  # the springs' energy after the last step, at its rest length
+        model = kite.model
+        names = list(self.g.bridle())
+        self.bridle_tendons = np.array([model.tendon(n).id for n in names])
+        self.bridle_sensors = np.array([model.sensor_adr[model.sensor(f"tension_{n}").id] for n in names])
+        self.bridle_particles = np.array([self.g.particle_index(*rc) for rc in self.g.bridle().values()])
+        self.last_limits = sim.tendon_range[0, self.bridle_tendons, 1].copy()
+
+    def masses(self) -> np.ndarray:
+        return self.run.dof_masses()
+
+    def elastic(self, qpos, rest) -> float:
+        pos = self.reference + qpos.reshape(-1, 3)
+        ends = np.vstack([np.zeros(3), pos[self.nodes[1:]]])
+        seg = np.linalg.norm(np.diff(ends, axis=0), axis=1)
+        l0 = rest / (len(self.nodes) - 1)
+        s = np.maximum(seg - l0, 0.0)
+        return float(0.5 * self.g.tether_stiffness / l0 * (s * s).sum())
+
+    def potential(self, qpos, m) -> float:
+        z = self.reference[:, 2] + qpos.reshape(-1, 3)[:, 2]
+        return float(self.g.gravity * (m[2::3] * z).sum())
+
+    def spring_force(self, qpos, qvel, rest) -> np.ndarray:
+        """The chain's springs alone, (3P,): no damping, no drag."""
+        out = np.zeros((1, qpos.shape[0]))
+        tension = np.zeros((1, len(self.nodes) - 1))
+        c = self.run.chain
+        chain_forces(qpos[None], qvel[None], self.reference, self.nodes, np.array([rest]), self.g.tether_stiffness,
+                     0.0, np.zeros((1, 3)), c[12], c[11], 0.0, 0.0, self.g.tether_diameter, self.g.kcu_index, 0.0,
+                     out, tension)
+        return out[0]
+
+    def before(self, i: int) -> None:
+        sim = self.sim
+        m = self.masses()
+        if self._masses is not None and not np.array_equal(m, self._masses):  # carry_tether changed them
+            v, z = sim.qvel[0], self.reference[:, 2] + sim.qpos[0].reshape(-1, 3)[:, 2]
+            dm = m - self._masses
+            kinetic, potential = float(0.5 * (dm * v * v).sum()), float(self.g.gravity * (dm[2::3] * z).sum())
+            self.sums["tether_mass"] += kinetic + potential
+            self.sums["kinetic"] += kinetic
+            self.sums["potential"] += potential
+        self._masses = m
+        self.q0, self.v0 = sim.qpos[0].copy(), sim.qvel[0].copy()
+        self.applied = sim.applied[0].copy()
+        rest = float(self.length[i])
+        el = self.elastic(self.q0, rest)
+        if self.pending is not None:  # the reeling since the last step: its springs' energy at the new length
+            self.sums["winch_springs"] += el - self.pending
+            self.sums["elastic"] += el - self.pending
+            self.ground_winch += self.force0 * (rest - self.rest)
+        self.rest, self.el0 = rest, el
+        self.spring = self.spring_force(self.q0, self.v0, self.rest)
+        self.ke0 = float(0.5 * (m * self.v0 * self.v0).sum())
+        self.pe0 = self.potential(self.q0, m)
+        self.force0 = self.run.ground_force
+        self.limits = sim.tendon_range[0, self.bridle_tendons, 1].copy()
+        pos = self.reference + self.q0.reshape(-1, 3)
+        r = pos[self.bridle_particles] - pos[self.g.kcu_index]
+        self.bridle_u = r / np.linalg.norm(r, axis=1, keepdims=True)
+
+    def after(self, i: int) -> None:
+        sim, m, b = self.sim, self._masses, self.sums
+        q1, v1 = sim.qpos[0], sim.qvel[0]
+        dt = self.sim.kite.timestep
+        constraint = self.constraint[0]
+        ke1, pe1 = float(0.5 * (m * v1 * v1).sum()), self.potential(q1, m)
+        el_same = self.elastic(q1, self.rest)
+        v_avg = 0.5 * (self.v0 + v1)
+        work = lambda force: float(dt * (force @ v_avg))
+        w_spring = work(self.spring)
+        w_gravity = -dt * self.g.gravity * float((m[2::3] * v_avg[2::3]).sum())
+        b["aero_and_drag"] += work(self.applied) - w_spring
+        tension = sim.sensordata[0, self.bridle_sensors]  # the step's limit forces, at q0 (>= 0)
+        vel = v_avg.reshape(-1, 3)
+        rate = np.einsum("ij,ij->i", self.bridle_u, vel[self.bridle_particles] - vel[self.g.kcu_index])
+        bridle = -dt * float(tension @ rate)  # the limits' work on the particles
+        tapes = -float(tension @ (self.limits - self.last_limits))  # the tapes' pull: + when reeling in taut lines
+        self.last_limits = self.limits
+        b["links"] += work(constraint) - bridle
+        b["bridle_limits"] += bridle - tapes
+        b["tapes"] += tapes
+        b["spring_stepping"] += el_same - self.el0 + w_spring
+        b["gravity_stepping"] += pe1 - self.pe0 + w_gravity
+        b["kinetic"] += ke1 - self.ke0
+        b["potential"] += pe1 - self.pe0
+        b["elastic"] += el_same - self.el0
+        self.pending = el_same
+
+    def close(self) -> dict:
+        b = dict(self.sums)
+        stored = b["kinetic"] + b["potential"] + b["elastic"]
+        inflow = (b["aero_and_drag"] + b["links"] + b["bridle_limits"] + b["tapes"] + b["spring_stepping"] + b["gravity_stepping"]
+                  + b["winch_springs"] + b["tether_mass"])
+        b["residual"] = stored - inflow
+        b["ground_winch"] = self.ground_winch
+        return b

@@ -1,0 +1,86 @@
+"""The V3's energy books over a replayed cycle, or over its own pumping cycles (kite_mj.v3_energy).
+
+    python scripts/measure_v3_energy.py FLIGHTDATA/20191008_0013.csv.gz [--seconds 130]
+    python scripts/measure_v3_energy.py FLIGHTDATA/20191008_0013.csv.gz --own --seconds 450 [--wind-6m 8]
+        [--bridle-solref 0.008 4] [--solref 0.008 1] [--timestep 0.002]   (V3Geometry fields; default: the model's)
+        [--steering-rate 0.3]   (the replay tracker's KCU rate limit)
+
+Replays the cycle as `kite-mj replay` does, or with --own flies the V3's own pumping cycles from its start
+(kite_mj.v3_pumping.fly, as scripts/v3_pumping.py does; --wind-6m: in that steady wind at 6 m, as its
+`curve`), and prints the books' terms (kite_mj.v3_energy) in kJ.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+
+from kite_mj.flightdata import load_cycle
+from kite_mj.v3 import V3Geometry
+from kite_mj.v3_energy import TERMS, EnergyBooks
+
+
+def main(argv=None) -> int:
+    from kite_mj import replay as replay_module
+
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("cycle")
+    p.add_argument("--seconds", type=float, help="replay only the first SECONDS (default: the whole cycle)")
+    p.add_argument("--bridle-solref", type=float, nargs=2, metavar=("TIME", "DAMPING"),
+                   help="V3Geometry.bridle_solref: the bridle limits' MuJoCo solref")
+    p.add_argument("--solref", type=float, nargs=2, metavar=("TIME", "DAMPING"),
+                   help="V3Geometry.solref: the canopy links' (and, without --bridle-solref, the bridle's)")
+    p.add_argument("--timestep", type=float, help="V3Geometry.timestep, s")
+    p.add_argument("--steering-rate", type=float, help="the replay tracker's steering rate limit, range fraction "
+                   "per s (ReplayConfig.steering_rate; the flight's KCU: at most 0.32)")
+    p.add_argument("--own", action="store_true", help="the V3's own pumping cycles (kite_mj.v3_pumping), not the replay")
+    p.add_argument("--wind-6m", type=float, help="with --own: steady wind at 6 m (m/s), the cited log law above")
+    args = p.parse_args(argv)
+    changes = {k: (tuple(v) if isinstance(v, list) else v) for k, v in
+               (("bridle_solref", args.bridle_solref), ("solref", args.solref), ("timestep", args.timestep))
+               if v is not None}
+    books = {}
+
+    def observe(sim, run, length):
+        books["books"] = EnergyBooks(sim, run, length)
+        return books["books"]
+
+    try:
+        geometry = V3Geometry(**changes)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    cycle = load_cycle(args.cycle)
+    if args.own:
+        from kite_mj import v3_pumping
+        from kite_mj.windprofile import WindProfile
+
+        profile = WindProfile(source="6m") if args.wind_6m else WindProfile(source="kite")
+        result = v3_pumping.fly(cycle, args.seconds or 450.0, geometry=geometry, profile=profile,
+                                wind_speed=args.wind_6m, observer=observe)
+        flown, crashed = result["seconds_flown"], result["crashed"] or result["diverged"]
+    else:
+        config = replay_module.ReplayConfig()
+        if args.steering_rate is not None:
+            config = dataclasses.replace(config, steering_rate=args.steering_rate)
+        result = replay_module.replay(cycle, config, geometry=geometry, seconds=args.seconds, observer=observe)
+        flown, crashed = result.metrics["seconds_flown"], result.metrics["crashed"]
+    b = books["books"].close()
+    largest = max(abs(v) for k, v in b.items() if k not in ("residual", "ground_winch"))
+    print(f"{args.cycle}, V3Geometry({', '.join(f'{k}={v}' for k, v in changes.items())}): {flown:.1f} s flown{' (crashed)' if crashed else ''}"
+          f"{', own cycles' if args.own else ', replayed'}; kJ")
+    print("| term | kJ |")
+    print("|---|---|")
+    for k in TERMS:
+        print(f"| {k} | {b[k] / 1e3:+.3f} |")
+    print(f"| ground force x reel-out (the winch's energy in the metrics) | {b['ground_winch'] / 1e3:+.3f} |")
+    share = lambda k: f"{k} {100 * b[k] / abs(b['ground_winch']):+.2f} %"
+    print(f"of the winch's energy: {share('spring_stepping')}, {share('links')}, {share('bridle_limits')}, "
+          f"{share('tapes')}; "
+          f"residual {100 * b['residual'] / largest:+.4f} % of the largest term")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
