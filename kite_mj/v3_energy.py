@@ -47,7 +47,6 @@ class EnergyBooks:
         kite = sim.kite
         self.g = kite.geometry
         self.reference = kite.reference_positions
-        self.body_ids = kite.body_ids
         self.nodes = kite.chain_nodes
         self.sums = dict.fromkeys(TERMS, 0.0)
         self.ground_winch = 0.0
@@ -59,7 +58,7 @@ class EnergyBooks:
         self.bridle_tendons = np.array([model.tendon(n).id for n in names])
         self.bridle_sensors = np.array([model.sensor_adr[model.sensor(f"tension_{n}").id] for n in names])
         self.bridle_particles = np.array([self.g.particle_index(*rc) for rc in self.g.bridle().values()])
-        self.last_limits = sim.tendon_range[0, self.bridle_tendons, 1].copy()
+        self.last_limits = None  # the length limits of the last step (the first step's set-up is not work)
 
     def masses(self) -> np.ndarray:
         return self.run.dof_masses()
@@ -111,6 +110,8 @@ class EnergyBooks:
         self.pe0 = self.potential(self.q0, m)
         self.force0 = self.run.ground_force
         self.limits = sim.tendon_range[0, self.bridle_tendons, 1].copy()
+        if self.last_limits is None:
+            self.last_limits = self.limits
         pos = self.reference + self.q0.reshape(-1, 3)
         r = pos[self.bridle_particles] - pos[self.g.kcu_index]
         self.bridle_u = r / np.linalg.norm(r, axis=1, keepdims=True)
