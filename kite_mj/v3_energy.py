@@ -145,10 +145,11 @@ class EnergyBooks:
         self.pending = el_same
 
     def close(self) -> dict:
+        """The terms (TERMS, J) with the residual, and `ground_winch`, the sum of T_0 x dL."""
         b = dict(self.sums)
         stored = b["kinetic"] + b["potential"] + b["elastic"]
-        inflow = (b["aero_and_drag"] + b["links"] + b["bridle_limits"] + b["tapes"] + b["spring_stepping"] + b["gravity_stepping"]
-                  + b["winch_springs"] + b["tether_mass"])
+        inflow = sum(b[k] for k in ("aero_and_drag", "links", "bridle_limits", "tapes", "spring_stepping",
+                                    "gravity_stepping", "winch_springs", "tether_mass"))
         b["residual"] = stored - inflow
         b["ground_winch"] = self.ground_winch
         return b

@@ -52,9 +52,12 @@ def main(argv=None) -> int:
           "traction power (W) | reel-out factor | duty cycle |")
     print("|---|---|---|---|---|---|---|---|---|")
     for station in args.station:
-        options = STATIONS[station] if args.depower_max is None else {**STATIONS[station], "depower_max": args.depower_max}
+        options = dict(STATIONS[station])
+        if args.depower_max is not None:
+            options["depower_max"] = args.depower_max
         task = make_task("pumping", options)
-        kite = Kite.build(dataclasses.replace(kite_geometry(args.kite or task.kite), line_length=task.config.min_length))
+        geometry = kite_geometry(args.kite or task.kite)
+        kite = Kite.build(dataclasses.replace(geometry, line_length=task.config.min_length))
         for name, make in baselines(kite, task).items():
             r, _ = assess_policy(kite, make, task, parse_wind("gusty"), args.traces, args.seconds, args.first_seed)
             print(f"| {station} | {name} | {r['cycle_power_mean']:.0f} | {r['cycle_power_min']:.0f} | "

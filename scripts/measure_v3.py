@@ -50,7 +50,9 @@ def rig_fit(paths, geometry: V3Geometry, trims=(0.1, 0.15, 0.175, 0.2, 0.225), r
             errors, crashes, total = [], 0, 0.0
             for c in cycles:
                 m = replay(c, geometry=g).metrics
-                out, inn = m["phases"]["reel-out"]["force_mean_rel_error"], m["phases"]["reel-in"]["force_mean_rel_error"]
+                phases = m["phases"]
+                out = phases["reel-out"]["force_mean_rel_error"]
+                inn = phases["reel-in"]["force_mean_rel_error"]
                 errors.append(f"{out:+.2f} / {inn:+.2f}")
                 crashes += m["crashed"] or m["diverged"]
                 total += abs(out) + abs(inn)

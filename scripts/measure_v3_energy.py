@@ -34,7 +34,8 @@ def main(argv=None) -> int:
     p.add_argument("--timestep", type=float, help="V3Geometry.timestep, s")
     p.add_argument("--steering-rate", type=float, help="the replay tracker's steering rate limit, range fraction "
                    "per s (ReplayConfig.steering_rate; the flight's KCU: at most 0.32)")
-    p.add_argument("--own", action="store_true", help="the V3's own pumping cycles (kite_mj.v3_pumping), not the replay")
+    p.add_argument("--own", action="store_true",
+                   help="the V3's own pumping cycles (kite_mj.v3_pumping), not the replay")
     p.add_argument("--wind-6m", type=float, help="with --own: steady wind at 6 m (m/s), the cited log law above")
     args = p.parse_args(argv)
     changes = {k: (tuple(v) if isinstance(v, list) else v) for k, v in
@@ -68,7 +69,8 @@ def main(argv=None) -> int:
         flown, crashed = result.metrics["seconds_flown"], result.metrics["crashed"]
     b = books["books"].close()
     largest = max(abs(v) for k, v in b.items() if k not in ("residual", "ground_winch"))
-    print(f"{args.cycle}, V3Geometry({', '.join(f'{k}={v}' for k, v in changes.items())}): {flown:.1f} s flown{' (crashed)' if crashed else ''}"
+    settings = ", ".join(f"{k}={v}" for k, v in changes.items())
+    print(f"{args.cycle}, V3Geometry({settings}): {flown:.1f} s flown{' (crashed)' if crashed else ''}"
           f"{', own cycles' if args.own else ', replayed'}; kJ")
     print("| term | kJ |")
     print("|---|---|")
