@@ -123,9 +123,10 @@ class KiteGeometry:
                 problems.append(f"{name} must be positive, got {getattr(self, name)}")
         if not -self.n_rows <= self.front_row < self.n_rows or not -self.n_rows <= self.rear_row < self.n_rows:
             problems.append(f"front_row and rear_row must index one of the {self.n_rows} rows")
-        if not 0 <= self.front_line_column < (self.n_cols - 1) / 2:
-            problems.append(f"front_line_column must be in [0, {(self.n_cols - 1) / 2:g}) (from the wingtip to short "
-                            f"of the centre), got {self.front_line_column}")
+        column = self.front_line_column
+        if not isinstance(column, int) or not 0 <= column < (self.n_cols - 1) / 2:
+            problems.append(f"front_line_column must be a whole number in [0, {(self.n_cols - 1) / 2:g}) (from the "
+                            f"wingtip to short of the centre), got {self.front_line_column!r}")
         if self.anchor_half_spacing < 0 or self.anchor_half_spacing >= self.arc_radius:
             problems.append("anchor_half_spacing must be in [0, arc_radius)")
         if not 0 <= self.pressure_centre <= 1:

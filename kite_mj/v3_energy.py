@@ -16,10 +16,14 @@ numerical terms:
   - `winch_springs`: E_el(q, L_next) - E_el(q, L) between steps, what the reeling takes out of the springs
     (negative: the ground station receives it).
 The constraints' work splits by the bridle lines' limit forces T (their MuJoCo sensors, at q0) into
-  - `tapes`: -sum T dL, L a line's length limit, which depower and steering move every step: the KCU's
-    tapes' work on the kite (positive when they reel in a taut line);
+  - `tapes`: -sum (T_before + T) / 2 dL, L a line's length limit, which depower and steering move every
+    step: the KCU's tapes' work on the kite (positive when they reel in a taut line). T is the limit force
+    MuJoCo solves with the step's new limit; T_before the one it solves in the same state with the last
+    step's limit. On these stiff limits one step's move changes T by up to kilonewtons, so taking T alone
+    would double the tapes' work on the default model (the force is linear in L over the move, so the
+    trapezoid is exact to rounding: Simpson's rule differs by 3 %);
   - `bridle_limits`: the limits' own, -sum T dt u . (v_particle - v_kcu)_avg less `tapes`: what the soft
-    one-way limits dissipate (negative) or make;
+    one-way limits dissipate (negative) or make, and the energy held in their violation;
   - `links`: the rest of the constraint work, the canopy's equality links.
 The tether's mass follows its length once a second (ReplayRun.carry_tether): that step's jump in kinetic
 and potential energy is `tether_mass`. `residual`: stored change less every term, the check that the books
@@ -29,6 +33,9 @@ dt, is printed beside them.
 
 from __future__ import annotations
 
+import copy
+
+import mujoco
 import numpy as np
 
 from kite_mj.tether_chain import chain_forces
@@ -59,9 +66,25 @@ class EnergyBooks:
         self.bridle_sensors = np.array([model.sensor_adr[model.sensor(f"tension_{n}").id] for n in names])
         self.bridle_particles = np.array([self.g.particle_index(*rc) for rc in self.g.bridle().values()])
         self.last_limits = None  # the length limits of the last step (the first step's set-up is not work)
+        # a scratch copy of the model, to solve a step's constraints again with the last step's limits
+        self._model = copy.copy(model)
+        self._data = mujoco.MjData(self._model)
 
     def masses(self) -> np.ndarray:
         return self.run.dof_masses()
+
+    def limit_forces(self, limits: np.ndarray) -> np.ndarray:
+        """The bridle lines' limit forces (N) MuJoCo solves in this step's state with these length limits."""
+        m, d, sim = self._model, self._data, self.sim
+        m.tendon_range[:] = sim.tendon_range[0]
+        m.tendon_range[self.bridle_tendons, 1] = limits
+        masses = self.run.body_masses()
+        if not np.array_equal(m.body_mass, masses):  # the tether's length changed them
+            m.body_mass[:] = masses
+            mujoco.mj_setConst(m, d)
+        d.qpos[:], d.qvel[:], d.qfrc_applied[:] = self.q0, self.v0, self.applied
+        mujoco.mj_forward(m, d)
+        return d.sensordata[self.bridle_sensors].copy()
 
     def elastic(self, qpos, rest) -> float:
         pos = self.reference + qpos.reshape(-1, 3)
@@ -112,6 +135,7 @@ class EnergyBooks:
         self.limits = sim.tendon_range[0, self.bridle_tendons, 1].copy()
         if self.last_limits is None:
             self.last_limits = self.limits
+        self.tension_before = self.limit_forces(self.last_limits) if np.any(self.limits != self.last_limits) else None
         pos = self.reference + self.q0.reshape(-1, 3)
         r = pos[self.bridle_particles] - pos[self.g.kcu_index]
         self.bridle_u = r / np.linalg.norm(r, axis=1, keepdims=True)
@@ -132,7 +156,8 @@ class EnergyBooks:
         vel = v_avg.reshape(-1, 3)
         rate = np.einsum("ij,ij->i", self.bridle_u, vel[self.bridle_particles] - vel[self.g.kcu_index])
         bridle = -dt * float(tension @ rate)  # the limits' work on the particles
-        tapes = -float(tension @ (self.limits - self.last_limits))  # the tapes' pull: + when reeling in taut lines
+        mean = tension if self.tension_before is None else 0.5 * (self.tension_before + tension)
+        tapes = -float(mean @ (self.limits - self.last_limits))  # the tapes' pull: + when reeling in taut lines
         self.last_limits = self.limits
         b["links"] += work(constraint) - bridle
         b["bridle_limits"] += bridle - tapes

@@ -67,8 +67,8 @@ class V3PumpingConfig:
     # kite pulls with (Luchsinger 2013's quasi-steady reel-in force; the paper kite's station has the same,
     # PumpingConfig.retraction_reference_wind). 6.16 m/s is the given cycles' median 6 m wind, at which the
     # flight held its 950 N; across those cycles the reel-in force correlates with the 6 m wind squared at
-    # 0.65. With the fixed band the depowered kite pulls more than twice 950 N from 9 m/s at 6 m and
-    # the reel-in never ends.
+    # 0.65 (`python scripts/v3_pumping.py reel-in-stats FLIGHTDATA`). With the fixed band the depowered
+    # kite pulls more than twice 950 N from 9 m/s at 6 m and the reel-in never ends.
     reel_in_reference_wind: float | None = None
     # Depower, fractions of the tape: the flight's set values in traction and reel-in (22 % and 30 %, every
     # given cycle).

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 
 from kite_mj.baselines import FlightPathBaseline, HeadingBaseline
 from kite_mj.geometry import kite_geometry
@@ -48,6 +49,14 @@ def main(argv=None) -> int:
     p.add_argument("--kite", help="a geometry.KITES variant (default: the pumping task's)")
     p.add_argument("--depower-max", type=float, help="the depower throw, m (default: the task's)")
     args = p.parse_args(argv)
+    try:
+        return _compare(args)
+    except ValueError as err:  # a bad --kite or --depower-max: one line, not a traceback
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+
+def _compare(args) -> int:
     print("| station | baseline | whole cycles, mean (W) | worst flight (W) | crash rate | cycles per flight | "
           "traction power (W) | reel-out factor | duty cycle |")
     print("|---|---|---|---|---|---|---|---|---|")

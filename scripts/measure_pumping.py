@@ -15,6 +15,7 @@ more than 100 N in one step, and the share of steps in which a line is slack
     .venv/bin/python scripts/measure_pumping.py --depower-only --depower-max 0.8 --wind-speed 14
     .venv/bin/python scripts/measure_pumping.py --depower-only --kite pumping-inboard --depower-max 0.8
     .venv/bin/python scripts/measure_pumping.py --steering-step pumping-implicit pumping-inboard
+    .venv/bin/python scripts/measure_pumping.py --pitch-moment pumping-implicit pumping-inboard
 """
 
 import argparse
@@ -129,6 +130,36 @@ def steering_step(kite_names, levels=(0.05, 0.1, 0.2)):
         print(f"| {name} | " + " | ".join(f"{a:.1f}" for a in az) + " |")
 
 
+def pitch_moment(kite_name="pumping-implicit", wind_speed=10.0, angles=np.arange(-6.0, 12.1, 1.0)):
+    """The rigid kite at its zenith pose in wind from below at each angle (deg, no gravity): the whole
+    kite's CL and the pitch moment (N m) of the model's own aero forces (kite_mj.aero.AeroKernel) about
+    the line through its two front-line attachments; positive pitches the nose up. Where it crosses
+    zero is where the kite hung from its front lines alone settles (docs/pumping.md)."""
+    from kite_mj.aero import AeroKernel
+
+    kite = Kite.build(kite_geometry(kite_name))
+    g = kite.geometry
+    theta = np.radians(np.asarray(angles, float))
+    kernel = AeroKernel(kite, len(theta))
+    wind = wind_speed * np.stack([np.cos(theta), np.zeros_like(theta), np.sin(theta)], axis=1)
+    zeros = np.zeros((len(theta), kite.model.nv))
+    kernel(zeros, zeros, wind)
+    force = kernel.force.reshape(len(theta), -1, 3)
+    pos = g.zenith_positions().reshape(-1, 3)
+    pivot = pos[g.particle_index(g.front_row, g.front_line_column)]  # the axis is along y through it
+    r = pos - pivot
+    moment = (r[None, :, 2] * force[..., 0] - r[None, :, 0] * force[..., 2]).sum(axis=1)
+    lift = np.stack([-np.sin(theta), np.zeros_like(theta), np.cos(theta)], axis=1)
+    cl = (force.sum(axis=1) * lift).sum(axis=1) / (0.5 * g.air_density * wind_speed**2 * kite.slice_areas.sum())
+    print(f"Pitch moment about the front-line attachments, {kite_name}, {wind_speed:g} m/s, no gravity")
+    print("| wind angle (deg) | centre slices' angle (deg) | whole-kite CL | moment (N m, + nose up) |")
+    print("|---|---|---|---|")
+    centre = g.n_slices // 2
+    for k, a in enumerate(angles):
+        mid = np.degrees(0.5 * (kernel.alpha[k, centre - 1] + kernel.alpha[k, centre]))
+        print(f"| {a:.0f} | {mid:.1f} | {cl[k]:.3f} | {moment[k]:+.1f} |")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--traces", type=int, default=10)
@@ -138,11 +169,20 @@ def main():
     parser.add_argument("--kite", help="the depower curve's kite variant (default: the pumping task's)")
     parser.add_argument("--steering-step", nargs="+", metavar="KITE",
                         help="only the steering step (steering_step) of these kite variants")
+    parser.add_argument("--pitch-moment", nargs="+", metavar="KITE",
+                        help="only the pitch moment about the front-line attachments (pitch_moment) of these kites")
     args = parser.parse_args()
+    if args.pitch_moment:
+        for name in args.pitch_moment:
+            pitch_moment(name)
+        return
     if args.steering_step:
         steering_step(args.steering_step)
         return
-    depower_curve(depower_max=args.depower_max, wind_speed=args.wind_speed, kite_name=args.kite)
+    try:
+        depower_curve(depower_max=args.depower_max, wind_speed=args.wind_speed, kite_name=args.kite)
+    except ValueError as err:  # a bad --kite or --depower-max: one line, not a traceback
+        parser.error(str(err))
     if args.depower_only:
         return
     print()

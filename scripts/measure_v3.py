@@ -72,6 +72,10 @@ def main() -> None:
     p.add_argument("--rig-fit", nargs="+", metavar="CYCLE", help="fit the rig trim and pulley ratio on these cycles")
     p.add_argument("--bridle-solref", type=float, nargs=2, metavar=("TIME", "DAMPING"))
     a = p.parse_args()
+    if a.rig_fit and a.segments:
+        p.error("give --rig-fit or --segments, not both")
+    if a.bridle_solref and not a.rig_fit:
+        p.error("--bridle-solref goes with --rig-fit")
     if a.rig_fit:
         rig_fit(a.rig_fit, V3Geometry(bridle_solref=tuple(a.bridle_solref) if a.bridle_solref else None))
         return

@@ -47,19 +47,26 @@ def main(argv=None) -> int:
         books["books"] = EnergyBooks(sim, run, length)
         return books["books"]
 
+    if args.seconds is not None and not args.seconds > 0:
+        p.error(f"--seconds must be > 0, got {args.seconds}")
+    if args.own and args.steering_rate is not None:
+        p.error("--steering-rate sets the replay's tracker; the own cycles fly V3PumpingConfig's")
+    if args.wind_6m is not None and not args.own:
+        p.error("--wind-6m goes with --own (a replay flies its cycle's wind)")
     try:
         geometry = V3Geometry(**changes)
-    except ValueError as err:
+        cycle = load_cycle(args.cycle)
+    except (ValueError, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    cycle = load_cycle(args.cycle)
     if args.own:
         from kite_mj import v3_pumping
         from kite_mj.windprofile import WindProfile
 
         profile = WindProfile(source="6m") if args.wind_6m else WindProfile(source="kite")
-        result = v3_pumping.fly(cycle, args.seconds or 450.0, geometry=geometry, profile=profile,
-                                wind_speed=args.wind_6m, observer=observe)
+        seconds = 450.0 if args.seconds is None else args.seconds
+        result = v3_pumping.fly(cycle, seconds, geometry=geometry, profile=profile, wind_speed=args.wind_6m,
+                                observer=observe)
         flown, crashed = result["seconds_flown"], result["crashed"] or result["diverged"]
     else:
         config = replay_module.ReplayConfig()
@@ -77,7 +84,8 @@ def main(argv=None) -> int:
     for k in TERMS:
         print(f"| {k} | {b[k] / 1e3:+.3f} |")
     print(f"| ground force x reel-out (the winch's energy in the metrics) | {b['ground_winch'] / 1e3:+.3f} |")
-    share = lambda k: f"{k} {100 * b[k] / abs(b['ground_winch']):+.2f} %"
+    winch = abs(b["ground_winch"]) or float("nan")  # no reeling, no share
+    share = lambda k: f"{k} {100 * b[k] / winch:+.2f} %"
     print(f"of the winch's energy: {share('spring_stepping')}, {share('links')}, {share('bridle_limits')}, "
           f"{share('tapes')}; "
           f"residual {100 * b['residual'] / largest:+.4f} % of the largest term")

@@ -4,13 +4,16 @@
     python scripts/v3_pumping.py curve FLIGHTDATA/20191008_0013.csv.gz --out results/v3/pumping [--speeds 5 6 ... 12]
     python scripts/v3_pumping.py curve FLIGHTDATA/20191008_0013.csv.gz --out results/v3/pumping-scaled \
         --reel-in-reference-wind 6.16
+    python scripts/v3_pumping.py reel-in-stats FLIGHTDATA   # where 6.16 m/s comes from
 
 `cycles`: for every cycle file of a folder, the model flies its own cycles for `--seconds` from that cycle's
 measured start, in that cycle's wind (kite_mj.windprofile, the kite's airspeed), and is compared with the
 measured cycle's winch power (ground force x reel speed: the tether's power, as the model's; the data's
 own ground_mech_power is the drum's, with its losses). `curve`: the same from one cycle's start, in steady
 wind of each speed at 6 m carried up by the cited log law (z0 = 0.03 m). Resumable: one JSON per cycle or
-speed; files already written are read back. Writes summary.csv / curve.csv beside them.
+speed; files already written are read back. Writes summary.csv / curve.csv beside them. `reel-in-stats`:
+the given cycles' median 6 m wind and reel-in force, and the correlation of the cycles' median reel-in
+force with their mean 6 m wind squared (V3PumpingConfig.reel_in_reference_wind's source).
 """
 
 from __future__ import annotations
@@ -88,6 +91,19 @@ def _run(jobs, worker, out: pathlib.Path, name, processes):
     return table
 
 
+def reel_in_stats(folder) -> dict:
+    """Per cycle the mean 6 m wind and the median reel-in force; their medians and the correlation."""
+    winds, forces = [], []
+    for path in cycle_files(folder):
+        cycle = load_cycle(path)
+        winds.append(float(cycle.wind_speed_6m.mean()))
+        forces.append(float(np.median(cycle.ground_force[cycle.mask(PHASE_CODES["pp-ri"])])))
+    winds, forces = np.array(winds), np.array(forces)
+    return {"cycles": len(winds), "median_wind_6m": float(np.median(winds)),
+            "median_reel_in_force": float(np.median(forces)),
+            "correlation_force_wind_squared": float(np.corrcoef(winds ** 2, forces)[0, 1])}
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -99,13 +115,18 @@ def main(argv=None) -> int:
     k.add_argument("--reel-in-reference-wind", type=float,
                    help="scale the reel-in band by (wind / this)^2, m/s at 6 m (V3PumpingConfig; the flight's "
                    "median: 6.16); default: the fixed 950 N band")
+    r = sub.add_parser("reel-in-stats")
+    r.add_argument("folder")
     for p in (c, k):
         p.add_argument("--out", required=True)
         p.add_argument("--seconds", type=float, default=450.0)
         p.add_argument("--processes", type=int, default=2)
     args = parser.parse_args(argv)
-    out = pathlib.Path(args.out)
     try:
+        if args.command == "reel-in-stats":
+            print(json.dumps(reel_in_stats(args.folder), indent=1))
+            return 0
+        out = pathlib.Path(args.out)
         if args.command == "cycles":
             jobs = [(p.name.split(".")[0], (str(p), args.seconds)) for p in cycle_files(args.folder)]
             table = _run(jobs, _one_cycle, out / "cycles", "summary.csv", args.processes)

@@ -68,4 +68,6 @@ def test_inboard_front_lines_pull_on_the_leading_edge_45_deg_up_the_arc_with_all
         rest = g.rear_line_length if name.startswith("rear") else g.line_length
         assert np.linalg.norm(pos[row_col] - anchors[anchor]) == pytest.approx(rest, abs=1e-12)
     assert g.rear_line_length < g.line_length - 1.0  # the tips hang 1.41 m below the front attachments
-    assert KiteGeometry(front_line_column=0).rear_line_length == KiteGeometry().line_length
+    assert KiteGeometry(rear_trim=0.1).rear_line_length == 25.0 + 0.1  # the wingtip kite's, bit for bit
+    with pytest.raises(ValueError, match="front_line_column"):
+        KiteGeometry(front_line_column=0.5)

@@ -262,7 +262,7 @@ def test_an_address_without_a_cluster_is_one_clear_error_not_a_wait(monkeypatch)
 def test_workers_sizes_the_local_instance_and_bad_counts_are_refused(monkeypatch, tmp_path):
     """--workers N gives the local Ray instance N CPUs (one run each); a count below 1, or with an
     --address or --no-ray, is one clear error before anything runs."""
-    import ray
+    ray = pytest.importorskip("ray")
 
     from kite_mj import grid as grid_module
 

@@ -138,4 +138,8 @@ def test_energy_books_close_and_watching_changes_nothing():
     assert abs(b["residual"]) < 1e-6 * largest
     assert b["winch_springs"] < 0 < b["ground_winch"]  # reeling out: the ground station receives
     assert b["winch_springs"] == pytest.approx(-b["ground_winch"], rel=0.05)  # the springs' loss is the winch's gain
-    assert b["links"] < 0 and b["bridle_limits"] < 0  # soft constraints dissipate
+    assert b["links"] < 0  # the canopy's links dissipate
+    # the scratch solve behind the tapes' T_before gives, with the step's own limits, the simulator's forces
+    books = books["b"]
+    np.testing.assert_allclose(books.limit_forces(books.limits), books.sim.sensordata[0, books.bridle_sensors],
+                               atol=1e-6)

@@ -159,8 +159,12 @@ class ReplayRun:
         self._body_mass[0, self._kcu_body] = g.kcu_mass + segment / 2
         self.sim.batch.set_const()
 
+    def body_masses(self) -> np.ndarray:
+        """(nbody,) kg: the model's body masses as the tether's length now gives them."""
+        return self._body_mass[0].copy()
+
     def dof_masses(self) -> np.ndarray:
-        """(3P,) kg: each particle's mass (as the tether's length now gives it) on its three slide joints."""
+        """(3P,) kg: each particle's mass on its three slide joints."""
         return np.repeat(self._body_mass[0, self.kite.body_ids], 3)
 
     def canopy(self) -> tuple[np.ndarray, np.ndarray]:
