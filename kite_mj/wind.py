@@ -87,6 +87,13 @@ class Wind:
     csv_path: str | None = None
     name: str = "gusty"
 
+    @classmethod
+    def constant(cls, speed: float) -> "Wind":
+        """Unchanging wind of `speed` m/s along +x for the whole flight."""
+        c = PRESETS["constant"]
+        model = dataclasses.replace(c, base_speed=speed, max_speed=max(c.max_speed, speed))
+        return cls(phases=((model, math.inf),), name=f"constant {speed:g} m/s")
+
     def trace(self, n_steps: int, timestep: float, seed: int) -> np.ndarray:
         """(n_steps, 3) m/s world-frame wind, the same for the same seed."""
         if self.csv_path is not None:

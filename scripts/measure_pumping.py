@@ -52,11 +52,8 @@ def depower_curve(levels=np.linspace(0.0, 1.0, 11), depower_max=None, wind_speed
     depower_max, m; default the task's): mean angle of attack, the whole kite's CL at its centre slices'
     angle (kite_mj.references), elevation, tension and the rear lines' share. `kite_name`: a
     geometry.KITES variant (default: the task's)."""
-    import dataclasses
-    import math
-
     from kite_mj.references import whole_kite_polar
-    from kite_mj.wind import PRESETS, Wind
+    from kite_mj.wind import Wind
 
     options = {"reel_out_factor": 0.0}
     if depower_max is not None:
@@ -65,9 +62,7 @@ def depower_curve(levels=np.linspace(0.0, 1.0, 11), depower_max=None, wind_speed
     kite = Kite.build(kite_geometry(kite_name or task.kite))
     whole = whole_kite_polar(kite)
     steps = int(round(30.0 / kite.timestep))
-    c = PRESETS["constant"]
-    wind = Wind(phases=((dataclasses.replace(c, base_speed=wind_speed, max_speed=max(c.max_speed, wind_speed)),
-                         math.inf),), name=f"constant {wind_speed:g} m/s")
+    wind = Wind.constant(wind_speed)
 
     class Hold:
         def reset(self, n):
@@ -100,14 +95,13 @@ def depower_curve(levels=np.linspace(0.0, 1.0, 11), depower_max=None, wind_speed
 def steering_step(kite_names, levels=(0.05, 0.1, 0.2)):
     """Each kite hovering at 25 m in constant 8 m/s wind, then a steering step at 10 s: the azimuth
     (deg) 1 s after the step, how fast it turns."""
-    import dataclasses
     import math
 
-    from kite_mj.wind import PRESETS, Wind
+    from kite_mj.wind import Wind
 
     levels = np.asarray(levels, float)
     task = make_task("pumping", {"reel_out_factor": 0.0})
-    wind = Wind(phases=((dataclasses.replace(PRESETS["constant"], base_speed=8.0), math.inf),), name="constant 8")
+    wind = Wind.constant(8.0)
 
     class Step:
         def reset(self, n):

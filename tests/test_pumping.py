@@ -1,6 +1,5 @@
 """The pumping task's physics: winch, ground station, depower, elastic lines, tether drag."""
 
-import dataclasses
 import math
 
 import numpy as np
@@ -14,7 +13,7 @@ from kite_mj.rollout import fly
 from kite_mj.sim import KiteSim
 from kite_mj.tasks import make_task
 from kite_mj.tether import elastic_line_forces, line_drag_forces
-from kite_mj.wind import PRESETS, Wind, parse_wind
+from kite_mj.wind import Wind, parse_wind
 
 
 @pytest.fixture(scope="module")
@@ -283,8 +282,7 @@ def test_inboard_front_lines_depower_below_the_wingtip_kites_floor_with_the_rear
     for name in ("pumping-implicit", "pumping-inboard"):
         kite = Kite.build(kite_geometry(name))
         steps = int(12 / kite.timestep)
-        c = PRESETS["constant"]
-        wind = Wind(phases=((dataclasses.replace(c, base_speed=14.0, max_speed=14.0), math.inf),), name="14")
+        wind = Wind.constant(14.0)
         flight = fly(kite, Scripted(depower=lambda t, x: levels - 0.5), wind.traces(steps, kite.timestep, [0, 1]),
                      np.arange(2), task=task, record=True)
         assert not (flight.crashed | flight.diverged).any()
