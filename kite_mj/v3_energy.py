@@ -102,10 +102,10 @@ class EnergyBooks:
         """The chain's springs alone, (3P,): no damping, no drag."""
         out = np.zeros((1, qpos.shape[0]))
         tension = np.zeros((1, len(self.nodes) - 1))
-        c = self.run.chain
+        profile, profile_dz = self.run.chain[12], self.run.chain[11]  # unused: no air density, no drag
         chain_forces(qpos[None], qvel[None], self.reference, self.nodes, np.array([rest]), self.g.tether_stiffness,
-                     0.0, np.zeros((1, 3)), c[12], c[11], 0.0, 0.0, self.g.tether_diameter, self.g.kcu_index, 0.0,
-                     out, tension)
+                     0.0, np.zeros((1, 3)), profile, profile_dz, 0.0, 0.0, self.g.tether_diameter, self.g.kcu_index,
+                     0.0, out, tension)
         return out[0]
 
     def before(self, i: int) -> None:
@@ -178,3 +178,14 @@ class EnergyBooks:
         b["residual"] = stored - inflow
         b["ground_winch"] = self.ground_winch
         return b
+
+
+class Recorder:
+    """An `observer` for kite_mj.replay.replay or kite_mj.v3_pumping.fly that keeps the EnergyBooks it
+    makes: after the flight, `recorder.books.close()`."""
+
+    books: EnergyBooks | None = None
+
+    def __call__(self, sim, run, length) -> EnergyBooks:
+        self.books = EnergyBooks(sim, run, length)
+        return self.books

@@ -18,7 +18,7 @@ import sys
 
 from kite_mj.flightdata import load_cycle
 from kite_mj.v3 import V3Geometry
-from kite_mj.v3_energy import TERMS, EnergyBooks
+from kite_mj.v3_energy import TERMS, Recorder
 
 
 def main(argv=None) -> int:
@@ -41,12 +41,7 @@ def main(argv=None) -> int:
     changes = {k: (tuple(v) if isinstance(v, list) else v) for k, v in
                (("bridle_solref", args.bridle_solref), ("solref", args.solref), ("timestep", args.timestep))
                if v is not None}
-    books = {}
-
-    def observe(sim, run, length):
-        books["books"] = EnergyBooks(sim, run, length)
-        return books["books"]
-
+    recorder = Recorder()
     if args.seconds is not None and not args.seconds > 0:
         p.error(f"--seconds must be > 0, got {args.seconds}")
     if args.own and args.steering_rate is not None:
@@ -66,15 +61,15 @@ def main(argv=None) -> int:
         profile = WindProfile(source="6m") if args.wind_6m else WindProfile(source="kite")
         seconds = 450.0 if args.seconds is None else args.seconds
         result = v3_pumping.fly(cycle, seconds, geometry=geometry, profile=profile, wind_speed=args.wind_6m,
-                                observer=observe)
+                                observer=recorder)
         flown, crashed = result["seconds_flown"], result["crashed"] or result["diverged"]
     else:
         config = replay_module.ReplayConfig()
         if args.steering_rate is not None:
             config = dataclasses.replace(config, steering_rate=args.steering_rate)
-        result = replay_module.replay(cycle, config, geometry=geometry, seconds=args.seconds, observer=observe)
+        result = replay_module.replay(cycle, config, geometry=geometry, seconds=args.seconds, observer=recorder)
         flown, crashed = result.metrics["seconds_flown"], result.metrics["crashed"]
-    b = books["books"].close()
+    b = recorder.books.close()
     largest = max(abs(v) for k, v in b.items() if k not in ("residual", "ground_winch"))
     settings = ", ".join(f"{k}={v}" for k, v in changes.items())
     print(f"{args.cycle}, V3Geometry({settings}): {flown:.1f} s flown{' (crashed)' if crashed else ''}"

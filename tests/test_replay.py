@@ -120,19 +120,15 @@ def test_retraction_guidance_switches_on_the_measured_phase(stretch):
 def test_energy_books_close_and_watching_changes_nothing():
     """kite_mj.v3_energy's books over 3 s of the committed stretch: every term named, the kinetic identity
     closes (residual below 1e-6 of the largest term), and the observed replay is the unobserved one."""
-    from kite_mj.v3_energy import EnergyBooks
+    from kite_mj.v3_energy import Recorder
 
     cycle = load_cycle(DATA)
-    books = {}
-
-    def observe(sim, run, length):
-        books["b"] = EnergyBooks(sim, run, length)
-        return books["b"]
-
-    watched = replay(cycle, seconds=3.0, observer=observe)
+    recorder = Recorder()
+    watched = replay(cycle, seconds=3.0, observer=recorder)
     plain = replay(cycle, seconds=3.0)
     np.testing.assert_array_equal(watched.samples["ground_force"], plain.samples["ground_force"])
-    b = books["b"].close()
+    books = recorder.books
+    b = books.close()
     largest = max(abs(v) for k, v in b.items() if k != "residual")
     assert largest > 1e3  # a real flight's worth of joules
     assert abs(b["residual"]) < 1e-6 * largest
@@ -140,6 +136,5 @@ def test_energy_books_close_and_watching_changes_nothing():
     assert b["winch_springs"] == pytest.approx(-b["ground_winch"], rel=0.05)  # the springs' loss is the winch's gain
     assert b["links"] < 0  # the canopy's links dissipate
     # the scratch solve behind the tapes' T_before gives, with the step's own limits, the simulator's forces
-    books = books["b"]
     np.testing.assert_allclose(books.limit_forces(books.limits), books.sim.sensordata[0, books.bridle_sensors],
                                atol=1e-6)
