@@ -99,10 +99,11 @@ class V3Geometry:
     steering_mode: str = "roll"
     design_depower: float = 0.236
     # Rig trim (m): added to every rear line's design length, positive pitching the wing down. FITTED with the
-    # depower ratio above: 0 (the Surfplan shape at 23.6 % depower) flew cycle 13 at 36 deg (stalled); of
-    # trims 0.1-0.225 m x ratios 0.5, 0.75, 1.0, (0.175, 0.75) gave the smallest sum of the reel-out and
-    # reel-in force errors on cycles 13 and 43 (docs/v3.md, "What was fitted"). The 27 other cycles did not.
-    rig_trim: float = 0.175
+    # depower ratio above, on the damped bridle at 2 ms (below): 0 (the Surfplan shape at 23.6 % depower)
+    # flew cycle 13 stalled; of trims 0.175-0.375 m x ratios 0.5, 0.75, 1.0 and then 0.19-0.21 m x 0.625,
+    # 0.75, 0.875, (0.19, 0.75) gave the smallest sum of the reel-out and reel-in force errors on cycles 13
+    # and 43 (docs/v3.md, "What was fitted"). The 27 other cycles did not.
+    rig_trim: float = 0.19
     # Tether: 10 mm Dyneema SK78, 724 kg/m^3, E = 0.85 GPa (flight data README; EKF-AWE). Damping per unit
     # length: KiteModels.jl's 473 N s for its 4 mm tether, scaled by the cross-section (10/4)^2.
     # CD 0.958 (KiteModels.jl's cd_tether).
@@ -116,16 +117,20 @@ class V3Geometry:
     tether_segments: int = 8
     # Length of the tether in the build pose (m); a replay sets the real one.
     build_tether_length: float = 250.0
-    # The canopy's constraints as the default kite's (models/README.md), timestep 4 ms as the paper's.
-    timestep: float = 0.004
+    # The canopy's constraints as the default kite's (models/README.md). Timestep 2 ms, half the paper's: at
+    # 4 ms the bridle's soft one-way limits make energy (a line snapping taut is pushed back with more than
+    # it gave: +9 kJ on cycle 13 with the damped bridle below), at 2 ms they dissipate (-3 kJ; docs/v3.md,
+    # "Energy"). A replay costs twice the steps.
+    timestep: float = 0.002
     gravity: float = 9.81
     air_density: float = 1.225  # ISA sea level; the flight: 15 C at sea level (1.225)
     solref: tuple = (0.008, 1.0)
-    # The bridle lines' one-way limits (MuJoCo solref: time constant s, damping ratio); None: `solref`, the
-    # default. With it the canopy bounces on its inextensible bridle at about 27 Hz (cycle 58: lines slack
-    # 25-97 % of the time, the centre angle of attack +-4 deg); (0.008, 4) damps that, measured in
-    # docs/v3.md ("The bridle's chatter"), not used: the fitted rig trim was fitted with the default.
-    bridle_solref: tuple | None = None
+    # The bridle lines' one-way limits (MuJoCo solref: time constant s, damping ratio); None: `solref`.
+    # Damped, 4: with `solref`'s ratio 1 the canopy bounced on its inextensible bridle at about 27 Hz (cycle
+    # 58: lines slack 25-97 % of the time, the centre angle of attack +-4 deg), and the KCU's tapes, moving
+    # taut and slack lines, pumped in 155 kJ on cycle 13, 0.9 times the winch's energy (docs/v3.md,
+    # "The bridle's chatter", "Energy"). A real bridle (82 elastic lines) does not chatter.
+    bridle_solref: tuple | None = (0.008, 4.0)
     solimp: tuple = (0.99, 0.999, 0.001, 0.5, 2.0)
     # Where along the chord the slice force acts (fraction from the leading edge): the quarter chord, as
     # the default kite (thin-airfoil theory). The V3 polar: scripts/make_v3_polar.py.

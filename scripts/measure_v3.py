@@ -9,10 +9,11 @@ Run: python scripts/measure_v3.py --segments 4,8,12,16 --cycle CYCLE.csv.gz [--s
 --rig-fit CYCLE [CYCLE ...]: the rig trim and depower pulley ratio (V3Geometry.rig_trim,
 depower_pulley_ratio) over the grid trims {0.1, 0.15, 0.175, 0.2, 0.225} m x ratios {0.5, 0.75, 1.0}, each
 replaying the whole given cycles; the fit is the smallest sum over them of the absolute reel-out and
-reel-in mean force errors (docs/v3.md, "What was fitted"). --bridle-solref T Z fits it on that bridle.
+reel-in mean force errors (docs/v3.md, "What was fitted"). --bridle-solref T Z and --timestep S fit it on
+that bridle and step; --trims and --ratios replace the grid.
 
 Run: python scripts/measure_v3.py --rig-fit FLIGHTDATA/20191008_0013.csv.gz FLIGHTDATA/20191008_0043.csv.gz
-         [--bridle-solref 0.008 4]
+         [--bridle-solref 0.008 4] [--timestep 0.002] [--trims 0.2,0.25,0.3] [--ratios 0.5,0.75,1.0]
 """
 
 from __future__ import annotations
@@ -41,7 +42,8 @@ def rig_fit(paths, geometry: V3Geometry, trims=(0.1, 0.15, 0.175, 0.2, 0.225), r
     """Print each (trim, ratio)'s reel-out and reel-in force errors per cycle and the sum; return the best."""
     cycles = [load_cycle(p) for p in paths]
     best = None
-    print(f"rig fit on {', '.join(c.name for c in cycles)}; bridle_solref {geometry.bridle_solref}")
+    print(f"rig fit on {', '.join(c.name for c in cycles)}; bridle_solref {geometry.bridle_solref}, "
+          f"timestep {geometry.timestep}")
     print("| rig trim (m) | pulley ratio | " + " | ".join(f"{c.name} out / in" for c in cycles) + " | sum | crashes |")
     print("|---|---|" + "---|" * len(cycles) + "---|---|")
     for trim in trims:
@@ -71,13 +73,30 @@ def main() -> None:
     p.add_argument("--stop", type=float, default=50.0)
     p.add_argument("--rig-fit", nargs="+", metavar="CYCLE", help="fit the rig trim and pulley ratio on these cycles")
     p.add_argument("--bridle-solref", type=float, nargs=2, metavar=("TIME", "DAMPING"))
+    p.add_argument("--timestep", type=float, help="with --rig-fit: V3Geometry.timestep, s")
+    p.add_argument("--trims", help="with --rig-fit: comma-separated rig trims, m")
+    p.add_argument("--ratios", help="with --rig-fit: comma-separated depower pulley ratios")
     a = p.parse_args()
     if a.rig_fit and a.segments:
         p.error("give --rig-fit or --segments, not both")
-    if a.bridle_solref and not a.rig_fit:
-        p.error("--bridle-solref goes with --rig-fit")
+    fit_only = [name for name in ("bridle_solref", "timestep", "trims", "ratios") if getattr(a, name) is not None]
+    if fit_only and not a.rig_fit:
+        p.error(f"--{fit_only[0].replace('_', '-')} goes with --rig-fit")
     if a.rig_fit:
-        rig_fit(a.rig_fit, V3Geometry(bridle_solref=tuple(a.bridle_solref) if a.bridle_solref else None))
+        grid = {}
+        try:
+            for name in ("trims", "ratios"):
+                if getattr(a, name):
+                    try:
+                        grid[name] = tuple(float(x) for x in getattr(a, name).split(","))
+                    except ValueError:
+                        raise ValueError(f"--{name} must be comma-separated numbers, got {getattr(a, name)!r}")
+            changes = {k: v for k, v in (("bridle_solref", tuple(a.bridle_solref) if a.bridle_solref else None),
+                                         ("timestep", a.timestep)) if v is not None}
+            geometry = V3Geometry(**changes)
+        except ValueError as err:
+            p.error(str(err))
+        rig_fit(a.rig_fit, geometry, **grid)
         return
     if not a.segments or not a.cycle:
         p.error("give --segments and --cycle, or --rig-fit")

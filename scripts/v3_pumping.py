@@ -11,7 +11,8 @@ measured start, in that cycle's wind (kite_mj.windprofile, the kite's airspeed),
 measured cycle's winch power (ground force x reel speed: the tether's power, as the model's; the data's
 own ground_mech_power is the drum's, with its losses). `curve`: the same from one cycle's start, in steady
 wind of each speed at 6 m carried up by the cited log law (z0 = 0.03 m). Resumable: one JSON per cycle or
-speed; files already written are read back. Writes summary.csv / curve.csv beside them. `reel-in-stats`:
+speed; files already written are read back if they were flown on this model for as long (else an error: a
+folder holds one model's results). Writes summary.csv / curve.csv beside them. `reel-in-stats`:
 the given cycles' median 6 m wind and reel-in force, and the correlation of the cycles' median reel-in
 force with their mean 6 m wind squared (V3PumpingConfig.reel_in_reference_wind's source).
 """
@@ -56,7 +57,7 @@ def _one_cycle(job):
 
     path, seconds = job
     cycle = load_cycle(path)
-    return {"cycle": pathlib.Path(path).name.split(".")[0], **_measured(cycle),
+    return {"cycle": pathlib.Path(path).name.split(".")[0], "seconds_asked": seconds, **_measured(cycle),
             **_flight_numbers(v3_pumping.fly(cycle, seconds))}
 
 
@@ -66,16 +67,24 @@ def _one_speed(job):
     path, seconds, speed, reference = job
     config = v3_pumping.V3PumpingConfig(reel_in_reference_wind=reference)
     result = v3_pumping.fly(load_cycle(path), seconds, config, profile=WindProfile(source="6m"), wind_speed=speed)
-    return {"wind_at_6m": speed, "reel_in_reference_wind": reference, **_flight_numbers(result)}
+    return {"wind_at_6m": speed, "reel_in_reference_wind": reference, "seconds_asked": seconds,
+            **_flight_numbers(result)}
 
 
-def _run(jobs, worker, out: pathlib.Path, name, processes):
+def _run(jobs, worker, out: pathlib.Path, name, processes, expect: dict):
+    """Fly the jobs not yet in `out` (one JSON each); a JSON already there must match `expect` (the model's
+    hash, the seconds asked, ...) or nothing is flown."""
     out.mkdir(parents=True, exist_ok=True)
     rows, todo = {}, []
     for key, job in jobs:
         path = out / f"{key}.json"
         if path.exists():
-            rows[key] = json.loads(path.read_text())
+            row = json.loads(path.read_text())
+            wrong = {k: row.get(k) for k, v in expect.items() if row.get(k) != v}
+            if wrong:
+                raise ValueError(f"{path} was flown with {wrong}, not {({k: expect[k] for k in wrong})}: "
+                                 "give another --out, or remove that folder's JSON files to fly them again")
+            rows[key] = row
         else:
             todo.append((key, job))
     with concurrent.futures.ProcessPoolExecutor(max_workers=processes) as pool:
@@ -126,10 +135,14 @@ def main(argv=None) -> int:
         if args.command == "reel-in-stats":
             print(json.dumps(reel_in_stats(args.folder), indent=1))
             return 0
+        from kite_mj.v3 import V3Kite
+
         out = pathlib.Path(args.out)
+        model_hash = V3Kite.build().model_hash  # what v3_pumping.fly flies
         if args.command == "cycles":
             jobs = [(p.name.split(".")[0], (str(p), args.seconds)) for p in cycle_files(args.folder)]
-            table = _run(jobs, _one_cycle, out / "cycles", "summary.csv", args.processes)
+            table = _run(jobs, _one_cycle, out / "cycles", "summary.csv", args.processes,
+                         {"model_hash": model_hash, "seconds_asked": args.seconds})
             flown = [r for r in table if not r["crashed"]]
             ratio = [r["cycle_power_W"] / r["measured_cycle_power_W"] for r in flown if np.isfinite(r["cycle_power_W"])]
             print(f"{len(table)} cycles, {len(table) - len(flown)} crashed; whole-cycle power over the measured "
@@ -139,7 +152,9 @@ def main(argv=None) -> int:
 
             V3PumpingConfig(reel_in_reference_wind=args.reel_in_reference_wind)  # bad values refused before any process
             jobs = [(f"wind{v:g}", (args.cycle, args.seconds, v, args.reel_in_reference_wind)) for v in args.speeds]
-            _run(jobs, _one_speed, out / "curve", "curve.csv", args.processes)
+            _run(jobs, _one_speed, out / "curve", "curve.csv", args.processes,
+                 {"model_hash": model_hash, "seconds_asked": args.seconds,
+                  "reel_in_reference_wind": args.reel_in_reference_wind})
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

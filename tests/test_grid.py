@@ -93,6 +93,8 @@ def test_status_says_how_far_each_condition_is(no_ray_grid, tmp_path, capsys):
     assert main(["grid", str(toml), "--out", str(tmp_path / "empty"), "--status"]) == 0
     assert "ctrnn-line-gusty: 0 done, 0 to assess, 0 to resume, 2 new (of 2)" in capsys.readouterr().out
     assert not (tmp_path / "empty").exists()  # --status runs and writes nothing
+    assert main(["grid", str(toml), "--out", str(root), "--status", "--workers", "2"]) == 2
+    assert "--status runs nothing; --workers would be ignored" in capsys.readouterr().err
 
 
 def test_a_changed_grid_is_refused(no_ray_grid, tmp_path, capsys):

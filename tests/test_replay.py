@@ -15,9 +15,10 @@ from kite_mj.windprofile import WindProfile
 
 DATA = pathlib.Path(__file__).parent / "data" / "v3_20191008_0019_60-75s.csv.gz"
 # The stated tolerance: the replayed mean force within 25 % of the measured one on this 15 s stretch of cycle 19
-# (measured at commit time: +13.4 %, the wind from the kite's airspeed over the stretch). Other 15 s stretches
-# started mid-traction, measured the same way: cycle 19 at 30 s +24 %, cycle 67 at 10 s -10 %, at 40 s +31 %,
-# cycle 73 at 20 s +1 %; the whole-cycle errors are in docs/v3.md.
+# (measured at commit time: +8.0 %, the wind from the kite's airspeed over the stretch; +13.4 % on the model
+# before the damped bridle at 2 ms). Other 15 s stretches started mid-traction, measured the same way on that
+# earlier model: cycle 19 at 30 s +24 %, cycle 67 at 10 s -10 %, at 40 s +31 %, cycle 73 at 20 s +1 %; the
+# whole-cycle errors are in docs/v3.md.
 FORCE_TOLERANCE = 0.25
 
 
@@ -138,3 +139,19 @@ def test_energy_books_close_and_watching_changes_nothing():
     # the scratch solve behind the tapes' T_before gives, with the step's own limits, the simulator's forces
     np.testing.assert_allclose(books.limit_forces(books.limits), books.sim.sensordata[0, books.bridle_sensors],
                                atol=1e-6)
+
+
+def test_the_default_bridle_makes_no_energy():
+    """Over 5 s of the committed stretch the default V3's bridle limits and canopy links dissipate, and the
+    KCU's tapes put in a few per cent of the winch's energy. Measured at commit time, kJ: limits -0.22, links
+    -0.14, tapes +0.64 of the winch's 17.3. The models this replaced fail it: the undamped bridle at 4 ms
+    (tapes +8.9, 51 % of the winch: a chattering bridle pumped by the tapes) and the damped one at 4 ms
+    (limits +0.19: lines snapping taut pushed back with more than they gave)."""
+    from kite_mj.v3_energy import Recorder
+
+    recorder = Recorder()
+    replay(load_cycle(DATA), seconds=5.0, observer=recorder)
+    b = recorder.books.close()
+    assert b["ground_winch"] > 1e4
+    assert b["bridle_limits"] < 0 and b["links"] < 0, b
+    assert abs(b["tapes"]) < 0.1 * b["ground_winch"], b

@@ -208,13 +208,17 @@ def test_wind_profile_sources_and_smoothing_named_in_errors():
 
 
 def test_v3_default_model_is_the_one_the_committed_results_flew():
-    """results/v3/kite-wind was flown on this model hash; a bridle_solref changes the model (and its hash)."""
+    """results/v3/kite-wind was flown on this model hash; the bridle's solref and the timestep change the model
+    (and its hash): the default's bridle is damped (ratio 4), its step 2 ms."""
     import json
     import pathlib
 
     summary = pathlib.Path(__file__).parent.parent / "results" / "v3" / "kite-wind" / "summary.json"
-    assert V3Kite.build().model_hash == json.loads(summary.read_text())["model_hash"]
-    damped = V3Kite.build(V3Geometry(bridle_solref=(0.008, 4.0)))
-    assert damped.model_hash != V3Kite.build().model_hash
-    rear = damped.model.tendon("rear_left_c1").id
-    assert tuple(damped.model.tendon_solref_lim[rear]) == (0.008, 4.0)
+    default = V3Kite.build()
+    assert default.model_hash == json.loads(summary.read_text())["model_hash"]
+    rear = default.model.tendon("rear_left_c1").id
+    assert tuple(default.model.tendon_solref_lim[rear]) == (0.008, 4.0) and default.timestep == 0.002
+    undamped = V3Kite.build(V3Geometry(bridle_solref=None))
+    assert tuple(undamped.model.tendon_solref_lim[rear]) == V3Geometry().solref
+    assert undamped.model_hash != default.model_hash
+    assert V3Kite.build(V3Geometry(timestep=0.004)).model_hash != default.model_hash

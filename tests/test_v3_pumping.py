@@ -8,14 +8,16 @@ import pytest
 from kite_mj import v3_pumping
 from kite_mj.flightdata import load_cycle
 from kite_mj.tasks.pumping import reel_out_law
+from kite_mj.v3 import V3Geometry
 
 DATA = pathlib.Path(__file__).parent / "data" / "v3_20191008_0019_60-75s.csv.gz"
+DT = V3Geometry().timestep  # recorded at every step
 
 
 @pytest.fixture(scope="module")
 def flight():
     # 12 s of traction from a measured traction state (cycle 19 at 60 s, its tether near 270 m)
-    return v3_pumping.fly(load_cycle(DATA), 12.0, record_every=0.004)
+    return v3_pumping.fly(load_cycle(DATA), 12.0, record_every=DT)
 
 
 def test_traction_reels_out_by_the_force_law(flight):
@@ -29,16 +31,16 @@ def test_traction_reels_out_by_the_force_law(flight):
     assert reel_out_law(c.force_high, c.force_low, c.force_high, 2.0, 6.0) == pytest.approx(2.0)
     # the winch follows the law of the last step's force, at most acceleration * dt behind
     dv = np.diff(speed)
-    assert np.all(np.abs(dv) <= c.acceleration * 0.004 + 1e-9)
-    following = np.abs(dv) < c.acceleration * 0.004 - 1e-9  # steps not at the acceleration limit
+    assert np.all(np.abs(dv) <= c.acceleration * DT + 1e-9)
+    following = np.abs(dv) < c.acceleration * DT - 1e-9  # steps not at the acceleration limit
     assert np.allclose(speed[1:][following], law[:-1][following], atol=1e-9)
     assert np.median(force) > 1000.0 and np.median(speed) > 0.5  # it pulls and pays out
-    assert np.diff(flight["length"]) == pytest.approx(speed[1:] * 0.004, abs=1e-12)
+    assert np.diff(flight["length"]) == pytest.approx(speed[1:] * DT, abs=1e-12)
 
 
 def test_the_power_is_force_times_reel_speed(flight):
     e = flight["phase_energy"]["traction"]
-    assert e == pytest.approx(float(np.sum(flight["force"] * flight["reel_speed"]) * 0.004), rel=1e-9)
+    assert e == pytest.approx(float(np.sum(flight["force"] * flight["reel_speed"]) * DT), rel=1e-9)
     assert flight["whole_cycles"] is None  # no cycle closes in 12 s
 
 
@@ -51,3 +53,21 @@ def test_bad_settings_are_named():
         v3_pumping.fly(load_cycle(DATA), 0.0)
     with pytest.raises(ValueError, match="wind_speed"):
         v3_pumping.fly(load_cycle(DATA), 1.0, wind_speed=-1.0)
+
+
+def test_a_results_folder_of_another_model_is_refused(tmp_path):
+    """scripts/v3_pumping.py resumes from the JSONs in --out only if they were flown on this model for as long:
+    the first rerun after a model change read the old model's files back as the new model's results."""
+    import json
+    import subprocess
+    import sys
+
+    curve = tmp_path / "curve"
+    curve.mkdir()
+    (curve / "wind5.json").write_text(json.dumps({"wind_at_6m": 5, "model_hash": "an older model"}))
+    script = pathlib.Path(__file__).parent.parent / "scripts" / "v3_pumping.py"
+    run = subprocess.run([sys.executable, str(script), "curve", str(DATA), "--out", str(tmp_path), "--speeds", "5"],
+                         capture_output=True, text=True)
+    assert run.returncode == 2
+    assert "wind5.json was flown with {'model_hash': 'an older model', 'seconds_asked': None}" in run.stderr
+    assert not (curve / "curve.csv").exists()
