@@ -413,7 +413,7 @@ def cmd_grid(args) -> int:
         raise ValueError(f"--out {args.out} is a file; a grid needs a directory (a new one, or the grid's own)")
     if args.status:
         given = [flag for flag, value in (("--workers", args.workers), ("--address", args.address),
-                                          ("--no-ray", args.no_ray)) if value]
+                                          ("--no-ray", args.no_ray)) if value not in (None, False)]
         if given:
             raise ValueError(f"--status runs nothing; {', '.join(given)} would be ignored: give --status alone")
         for line in status_lines(grid, pathlib.Path(args.out)):

@@ -1,6 +1,6 @@
 """Replay a measured V3 pumping cycle: the model flies from the measured start, driven by the measured winch.
 
-Inputs taken from the measurement (kite_mj.flightdata, at the 4 ms physics step, linearly interpolated
+Inputs taken from the measurement (kite_mj.flightdata, at every 2 ms physics step, linearly interpolated
 between the 10 Hz samples):
   - reel speed: the tether's unstretched length L(t) = L(0) + integral of the measured reel-out speed;
   - depower: the power tape (kite_mj.v3.V3Kite.set_bridle);

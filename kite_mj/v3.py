@@ -113,7 +113,8 @@ class V3Geometry:
     tether_damping: float = 473.0 * (10.0 / 4.0) ** 2
     tether_drag_coefficient: float = 0.958
     # Number of tether segments: chosen by measurement (scripts/measure_v3.py --segments: the mean
-    # ground force changes by less than 2 % with more; docs/v3.md).
+    # ground force changes by 0.06 % from 8 to 12 segments; 16 and more, stepped explicitly at 2 ms,
+    # do not converge; docs/v3.md, "Model notes").
     tether_segments: int = 8
     # Length of the tether in the build pose (m); a replay sets the real one.
     build_tether_length: float = 250.0

@@ -1,7 +1,7 @@
 """The V3's energy books, step by step: where a replayed or self-flown cycle's energy comes from and goes.
 
 `EnergyBooks` observes kite_mj.replay.replay or kite_mj.v3_pumping.fly (their `observer`) and keeps, per
-4 ms step, the books of the whole model (canopy, bridle, KCU and tether chain; world frame, SI, J), as
+physics step (2 ms), the books of the whole model (canopy, bridle, KCU and tether chain; world frame, SI, J), as
 kite_mj.energy keeps the four-line kites'. MuJoCo's Euler step on these slide joints is semi-implicit
 (v1 = v0 + dt M^-1 F, q1 = q0 + dt v1), so with the step-average velocity v_avg = (v0 + v1) / 2 the kinetic
 energy changes by exactly the sum of every force's dt F . v_avg. The forces: the canopy's aero, the

@@ -2,7 +2,7 @@
 
 Where kite_mj.replay drives the V3 model with a measured cycle's winch, depower and path, here only the
 measured cycle's start state and wind are taken (kite_mj.replay.start_state, kite_mj.windprofile), and
-the ground station and the kite's control unit decide the rest, every 4 ms step (frame: x downwind, z up,
+the ground station and the kite's control unit decide the rest, every 2 ms physics step (frame: x downwind, z up,
 SI; the canopy's centre of mass is the kite's position, its azimuth and elevation seen from the ground
 station):
   - phases on the tether's unstretched length L: traction until max_length; a transition, the powered

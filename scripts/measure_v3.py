@@ -7,7 +7,8 @@ after which more segments change the force by less than 2 %.
 Run: python scripts/measure_v3.py --segments 4,8,12,16 --cycle CYCLE.csv.gz [--start 20 --stop 50]
 
 --rig-fit CYCLE [CYCLE ...]: the rig trim and depower pulley ratio (V3Geometry.rig_trim,
-depower_pulley_ratio) over the grid trims {0.1, 0.15, 0.175, 0.2, 0.225} m x ratios {0.5, 0.75, 1.0}, each
+depower_pulley_ratio) over a grid, by default the first fit's trims {0.1, 0.15, 0.175, 0.2, 0.225} m x ratios
+{0.5, 0.75, 1.0} (the default model's fit: docs/v3.md, "What was fitted", with --trims and --ratios), each
 replaying the whole given cycles; the fit is the smallest sum over them of the absolute reel-out and
 reel-in mean force errors (docs/v3.md, "What was fitted"). --bridle-solref T Z and --timestep S fit it on
 that bridle and step; --trims and --ratios replace the grid.
@@ -82,11 +83,13 @@ def main() -> None:
     fit_only = [name for name in ("bridle_solref", "timestep", "trims", "ratios") if getattr(a, name) is not None]
     if fit_only and not a.rig_fit:
         p.error(f"--{fit_only[0].replace('_', '-')} goes with --rig-fit")
+    if a.rig_fit and a.cycle:
+        p.error("--cycle goes with --segments; --rig-fit takes its cycles itself")
     if a.rig_fit:
         grid = {}
         try:
             for name in ("trims", "ratios"):
-                if getattr(a, name):
+                if getattr(a, name) is not None:
                     try:
                         grid[name] = tuple(float(x) for x in getattr(a, name).split(","))
                     except ValueError:

@@ -189,10 +189,43 @@ def test_the_transition_holds_the_winch_before_the_reel_in():
     assert length[start + held] == pytest.approx(c.max_length, abs=0.05)
 
 
+def _stalling_stroke(config, steps=10_000, dt=0.004):
+    """The ground station alone, its kite pulling 1000 N up to 40 m of line and 150 N (below the 200 N
+    traction force) beyond, 100 N in retraction; returns per-step length, speed, phase."""
+    kite = Kite.build(kite_geometry("pumping"))
+    sim = KiteSim(kite, 1, nthread=1)
+    run = PumpingTask(config).start(sim)
+    out = np.zeros((steps, 3))
+    for k in range(steps):
+        length, phase = run.state[0, LENGTH], run.state[0, PHASE]
+        sim.tensions[:] = (100.0 if phase == 1 else 1000.0 if length < 40.0 else 150.0) / 4
+        run.actuate(np.array([[0.0, 0.0]]), np.array([[8.0, 0.0, 0.0]]))
+        run.book()
+        out[k] = run.state[0, [LENGTH, SPEED, PHASE]]
+    return out
+
+
+def test_a_stalled_stroke_ends_after_stall_time():
+    """Without the rule the kite parks short of max_length and no retraction ever begins (the trap seed 5
+    of results/pumping-net fell into); with stall_time 5 s the reel-in starts 5 s after the winch stopped
+    paying out, and the kite is back at min_length: a whole cycle."""
+    parked = _stalling_stroke(PumpingConfig())
+    assert np.all(parked[:, 2] == 0) and 40.0 < parked[-1, 0] < PumpingConfig().max_length
+    out = _stalling_stroke(PumpingConfig(stall_time=5.0))
+    length, speed, phase = out.T
+    stopped = int(np.flatnonzero((phase == 0) & (length > 40.0) & (speed <= 0.0))[0])
+    switch = int(np.flatnonzero(np.diff(phase) > 0)[0]) + 1
+    assert (switch - stopped) * 0.004 == pytest.approx(5.0, abs=0.01)
+    assert length[switch] < PumpingConfig().max_length - 1.0  # ended by the stall, not by the drum
+    back = np.flatnonzero(np.diff(phase) < 0)  # where the braking distance says, then the drum stops
+    assert len(back) and length[back[0]:back[0] + 500].min() == pytest.approx(PumpingConfig().min_length, abs=0.05)
+
+
 @pytest.mark.parametrize("options, message", [
     ({"reel_out_law": "torque"}, "reel_out_law"),
     ({"force_low": 3000.0}, "force_low < force_high"),
     ({"transition_time": -1.0}, "transition_time"),
+    ({"stall_time": -1.0}, "stall_time"),
     ({"retraction_reference_wind": -8.0}, "retraction_reference_wind"),
 ])
 def test_bad_station_settings_are_named(options, message):

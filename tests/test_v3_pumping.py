@@ -71,3 +71,23 @@ def test_a_results_folder_of_another_model_is_refused(tmp_path):
     assert run.returncode == 2
     assert "wind5.json was flown with {'model_hash': 'an older model', 'seconds_asked': None}" in run.stderr
     assert not (curve / "curve.csv").exists()
+
+
+def test_a_results_folder_of_this_model_is_resumed(tmp_path):
+    """A JSON flown on this model for as long is read back, not flown again (the marker comes through)."""
+    import json
+    import subprocess
+    import sys
+
+    from kite_mj.v3 import V3Kite
+
+    curve = tmp_path / "curve"
+    curve.mkdir()
+    row = {"wind_at_6m": 5, "reel_in_reference_wind": None, "seconds_asked": 450.0, "cycle_power_W": -123.25,
+           "model_hash": V3Kite.build().model_hash}
+    (curve / "wind5.json").write_text(json.dumps(row))
+    script = pathlib.Path(__file__).parent.parent / "scripts" / "v3_pumping.py"
+    run = subprocess.run([sys.executable, str(script), "curve", str(DATA), "--out", str(tmp_path), "--speeds", "5"],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert "-123.25" in (curve / "curve.csv").read_text() and "wind5:" not in run.stdout  # nothing flown

@@ -151,6 +151,13 @@ class PumpingConfig:
     # KiteControllers.jl lets the kite climb to its reel-in elevation first) while the network or
     # baseline sees the retraction phase; 0: none.
     transition_time: float = 0.0
+    # A stalled stroke ends: in traction, once the winch has paid out no line for stall_time s with line
+    # out beyond min_length, the retraction begins as at max_length; 0: off (the stroke ends at
+    # max_length only). A rule of ours, not a cited one: real stations end the reel-out on length (and
+    # some on time). Measured without it (results/pumping-net, seed 5's champion, the first test
+    # trace): the kite pulled to 45.3 m in 57 s, then flew below the 200 N traction force (median 86 N),
+    # parked 4.7 m short of max_length, so no retraction and no whole cycle ever began.
+    stall_time: float = 0.0
     # Depower: the most the rear lines lengthen relative to the front (m);
     # models/README.md has the measured mean angle of attack against it.
     depower_max: float = 0.3
@@ -189,7 +196,7 @@ class PumpingConfig:
             problems.append(f"reel_out_law must be one of {', '.join(REEL_OUT_LAWS)}, got {self.reel_out_law!r}")
         if not 0 <= self.force_low < self.force_high:
             problems.append(f"need 0 <= force_low < force_high, got {self.force_low}, {self.force_high}")
-        for name in ("speed_at_high", "retraction_reference_wind", "transition_time"):
+        for name in ("speed_at_high", "retraction_reference_wind", "transition_time", "stall_time"):
             if not getattr(self, name) >= 0:
                 problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
         if not 0 <= self.reel_out_factor <= 1:
@@ -221,10 +228,11 @@ class PumpingConfig:
 # its brake: neither may generate, kite_mj.energy books the same), so the energies are net too.
 STATE = ("steer", "depower", "length", "speed", "phase", "power", "tension", "energy", "traction_energy",
          "retraction_energy", "traction_time", "retraction_time", "cycles", "banked_energy", "winch_power",
-         "actuator_power", "step_length", "step_depower", "step_steer", "cycle_closed", "transition_left")
+         "actuator_power", "step_length", "step_depower", "step_steer", "cycle_closed", "transition_left",
+         "stalled_time")
 (STEER, DEPOWER, LENGTH, SPEED, PHASE, POWER, TENSION, ENERGY, TRACTION_ENERGY, RETRACTION_ENERGY, TRACTION_TIME,
  RETRACTION_TIME, CYCLES, BANKED_ENERGY, WINCH_POWER, ACTUATOR_POWER, STEP_LENGTH, STEP_DEPOWER, STEP_STEER,
- CYCLE_CLOSED, TRANSITION_LEFT) = range(len(STATE))
+ CYCLE_CLOSED, TRANSITION_LEFT, STALLED_TIME) = range(len(STATE))
 # ground_station sets the step's controls (the step_* columns: this step's reel-out, and the depower and
 # steering motors' moves) from the tensions it measured; book_step, after MuJoCo's step, books their work
 # with the tensions that acted during it (implicit lines: finish_lines'; the others: the same ones).
@@ -232,7 +240,7 @@ STATE = ("steer", "depower", "length", "speed", "phase", "power", "tension", "en
 PARAMS = ("dt", "gain", "throw", "depower_max", "reel_out_factor", "max_factor", "n_outputs", "min_force",
           "reel_in_speed", "max_out", "max_in", "acceleration", "min_length", "max_length", "rear_offset",
           "traction_force", "retraction_force", "reel_out_law", "force_low", "force_high", "speed_at_high",
-          "retraction_reference_wind", "transition_time")
+          "retraction_reference_wind", "transition_time", "stall_time")
 
 
 @numba.njit(cache=True, nogil=True)
@@ -265,8 +273,8 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
      acceleration, min_length, max_length, rear_offset, traction_force, retraction_force) = (
         params[0], params[1], params[2], params[3], params[4], params[5], int(params[6]), params[7], params[8],
         params[9], params[10], params[11], params[12], params[13], params[14], params[15], params[16])
-    force_law, force_low, force_high, speed_at_high, reference_wind, transition_time = (
-        params[17] == 1.0, params[18], params[19], params[20], params[21], params[22])
+    force_law, force_low, force_high, speed_at_high, reference_wind, transition_time, stall_time = (
+        params[17] == 1.0, params[18], params[19], params[20], params[21], params[22], params[23])
     for i in range(command.shape[0]):
         s = state[i]
         if not flying[i]:
@@ -284,9 +292,11 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
         # the discrete stopping distance at acceleration a from speed v, with one step to spare
         braking = speed * speed / (2.0 * acceleration) + abs(speed) * dt
         retracting = phase == 1.0
-        if phase == 0.0 and speed >= 0.0 and max_length - length <= braking + 1e-9:
+        stalled = stall_time > 0.0 and s[STALLED_TIME] >= stall_time and length - min_length > braking + 1e-9
+        if phase == 0.0 and ((speed >= 0.0 and max_length - length <= braking + 1e-9) or stalled):
             phase = 1.0
             s[TRANSITION_LEFT] = transition_time
+            s[STALLED_TIME] = 0.0
         elif phase == 1.0 and speed <= 0.0 and length - min_length <= braking + 1e-9:
             phase = 0.0
         # force limits: no line paid out below traction_force; none taken in below min_force (slack)
@@ -312,6 +322,7 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
             length = min(max(length, min_length), max_length)
             speed = 0.0
         s[SPEED], s[LENGTH], s[PHASE], s[TENSION] = speed, length, phase, total
+        s[STALLED_TIME] = s[STALLED_TIME] + dt if phase == 0.0 and speed <= 0.0 else 0.0
         s[STEP_LENGTH], s[STEP_DEPOWER], s[STEP_STEER] = length - before, s[DEPOWER] - depower, s[STEER] - steer
         s[CYCLE_CLOSED] = 1.0 if phase == 0.0 and retracting else 0.0  # back at L_min: a whole cycle
         for k in range(2):
@@ -521,7 +532,8 @@ class PumpingRun:
                   "rear_offset": rest[2] - rest[0], "traction_force": c.traction_force,
                   "retraction_force": c.retraction_force, "reel_out_law": REEL_OUT_LAWS.index(c.reel_out_law),
                   "force_low": c.force_low, "force_high": c.force_high, "speed_at_high": c.speed_at_high,
-                  "retraction_reference_wind": c.retraction_reference_wind, "transition_time": c.transition_time}
+                  "retraction_reference_wind": c.retraction_reference_wind, "transition_time": c.transition_time,
+                  "stall_time": c.stall_time}
         self.params = np.array([float(values[name]) for name in PARAMS])
         self.front_ids, self.rear_ids = ids[:2].copy(), ids[2:].copy()
         self.state = np.zeros((n, len(STATE)))
