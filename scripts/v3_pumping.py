@@ -11,8 +11,9 @@ measured start, in that cycle's wind (kite_mj.windprofile, the kite's airspeed),
 measured cycle's winch power (ground force x reel speed: the tether's power, as the model's; the data's
 own ground_mech_power is the drum's, with its losses). `curve`: the same from one cycle's start, in steady
 wind of each speed at 6 m carried up by the cited log law (z0 = 0.03 m). Resumable: one JSON per cycle or
-speed; files already written are read back if they were flown on this model for as long (else an error: a
-folder holds one model's results). Writes summary.csv / curve.csv beside them. `reel-in-stats`:
+speed; files already written are read back if they were flown on this model for as long, and a curve's
+from the same cycle's start (else an error: a folder holds one run's results). Writes summary.csv /
+curve.csv beside them. `reel-in-stats`:
 the given cycles' median 6 m wind and reel-in force, and the correlation of the cycles' median reel-in
 force with their mean 6 m wind squared (V3PumpingConfig.reel_in_reference_wind's source).
 """
@@ -68,7 +69,7 @@ def _one_speed(job):
     config = v3_pumping.V3PumpingConfig(reel_in_reference_wind=reference)
     result = v3_pumping.fly(load_cycle(path), seconds, config, profile=WindProfile(source="6m"), wind_speed=speed)
     return {"wind_at_6m": speed, "reel_in_reference_wind": reference, "seconds_asked": seconds,
-            **_flight_numbers(result)}
+            "start_cycle": pathlib.Path(path).name.split(".")[0], **_flight_numbers(result)}
 
 
 def _run(jobs, worker, out: pathlib.Path, name, processes, expect: dict):
@@ -154,7 +155,8 @@ def main(argv=None) -> int:
             jobs = [(f"wind{v:g}", (args.cycle, args.seconds, v, args.reel_in_reference_wind)) for v in args.speeds]
             _run(jobs, _one_speed, out / "curve", "curve.csv", args.processes,
                  {"model_hash": model_hash, "seconds_asked": args.seconds,
-                  "reel_in_reference_wind": args.reel_in_reference_wind})
+                  "reel_in_reference_wind": args.reel_in_reference_wind,
+                  "start_cycle": pathlib.Path(args.cycle).name.split(".")[0]})
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

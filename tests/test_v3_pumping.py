@@ -56,7 +56,8 @@ def test_bad_settings_are_named():
 
 
 def test_a_results_folder_of_another_model_is_refused(tmp_path):
-    """scripts/v3_pumping.py resumes from the JSONs in --out only if they were flown on this model for as long:
+    """scripts/v3_pumping.py resumes from the JSONs in --out only if they were flown on this model for as long
+    (and, for a curve, from the same cycle's start):
     the first rerun after a model change read the old model's files back as the new model's results."""
     import json
     import subprocess
@@ -69,7 +70,7 @@ def test_a_results_folder_of_another_model_is_refused(tmp_path):
     run = subprocess.run([sys.executable, str(script), "curve", str(DATA), "--out", str(tmp_path), "--speeds", "5"],
                          capture_output=True, text=True)
     assert run.returncode == 2
-    assert "wind5.json was flown with {'model_hash': 'an older model', 'seconds_asked': None}" in run.stderr
+    assert "wind5.json was flown with {'model_hash': 'an older model', 'seconds_asked': None, 'start_cycle': None}" in run.stderr
     assert not (curve / "curve.csv").exists()
 
 
@@ -83,8 +84,8 @@ def test_a_results_folder_of_this_model_is_resumed(tmp_path):
 
     curve = tmp_path / "curve"
     curve.mkdir()
-    row = {"wind_at_6m": 5, "reel_in_reference_wind": None, "seconds_asked": 450.0, "cycle_power_W": -123.25,
-           "model_hash": V3Kite.build().model_hash}
+    row = {"wind_at_6m": 5, "reel_in_reference_wind": None, "seconds_asked": 450.0,
+           "start_cycle": DATA.name.split(".")[0], "cycle_power_W": -123.25, "model_hash": V3Kite.build().model_hash}
     (curve / "wind5.json").write_text(json.dumps(row))
     script = pathlib.Path(__file__).parent.parent / "scripts" / "v3_pumping.py"
     run = subprocess.run([sys.executable, str(script), "curve", str(DATA), "--out", str(tmp_path), "--speeds", "5"],
