@@ -208,14 +208,21 @@ def test_wind_profile_sources_and_smoothing_named_in_errors():
 
 
 def test_v3_default_model_is_the_one_the_committed_results_flew():
-    """results/v3/kite-wind was flown on this model hash; the bridle's solref and the timestep change the model
-    (and its hash): the default's bridle is damped (ratio 4), its step 2 ms."""
+    """results/v3's kite-wind, 6m-wind and the V3's own pumping cycles and curves were flown on this model hash;
+    the bridle's solref and the timestep change the model (and its hash): the default's bridle is damped
+    (ratio 4), its step 2 ms."""
     import json
     import pathlib
 
-    summary = pathlib.Path(__file__).parent.parent / "results" / "v3" / "kite-wind" / "summary.json"
+    results = pathlib.Path(__file__).parent.parent / "results" / "v3"
     default = V3Kite.build()
-    assert default.model_hash == json.loads(summary.read_text())["model_hash"]
+    for folder in ("kite-wind", "6m-wind"):
+        assert default.model_hash == json.loads((results / folder / "summary.json").read_text())["model_hash"]
+    import csv
+
+    for table in ("pumping/cycles/summary.csv", "pumping/curve/curve.csv", "pumping-scaled/curve/curve.csv"):
+        with open(results / table) as f:
+            assert {row["model_hash"] for row in csv.DictReader(f)} == {default.model_hash}, table
     rear = default.model.tendon("rear_left_c1").id
     assert tuple(default.model.tendon_solref_lim[rear]) == (0.008, 4.0) and default.timestep == 0.002
     undamped = V3Kite.build(V3Geometry(bridle_solref=None))
