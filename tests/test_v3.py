@@ -211,6 +211,7 @@ def test_v3_default_model_is_the_one_the_committed_results_flew():
     """results/v3's kite-wind, 6m-wind and the V3's own pumping cycles and curves were flown on this model hash;
     the bridle's solref and the timestep change the model (and its hash): the default's bridle is damped
     (ratio 4), its step 2 ms."""
+    import csv
     import json
     import pathlib
 
@@ -218,8 +219,6 @@ def test_v3_default_model_is_the_one_the_committed_results_flew():
     default = V3Kite.build()
     for folder in ("kite-wind", "6m-wind"):
         assert default.model_hash == json.loads((results / folder / "summary.json").read_text())["model_hash"]
-    import csv
-
     for table in ("pumping/cycles/summary.csv", "pumping/curve/curve.csv", "pumping-scaled/curve/curve.csv"):
         with open(results / table) as f:
             assert {row["model_hash"] for row in csv.DictReader(f)} == {default.model_hash}, table
