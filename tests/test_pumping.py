@@ -89,15 +89,18 @@ def test_elastic_lines_pull_only_when_stretched():
 
 
 def _station(config, tension, wind_speed=8.0, steps=20_000, dt=0.004, depower=0.0, retraction_tension=None):
-    """Run the ground station alone with a fixed total tension (retraction_tension in retraction, if given);
-    returns per-step length, speed, phase, power."""
+    """Run the ground station alone with a fixed total tension (retraction_tension in retraction, if given),
+    or tension(length, phase) N if it is a function; returns per-step length, speed, phase, power."""
     kite = Kite.build(kite_geometry("pumping"))
     sim = KiteSim(kite, 1, nthread=1)
     run = PumpingTask(config).start(sim)
     tendon_range = sim.tendon_range
     out = np.zeros((steps, 4))
     for k in range(steps):
-        total = tension if retraction_tension is None or run.state[0, PHASE] == 0 else retraction_tension
+        if callable(tension):
+            total = tension(run.state[0, LENGTH], run.state[0, PHASE])
+        else:
+            total = tension if retraction_tension is None or run.state[0, PHASE] == 0 else retraction_tension
         sim.tensions[:] = total / 4
         run.actuate(np.array([[0.0, depower]]), np.array([[wind_speed, 0.0, 0.0]]))
         run.book()  # as after MuJoCo's step, the same tensions
@@ -189,20 +192,11 @@ def test_the_transition_holds_the_winch_before_the_reel_in():
     assert length[start + held] == pytest.approx(c.max_length, abs=0.05)
 
 
-def _stalling_stroke(config, steps=10_000, dt=0.004):
+def _stalling_stroke(config):
     """The ground station alone, its kite pulling 1000 N up to 40 m of line and 150 N (below the 200 N
-    traction force) beyond, 100 N in retraction; returns per-step length, speed, phase."""
-    kite = Kite.build(kite_geometry("pumping"))
-    sim = KiteSim(kite, 1, nthread=1)
-    run = PumpingTask(config).start(sim)
-    out = np.zeros((steps, 3))
-    for k in range(steps):
-        length, phase = run.state[0, LENGTH], run.state[0, PHASE]
-        sim.tensions[:] = (100.0 if phase == 1 else 1000.0 if length < 40.0 else 150.0) / 4
-        run.actuate(np.array([[0.0, 0.0]]), np.array([[8.0, 0.0, 0.0]]))
-        run.book()
-        out[k] = run.state[0, [LENGTH, SPEED, PHASE]]
-    return out
+    traction force) beyond, 100 N in retraction; returns per-step length, speed, phase, power."""
+    return _station(config, lambda length, phase: 100.0 if phase == 1 else 1000.0 if length < 40.0 else 150.0,
+                    steps=10_000)[0]
 
 
 def test_a_stalled_stroke_ends_after_stall_time():
@@ -212,7 +206,7 @@ def test_a_stalled_stroke_ends_after_stall_time():
     parked = _stalling_stroke(PumpingConfig())
     assert np.all(parked[:, 2] == 0) and 40.0 < parked[-1, 0] < PumpingConfig().max_length
     out = _stalling_stroke(PumpingConfig(stall_time=5.0))
-    length, speed, phase = out.T
+    length, speed, phase, _ = out.T
     stopped = int(np.flatnonzero((phase == 0) & (length > 40.0) & (speed <= 0.0))[0])
     switch = int(np.flatnonzero(np.diff(phase) > 0)[0]) + 1
     assert (switch - stopped) * 0.004 == pytest.approx(5.0, abs=0.01)

@@ -296,7 +296,6 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
         if phase == 0.0 and ((speed >= 0.0 and max_length - length <= braking + 1e-9) or stalled):
             phase = 1.0
             s[TRANSITION_LEFT] = transition_time
-            s[STALLED_TIME] = 0.0
         elif phase == 1.0 and speed <= 0.0 and length - min_length <= braking + 1e-9:
             phase = 0.0
         # force limits: no line paid out below traction_force; none taken in below min_force (slack)
