@@ -733,6 +733,9 @@ def parser() -> argparse.ArgumentParser:
                    "their own traces as the GA's, the distribution mean a champion candidate)")
     p.add_argument("--init-from", dest="init_from", metavar="PATH",
                    help="start from this run directory's population (or a population file) instead of a random one")
+    p.add_argument("--init-spread", dest="init_spread", type=float,
+                   help="the first genomes' genes uniform in +-this share of their range (default 1: all of it); "
+                   "small with a guided pumping task (guide): near-copies of the baseline")
     p.add_argument("--single-stage", dest="single_stage", action="store_true",
                    help="run the first stage only of a task that evolves in stages (pumping: 200 generations "
                    "without the second stage's crash cost; kite_mj/stages.py)")

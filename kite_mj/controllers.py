@@ -118,12 +118,13 @@ class NetworkSpec:
             "time_constants": tau,
         }
 
-    def random_genomes(self, rng: np.random.Generator, count: int, centre_crossing: bool = False) -> np.ndarray:
-        """(count, genome_size) uniform in [-1, 1]; optionally CTRNN thresholds
+    def random_genomes(self, rng: np.random.Generator, count: int, centre_crossing: bool = False,
+                       spread: float = 1.0) -> np.ndarray:
+        """(count, genome_size) uniform in [-spread, spread] (the same draws at any spread); optionally CTRNN thresholds
         set to the centre-crossing condition (Mathayomchan & Beer 2002): each
         neuron's threshold is half the sum of its incoming interneuron weights,
         so that at rest every neuron sits at the steep middle of its sigmoid."""
-        genomes = rng.uniform(-1.0, 1.0, (count, self.genome_size))
+        genomes = rng.uniform(-1.0, 1.0, (count, self.genome_size)) * spread
         if centre_crossing:
             if self.kind != "ctrnn":
                 raise ValueError("centre_crossing applies to the ctrnn controller only")

@@ -121,6 +121,10 @@ class EvolutionConfig:
     # task, e.g. a crash cost). A run directory (its checkpoint's population)
     # or a population file as the started run writes it (init_population.json).
     init_from: str = ""
+    # Not the paper's: the first genomes' genes are uniform in +-init_spread (1: the whole range, the
+    # paper's random start). Small with a guided task (PumpingConfig.guide): the first population is then
+    # near-copies of the hand-written baseline, whose network outputs are all near zero (kite_mj.guide).
+    init_spread: float = 1.0
 
     def __post_init__(self):
         problems = []
@@ -155,6 +159,8 @@ class EvolutionConfig:
             problems.append(f"cma_sigma must be > 0, got {self.cma_sigma}")
         if self.init_from and self.optimizer != "ga":
             problems.append("init_from starts the GA's population: optimizer must be ga")
+        if not 0 < self.init_spread <= 1:
+            problems.append(f"init_spread must be in (0, 1] (of the gene range), got {self.init_spread}")
         if self.centre_crossing and self.controller != "ctrnn":
             problems.append("centre_crossing applies to the ctrnn controller only")
         if problems:
@@ -237,7 +243,7 @@ class Evolution:
         self.wind = parse_wind(config.wind)
         self.n_steps = steps(config.trial_seconds, self.kite.timestep)
         self.rng = np.random.default_rng(config.seed)
-        initial = self.spec.random_genomes(self.rng, config.population, config.centre_crossing)
+        initial = self.spec.random_genomes(self.rng, config.population, config.centre_crossing, config.init_spread)
         if config.optimizer == "cmaes":
             self.optimizer = CMAES(initial, config.cma_sigma, config.cma_protocol)
         else:

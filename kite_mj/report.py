@@ -161,7 +161,7 @@ def condition_table(runs: dict[str, list[dict]]) -> list[str]:
 # A seed's runs of two conditions draw the same first genomes when these agree (the seed's generator
 # then draws them first); they fly the same first generation, the same genomes on the same traces,
 # when these agree too (and differ only in how a flight is scored, or in what comes later).
-SAME_DRAW = ("optimizer", "cma_protocol", "controller", "centre_crossing", "population")
+SAME_DRAW = ("optimizer", "cma_protocol", "controller", "centre_crossing", "population", "init_spread")
 SAME_TRIALS = SAME_DRAW + ("wind", "start", "trial_seconds", "kite", "mode", "trials_per_tournament", "task")
 
 

@@ -45,6 +45,7 @@ import numba
 import numpy as np
 
 from kite_mj.controllers import SENSOR_SCALE, network_outputs, network_step
+from kite_mj.guide import GUIDES, add_guide, guide_params, make_guide, new_guide_state
 from kite_mj.sensors import SENSOR_NAMES
 from kite_mj.sim import COMMAND_LIMIT, SimState, motor_gain, push, sense
 from kite_mj.tether import line_drag_forces
@@ -158,6 +159,10 @@ class PumpingConfig:
     # trace): the kite pulled to 45.3 m in 57 s, then flew below the 200 N traction force (median 86 N),
     # parked 4.7 m short of max_length, so no retraction and no whole cycle ever began.
     stall_time: float = 0.0
+    # A guided controller (kite_mj.guide): 'heading' or 'flightpath' adds that hand-written baseline's
+    # commands to the controller's, so that a network of zero outputs flies the baseline (issue 20's
+    # condition seeded from the baseline); "": none, the controller flies alone.
+    guide: str = ""
     # Depower: the most the rear lines lengthen relative to the front (m);
     # models/README.md has the measured mean angle of attack against it.
     depower_max: float = 0.3
@@ -208,6 +213,8 @@ class PumpingConfig:
             problems.append("reel_in_speed must not exceed max_reel_in_speed")
         if not 0 <= self.depower_max < self.min_length / 2:
             problems.append(f"depower_max must be in [0, min_length / 2), got {self.depower_max}")
+        if self.guide and self.guide not in GUIDES:
+            problems.append(f"guide must be one of {', '.join(GUIDES)} or empty (none), got {self.guide!r}")
         if self.outputs not in (2, 3):
             problems.append(f"outputs must be 2 (steering, depower) or 3 (plus reel-out factor), got {self.outputs}")
         if not 0 <= self.shear < 1:
@@ -497,6 +504,9 @@ class PumpingTask:
         """The hand-written baseline `name` (kite_mj.baselines): 'heading' or 'flightpath'."""
         from kite_mj.baselines import FlightPathBaseline, HeadingBaseline
 
+        if self.config.guide:
+            raise ValueError(f"this pumping task adds the {self.config.guide} baseline to its controller's "
+                             "commands (guide); fly a baseline on a task without a guide")
         if name == "heading":
             return HeadingBaseline(kite.timestep), "the heading baseline (kite_mj.baselines)"
         if name == "flightpath":
@@ -538,12 +548,17 @@ class PumpingRun:
         self.state = np.zeros((n, len(STATE)))
         self.x = np.zeros((n, len(INPUT_NAMES)))
         self.sheared = np.zeros((n, 3))
+        # the guide (kite_mj.guide): the baseline's filters and constants
+        self.guide_state = new_guide_state(n)
+        guide = make_guide(c.guide, kite.timestep, c.min_length) if c.guide else None
+        self.guide_params = guide_params(guide) if guide else np.zeros(0)
         self.reset(np.arange(n))
         sim.after_step_hook = self.book  # the step's work, booked with the tensions that acted
         # the kernels' groups: the ground station, the wind shear, the tethers' drag
         self.station = (self.params, self.front_ids, self.rear_ids, self.state, c.min_length, self.x)
         self.shear = (c.shear, c.shear_reference_height, self.sheared)
         self.drag = (c.tether_drag, float(g.air_density), c.line_drag_coefficient, c.line_diameter)
+        self.guide = (bool(c.guide), self.guide_state, self.guide_params, np.zeros((n, 2)))
 
     def book(self) -> None:
         """After MuJoCo's step (kite_mj.sim: SimState.after_step): book_step for this run's kites."""
@@ -553,6 +568,7 @@ class PumpingRun:
         """Ground stations `ids` back at the start: line at the kite's length, nothing banked."""
         self.state[ids] = 0.0
         self.state[ids, LENGTH] = self.kite.geometry.line_length
+        self.guide_state[ids] = new_guide_state(len(ids))
 
     @property
     def motor_position(self) -> np.ndarray:
@@ -569,6 +585,9 @@ class PumpingRun:
 
     def actuate(self, command: np.ndarray, wind: np.ndarray) -> None:
         sim = self.sim
+        if self.config.guide:  # the baseline's commands from this step's inputs, plus the controller's
+            _, state, params, scratch = self.guide
+            add_guide(self.x, state, params, sim.flying, scratch, command)
         ground_station(command, sim.flying, wind, sim.tensions, self.params, self.front_ids, self.rear_ids,
                        self.state, sim.tendon_range)
 
@@ -596,7 +615,7 @@ class PumpingRun:
             return None
         sim = self.sim
         groups = (sim.state, sim.lines, sim.aero, policy.compiled_step(), policy.outputs, self.station, self.shear,
-                  self.drag, sim.readings, sim.flying)
+                  self.drag, self.guide, sim.readings, sim.flying)
         outputs = policy.outputs
 
         def step(noise, wind):
@@ -632,7 +651,7 @@ def _tether_drag(state, lines, drag, wind):
 
 
 @numba.njit(cache=True, nogil=True)
-def _closed_loop(state, lines, aero, network, outputs, station, shear, drag, readings, flying, noise, wind):
+def _closed_loop(state, lines, aero, network, outputs, station, shear, drag, guide, readings, flying, noise, wind):
     """The run's hooks for networks on the pumping task, as one compiled call."""
     sense(state, lines, noise, readings)
     params, front_ids, rear_ids, ground, min_length, x = station
@@ -640,6 +659,9 @@ def _closed_loop(state, lines, aero, network, outputs, station, shear, drag, rea
     scale, xs, ctrnn, w_in, w, theta, tau, dt, net_state, scratch, command = network
     network_step(x, scale, xs, ctrnn, w_in, w, theta, tau, dt, net_state, scratch, command)
     network_outputs(ctrnn, net_state, scratch, theta, command, outputs)
+    guided, guide_state, guide_params, guide_scratch = guide
+    if guided:
+        add_guide(x, guide_state, guide_params, flying, guide_scratch, outputs)
     ground_station(outputs, flying, wind, state[5], params, front_ids, rear_ids, ground, state[4])
     here = wind
     exponent, height, sheared = shear
