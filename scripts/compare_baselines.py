@@ -26,11 +26,10 @@ from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.power import assess_policy
 from kite_mj.tasks import make_task
-from kite_mj.tasks.pumping import TEST_SEED
+from kite_mj.tasks.pumping import FIELD_STATION, TEST_SEED
 from kite_mj.wind import parse_wind
 
-FIELD = {"reel_out_law": "force", "retraction_reference_wind": 8.0}
-STATIONS = {"default": {}, "field": FIELD, "field75": {**FIELD, "max_length": 75.0}}
+STATIONS = {"default": {}, "field": FIELD_STATION, "field75": {**FIELD_STATION, "max_length": 75.0}}
 
 
 def baselines(kite, task):

@@ -11,7 +11,7 @@ from kite_mj.guide import guide_commands, guide_params, new_guide_state
 from kite_mj.kite import Kite
 from kite_mj.rollout import fly
 from kite_mj.tasks import make_task
-from kite_mj.tasks.pumping import INPUT_NAMES
+from kite_mj.tasks.pumping import FIELD_STATION, INPUT_NAMES
 from kite_mj.wind import parse_wind
 
 DT = 0.004
@@ -73,7 +73,7 @@ class Uncompiled:
 @pytest.fixture(scope="module")
 def guided_flights():
     kite = Kite.build(kite_geometry("pumping-implicit"))
-    options = {"reel_out_law": "force", "retraction_reference_wind": 8.0}
+    options = FIELD_STATION
     plain, guided = make_task("pumping", options), make_task("pumping", {**options, "guide": "heading"})
     steps = int(12.0 / kite.timestep)
     winds = parse_wind("gusty").traces(steps, kite.timestep, np.array([11, 12]))

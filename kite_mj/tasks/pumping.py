@@ -384,6 +384,11 @@ def sheared_wind(qpos, reference, wind, exponent, reference_height, out):
             out[i, k] = wind[i, k] * scale
 
 
+# The ground station of real systems (issue 20; docs/power.md): WinchControllers.jl's force-controlled
+# reel-out and a reel-in band scaled with the wind's dynamic pressure, as PumpingConfig options (on the
+# command line: --task-option reel_out_law=force --task-option retraction_reference_wind=8).
+FIELD_STATION = {"reel_out_law": "force", "retraction_reference_wind": 8.0}
+
 # The first seed of the held-out test traces (wind and noise): far above any seed
 # that training or the champion choice draws (kite_mj.evolve).
 TEST_SEED = 4 * 10**9
