@@ -90,6 +90,7 @@ class Grid:
     @classmethod
     def parse(cls, text: str, source: str = "grid") -> "Grid":
         from kite_mj.evolve import EvolutionConfig
+        from kite_mj.stages import stage_configs
 
         try:
             data = tomllib.loads(text)
@@ -135,7 +136,7 @@ class Grid:
             if missing:
                 raise ValueError(f"{source}: continuation {name} names seeds not in the grid: {sorted(missing)}")
             source_config = EvolutionConfig.from_dict({**grid.config(cont["from"]), "seed": 1})
-            if source_config.task_model.further_stages:
+            if len(stage_configs(source_config)) > 1:
                 raise ValueError(f"{source}: continuation {name}: its source's task ({source_config.task}) evolves "
                                  "in stages; a continuation carries on a single-stage run only")
             source_generations = source_config.generations

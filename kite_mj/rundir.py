@@ -77,9 +77,9 @@ def create(config, directory: pathlib.Path, nthread: int = 0, single_stage: bool
     in stages, unless single_stage; else a started kite_mj.evolve.Evolution. Refuses a directory
     that holds a run."""
     from kite_mj.evolve import Evolution
-    from kite_mj.stages import StagedRun
+    from kite_mj.stages import StagedRun, stage_configs
 
-    if config.task_model.further_stages and not single_stage:
+    if len(stage_configs(config)) > 1 and not single_stage:
         return StagedRun.create(config, directory, nthread)
     evo = Evolution(config, directory, nthread=nthread)
     evo.start()

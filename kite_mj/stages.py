@@ -35,8 +35,11 @@ from kite_mj.rundir import CHAMPION, CHECKPOINT, LOG, STAGES
 def stage_configs(config: EvolutionConfig) -> list[EvolutionConfig]:
     """`config`, then each further stage its task asks for: `config` with that
     stage's keys (task_options merged into config's). A later stage's
-    init_from is left empty here: it is the stage before, set when it starts."""
+    init_from is left empty here: it is the stage before, set when it starts. A CMA-ES run has one
+    stage: a later stage starts from the population before it, and CMA-ES starts from one genome."""
     configs = [config]
+    if config.optimizer != "ga":
+        return configs
     for overrides in config.task_model.further_stages:
         options = {**config.task_options, **overrides.get("task_options", {})}
         configs.append(dataclasses.replace(config, **{**overrides, "task_options": options}, init_from=""))

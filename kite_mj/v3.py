@@ -72,6 +72,17 @@ class V3Geometry:
     # CD 1.0 normal to the flow, is lumped into the same point: 0.227 m^2.
     kcu_area: float = 0.25
     kcu_drag_coefficient: float = 1.0
+    # Drag that grows with load: load_drag_area m^2 of extra drag area at the KCU per kN of tether tension
+    # (at the KCU, low-passed with time constant load_drag_time s) above load_drag_onset N. A soft wing
+    # deforms under load and its glide ratio falls (Oehler & Schmehl 2019, "Aerodynamic characterization of
+    # a soft kite by in situ flow measurement", Wind Energ. Sci. 4): in the given cycles' reel-out the
+    # measured tangential-over-radial apparent wind falls from 5.6 to 4.0 as the wind rises while the
+    # rigid model's stays at about 4.5, and the resultant force coefficient matches within 6 % on every
+    # cycle (docs/v3.md, "Where the force error comes from"). 0: off. The KCU is the bridle's pivot, so the
+    # drag there does not pitch the canopy (extra canopy drag does, and raises its lift).
+    load_drag_area: float = 0.0
+    load_drag_onset: float = 3000.0
+    load_drag_time: float = 0.5
     bridle_line_length: float = 79.5
     bridle_line_diameter: float = 0.00285
     # Bridle attachments: columns (indices into `ribs`) of the front lines (leading edge) and of the rear
@@ -152,6 +163,9 @@ class V3Geometry:
                      "timestep"):
             if not getattr(self, name) > 0:
                 problems.append(f"{name} must be > 0, got {getattr(self, name)}")
+        if not (self.load_drag_area >= 0 and self.load_drag_onset >= 0 and self.load_drag_time > 0):
+            problems.append("need load_drag_area >= 0 m^2/kN, load_drag_onset >= 0 N and load_drag_time > 0 s, got "
+                            f"{self.load_drag_area}, {self.load_drag_onset}, {self.load_drag_time}")
         cols = len(self.ribs)
         for name in ("front_columns", "rear_left_columns", "rear_right_columns"):
             if any(not 0 <= c < cols for c in getattr(self, name)):
@@ -337,6 +351,8 @@ class V3Kite:
         h.update(repr((g.pressure_centre, g.air_density, g.tether_stiffness, g.tether_damping,
                        g.tether_drag_coefficient, g.kcu_drag_area, g.depower_tape_range, g.depower_pulley_ratio,
                        g.steering_tape_range, g.design_depower, g.rig_trim, g.steering_mode)).encode())
+        if g.load_drag_area:  # (without it, the hash of the models before it existed)
+            h.update(repr((g.load_drag_area, g.load_drag_onset, g.load_drag_time)).encode())
         return h.hexdigest()
 
     @property

@@ -15,12 +15,21 @@ that bridle and step; --trims and --ratios replace the grid.
 
 Run: python scripts/measure_v3.py --rig-fit FLIGHTDATA/20191008_0013.csv.gz FLIGHTDATA/20191008_0043.csv.gz
          [--bridle-solref 0.008 4] [--timestep 0.002] [--trims 0.2,0.25,0.3] [--ratios 0.5,0.75,1.0]
+
+--load-drag-fit FOLDER: the load-dependent drag (V3Geometry.load_drag_area, load_drag_onset) over a grid of
+--areas (m^2 per kN) x --onsets (N), each replaying every cycle in FOLDER as `kite-mj replay --summary`
+does (its outputs in --out/area_A_onset_O/); prints each one's headline measures and the Spearman
+correlation of the reel-out force error with the wind at the kite. The fit is the most cycles with the
+reel-out force within 10 %, then the smallest median error.
+
+Run: python scripts/measure_v3.py --load-drag-fit FLIGHTDATA --areas 0,0.5,1 --onsets 2500,3000 --out DIR
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import pathlib
 
 import numpy as np
 
@@ -66,6 +75,33 @@ def rig_fit(paths, geometry: V3Geometry, trims=(0.1, 0.15, 0.175, 0.2, 0.225), r
     return best
 
 
+def load_drag_fit(folder, out, areas, onsets, geometry: V3Geometry = V3Geometry()):
+    """Print each (area, onset)'s headline over the cycles in `folder`; return the best (module docstring)."""
+    from scipy.stats import spearmanr
+
+    from kite_mj.replay import summarize
+
+    print("| area (m^2/kN) | onset (N) | reel-out force within 10 % | median abs error | Spearman with wind | "
+          "reel-out energy within 10 % | reel-in energy within 15 % | correlation | path (deg) | crashes |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    best = None
+    for area in areas:
+        for onset in onsets:
+            g = dataclasses.replace(geometry, load_drag_area=area, load_drag_onset=onset)
+            result = summarize(folder, pathlib.Path(out) / f"area_{area:g}_onset_{onset:g}", geometry=g, processes=1)
+            h, rows = result["headline"], [r for r in result["rows"] if not r["crashed"]]
+            rho = spearmanr([r["wind_at_kite"] for r in rows], [r["reel_out_force_err"] for r in rows])[0]
+            print(f"| {area:g} | {onset:g} | {h['reel_out_force_within_10pct']:.2f} | "
+                  f"{h['median_abs_reel_out_force_err']:.3f} | {rho:+.2f} | {h['reel_out_energy_within_10pct']:.2f} | "
+                  f"{h['reel_in_energy_within_15pct']:.2f} | {h['median_reel_out_correlation']:.2f} | "
+                  f"{h['median_path_deg']:.2f} | {h['crashed']} |", flush=True)
+            key = (h["reel_out_force_within_10pct"], -h["median_abs_reel_out_force_err"])
+            if best is None or key > best[0]:
+                best = (key, area, onset)
+    print(f"fit: load_drag_area {best[1]:g} m^2/kN, load_drag_onset {best[2]:g} N")
+    return best
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--segments", help="comma-separated counts, e.g. 4,8,12,16")
@@ -77,7 +113,21 @@ def main() -> None:
     p.add_argument("--timestep", type=float, help="with --rig-fit: V3Geometry.timestep, s")
     p.add_argument("--trims", help="with --rig-fit: comma-separated rig trims, m")
     p.add_argument("--ratios", help="with --rig-fit: comma-separated depower pulley ratios")
+    p.add_argument("--load-drag-fit", metavar="FOLDER", help="fit the load-dependent drag on the cycles in FOLDER")
+    p.add_argument("--areas", default="0,0.5,1", help="with --load-drag-fit: comma-separated m^2 per kN")
+    p.add_argument("--onsets", default="3000", help="with --load-drag-fit: comma-separated N")
+    p.add_argument("--out", default="load-drag-fit", help="with --load-drag-fit: the replays' folder")
     a = p.parse_args()
+    if a.load_drag_fit:
+        try:
+            areas = tuple(float(x) for x in a.areas.split(","))
+            onsets = tuple(float(x) for x in a.onsets.split(","))
+            for area, onset in ((x, y) for x in areas for y in onsets):
+                dataclasses.replace(V3Geometry(), load_drag_area=area, load_drag_onset=onset)
+        except ValueError as err:
+            p.error(f"--areas and --onsets must be comma-separated numbers of a valid V3Geometry ({err})")
+        load_drag_fit(a.load_drag_fit, a.out, areas, onsets)
+        return
     if a.rig_fit and a.segments:
         p.error("give --rig-fit or --segments, not both")
     fit_only = [name for name in ("bridle_solref", "timestep", "trims", "ratios") if getattr(a, name) is not None]

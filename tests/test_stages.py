@@ -104,3 +104,15 @@ def test_evolve_runs_the_pumping_stages_and_resumes_them(tmp_path, capsys, short
     single = tmp_path / "single"
     assert main(argv[:4] + [str(single)] + argv[5:] + ["--single-stage"]) == 0
     assert (single / "run.json").exists() and not (single / "stage1").exists()
+
+
+def test_a_cmaes_pumping_run_is_one_stage(tmp_path):
+    # a later stage starts from the stage before's population; CMA-ES starts from one genome, so a
+    # CMA-ES run of the pumping task (which asks for a second stage) is one ordinary run
+    from kite_mj import rundir
+
+    config = EvolutionConfig.for_task("pumping", optimizer="cmaes", **TINY)
+    assert stage_configs(config) == [config]
+    run = rundir.create(config, tmp_path / "cma", nthread=1)
+    assert isinstance(run, Evolution) and not rundir.is_staged(tmp_path / "cma")
+    assert len(stage_configs(EvolutionConfig.for_task("pumping", **TINY))) == 2

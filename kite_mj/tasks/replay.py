@@ -96,7 +96,7 @@ def _set_bridle(tendon_range, base, groups, depower, steering, tapes):
 def replay_step(i, state, lines, aero, chain, bridle, tracker, inputs, kite_wind):
     """One step's actuation and forces (module docstring). Writes state's tendon_range and qfrc_applied."""
     qpos, qvel, applied, sensordata, tendon_range = state[0], state[1], state[2], state[3], state[4]
-    reference, nodes, rest, stiffness, damping, air_density, cd_t, d_t, kcu, kcu_cda, tension, dz, profile = chain
+    reference, nodes, rest, stiffness, damping, air_density, cd_t, d_t, kcu, kcu_cda, tension, dz, profile, load = chain
     base, groups, tapes = bridle
     track, gain, damp, limit, sign, max_step, members, masses, memory, dt, lookahead = tracker
     wind_ref, length, depower, steer_meas, target, los = inputs
@@ -114,8 +114,12 @@ def replay_step(i, state, lines, aero, chain, bridle, tracker, inputs, kite_wind
         kite_wind[0, k] = wind_ref[i, k] * f
     push(state, lines, aero, kite_wind)
     rest[0] = length[i]
+    # the load-dependent drag (V3Geometry.load_drag_area): from the last step's top tension, low-passed
+    per_newton, onset, share, tension_filtered = load
+    tension_filtered[0] += share * (tension[0, tension.shape[1] - 1] - tension_filtered[0])
+    cda = kcu_cda + per_newton * max(0.0, tension_filtered[0] - onset)
     chain_forces(qpos, qvel, reference, nodes, rest, stiffness, damping, wind_ref[i:i + 1], profile, dz,
-                 air_density, cd_t, d_t, kcu, kcu_cda, applied, tension)
+                 air_density, cd_t, d_t, kcu, cda, applied, tension)
 
 
 class ReplayRun:
@@ -126,6 +130,7 @@ class ReplayRun:
         g = kite.geometry
         self.sim, self.kite = sim, kite
         self.tension = np.zeros((1, g.tether_segments))
+        self.tension_filtered = np.zeros(1)  # N: the top tension the load-dependent drag reads
         self.kite_wind = np.zeros((1, 3))
         self.memory = np.zeros(2)  # the steering's position (fraction) and the last course (rad)
         self.rest = np.zeros(1)
@@ -133,7 +138,9 @@ class ReplayRun:
         self.profile = np.ascontiguousarray(config.profile.factor(zs))
         self.chain = (kite.reference_positions, kite.chain_nodes, self.rest, g.tether_stiffness, g.tether_damping,
                       float(g.air_density), g.tether_drag_coefficient, g.tether_diameter, g.kcu_index,
-                      g.kcu_drag_area, self.tension, float(config.profile_step), self.profile)
+                      g.kcu_drag_area, self.tension, float(config.profile_step), self.profile,
+                      (g.load_drag_area / 1000.0, g.load_drag_onset, min(1.0, kite.timestep / g.load_drag_time),
+                       self.tension_filtered))
         groups = tuple(np.ascontiguousarray(a, dtype=np.int64) for a in kite.bridle_groups)
         self.bridle = (kite.bridle_rest_lengths, groups,
                        (g.design_depower, g.depower_tape_range, g.depower_pulley_ratio, g.rig_trim,
