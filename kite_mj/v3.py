@@ -72,17 +72,26 @@ class V3Geometry:
     # CD 1.0 normal to the flow, is lumped into the same point: 0.227 m^2.
     kcu_area: float = 0.25
     kcu_drag_coefficient: float = 1.0
-    # Drag that grows with load: load_drag_area m^2 of extra drag area at the KCU per kN of tether tension
-    # (at the KCU, low-passed with time constant load_drag_time s) above load_drag_onset N. A soft wing
+    # Drag that grows with load: load_drag_area m^2 of drag area at the KCU per kN of tether tension (at the
+    # KCU, low-passed with time constant load_drag_time s) above load_drag_onset N, and less below it, the
+    # KCU's drag area never below zero (so it only ever dissipates). A soft wing
     # deforms under load and its glide ratio falls (Oehler & Schmehl 2019, "Aerodynamic characterization of
     # a soft kite by in situ flow measurement", Wind Energ. Sci. 4): in the given cycles' reel-out the
     # measured tangential-over-radial apparent wind falls from 5.6 to 4.0 as the wind rises while the
     # rigid model's stays at about 4.5, and the resultant force coefficient matches within 6 % on every
     # cycle (docs/v3.md, "Where the force error comes from"). 0: off. The KCU is the bridle's pivot, so the
-    # drag there does not pitch the canopy (extra canopy drag does, and raises its lift).
-    load_drag_area: float = 0.0
+    # drag there does not pitch the canopy (extra canopy drag does, and raises its lift). FITTED on all 29
+    # given cycles (`python scripts/measure_v3.py --load-drag-fit FLIGHTDATA`, docs/v3.md, "The
+    # load-dependent drag"): of 0.5, 0.75 and 1.0 m^2/kN about 3 kN (the given cycles' median reel-out
+    # force), 0.75 put the most cycles' reel-out force within 10 %. Below 2.36 kN the KCU's drag is zero: a
+    # lumped correction of the whole system's drag, not a model of the KCU's.
+    load_drag_area: float = 0.75
     load_drag_onset: float = 3000.0
     load_drag_time: float = 0.5
+    # The law is the powered wing's: it acts while the depower is below load_drag_depower (the flight set
+    # 0.22 in traction and 0.30 in reel-in); at and above it the KCU has its own drag only. Measured
+    # ungated, it took the reel-in force error from +11 % to +36 % (median of the cycles flown).
+    load_drag_depower: float = 0.26
     bridle_line_length: float = 79.5
     bridle_line_diameter: float = 0.00285
     # Bridle attachments: columns (indices into `ribs`) of the front lines (leading edge) and of the rear
@@ -352,7 +361,7 @@ class V3Kite:
                        g.tether_drag_coefficient, g.kcu_drag_area, g.depower_tape_range, g.depower_pulley_ratio,
                        g.steering_tape_range, g.design_depower, g.rig_trim, g.steering_mode)).encode())
         if g.load_drag_area:  # (without it, the hash of the models before it existed)
-            h.update(repr((g.load_drag_area, g.load_drag_onset, g.load_drag_time)).encode())
+            h.update(repr((g.load_drag_area, g.load_drag_onset, g.load_drag_time, g.load_drag_depower)).encode())
         return h.hexdigest()
 
     @property

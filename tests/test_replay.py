@@ -15,8 +15,8 @@ from kite_mj.windprofile import WindProfile
 
 DATA = pathlib.Path(__file__).parent / "data" / "v3_20191008_0019_60-75s.csv.gz"
 # The stated tolerance: the replayed mean force within 25 % of the measured one on this 15 s stretch of cycle 19
-# (measured at commit time: +8.0 %, the wind from the kite's airspeed over the stretch; +13.4 % on the model
-# before the damped bridle at 2 ms). Other 15 s stretches started mid-traction, measured the same way on that
+# (measured at commit time: +9.0 %, the wind from the kite's airspeed over the stretch; +8.0 % before the
+# load-dependent drag, +13.4 % before the damped bridle at 2 ms). Other 15 s stretches started mid-traction, measured the same way on that
 # earlier model: cycle 19 at 30 s +24 %, cycle 67 at 10 s -10 %, at 40 s +31 %, cycle 73 at 20 s +1 %; the
 # whole-cycle errors are in docs/v3.md.
 FORCE_TOLERANCE = 0.25
@@ -155,3 +155,20 @@ def test_the_default_bridle_makes_no_energy():
     assert b["ground_winch"] > 1e4
     assert b["bridle_limits"] < 0 and b["links"] < 0, b
     assert abs(b["tapes"]) < 0.1 * b["ground_winch"], b
+
+
+def test_the_load_dependent_drag_follows_the_load_and_acts_only_while_powered():
+    """V3Geometry.load_drag_area: an onset below the stretch's load (about 3 kN) adds drag at the KCU and
+    takes force; one far above it takes the KCU's drag away and adds force; with the depower gate at 0 the
+    law never acts and the replay is the one without it, to the last bit."""
+    from kite_mj.v3 import V3Geometry
+
+    cycle = load_cycle(DATA)
+    plain = dataclasses.replace(V3Geometry(), load_drag_area=0.0)
+    force = lambda **k: replay(cycle, geometry=dataclasses.replace(plain, **k), seconds=5.0).samples["ground_force"]
+    none = force()
+    np.testing.assert_array_equal(force(load_drag_area=0.75, load_drag_depower=0.0), none)
+    assert np.mean(force(load_drag_area=0.75, load_drag_onset=1000.0)) < 0.97 * np.mean(none)
+    assert np.mean(force(load_drag_area=0.75, load_drag_onset=10000.0)) > 1.01 * np.mean(none)
+    with pytest.raises(ValueError, match="load_drag_area >= 0"):
+        V3Geometry(load_drag_area=-1.0)
