@@ -484,6 +484,9 @@ def cmd_evolve(args) -> int:
                   f"stages (--single-stage: the first only):\n{describe(run.configs)}")
         else:
             print(f"evolving into {args.out}: {about}")
+            if config.optimizer != "ga" and config.task_model.further_stages and not args.single_stage:
+                print(f"note: a {config.optimizer} run is one stage (kite_mj/stages.py); the {config.task} task's "
+                      "later stages do not apply (give their task options in the config to have them from the start)")
     staged, evo = (run, None) if isinstance(run, StagedRun) else (None, run)
     final = staged.configs[-1] if staged else evo.config
     unit = "W" if final.fitness == "power" else "N"

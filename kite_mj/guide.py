@@ -34,6 +34,7 @@ GUIDES = ("heading", "flightpath")  # PumpingConfig.guide's values besides "" (n
 # Per-kite filter state of a guide (N, len(GUIDE_STATE)): CourseEstimate's angles and rates, the side
 # of the figure-eight, the flight-path baseline's depower latch, and whether the filters have started.
 GUIDE_STATE = ("azimuth", "elevation", "azimuth_rate", "elevation_rate", "side", "depowered", "started")
+AZ, EL, AZ_RATE, EL_RATE, SIDE, DEPOWERED, STARTED = range(len(GUIDE_STATE))
 # The constants of guide_commands, in order.
 GUIDE_PARAMS = ("flightpath", "timestep", "smoothing", "target_azimuth", "target_elevation", "switch_azimuth",
                 "guard_elevation", "gain", "course_gain", "turn_per_steer", "min_speed", "min_length", "steer_limit",
@@ -49,19 +50,23 @@ def make_guide(name: str, timestep: float, min_length: float):
     raise ValueError(f"guide must be one of {', '.join(GUIDES)} (or empty: none), got {name!r}")
 
 
+# The flight-path baseline's own constants, and the heading baseline's: each unused (0) by the other's law.
+_FLIGHTPATH_ONLY = ("course_gain", "turn_per_steer", "min_speed", "min_length", "hold_guard")
+_HEADING_ONLY = ("gain",)
+
+
 def guide_params(baseline) -> np.ndarray:
-    """GUIDE_PARAMS of a HeadingBaseline or FlightPathBaseline (the other's fields are unused)."""
+    """GUIDE_PARAMS of a HeadingBaseline or FlightPathBaseline."""
     flightpath = isinstance(baseline, FlightPathBaseline)
-    values = {"flightpath": float(flightpath), "gain": getattr(baseline, "gain", 0.0)}
-    for name in ("course_gain", "turn_per_steer", "min_speed", "min_length", "hold_guard"):
-        values[name] = getattr(baseline, name, 0.0)
+    unused = _HEADING_ONLY if flightpath else _FLIGHTPATH_ONLY
+    values = {"flightpath": float(flightpath), **{name: 0.0 for name in unused}}
     return np.array([values[name] if name in values else float(getattr(baseline, name)) for name in GUIDE_PARAMS])
 
 
 def new_guide_state(n: int) -> np.ndarray:
     """(n, len(GUIDE_STATE)) a guide's state before its first reading (the baselines' reset())."""
     state = np.zeros((n, len(GUIDE_STATE)))
-    state[:, 4] = 1.0  # the first target is at +target_azimuth
+    state[:, SIDE] = 1.0  # the first target is at +target_azimuth
     return state
 
 
@@ -87,34 +92,34 @@ def guide_commands(x, state, params, flying, out):
         if not flying[i]:
             continue
         s = state[i]
-        if s[6] == 0.0:  # the filters start at the first reading
-            s[0], s[1], s[6] = x[i, AZIMUTH_INPUT], x[i, ELEVATION_INPUT], 1.0
-        before_az, before_el = s[0], s[1]
-        s[0] += share * (x[i, AZIMUTH_INPUT] - s[0])
-        s[1] += share * (x[i, ELEVATION_INPUT] - s[1])
-        s[2] += share * ((s[0] - before_az) / dt - s[2])
-        s[3] += share * ((s[1] - before_el) / dt - s[3])
-        azimuth, elevation = s[0], s[1]
-        course = math.atan2(math.cos(elevation) * s[2], s[3])
+        if s[STARTED] == 0.0:  # the filters start at the first reading
+            s[AZ], s[EL], s[STARTED] = x[i, AZIMUTH_INPUT], x[i, ELEVATION_INPUT], 1.0
+        before_az, before_el = s[AZ], s[EL]
+        s[AZ] += share * (x[i, AZIMUTH_INPUT] - s[AZ])
+        s[EL] += share * (x[i, ELEVATION_INPUT] - s[EL])
+        s[AZ_RATE] += share * ((s[AZ] - before_az) / dt - s[AZ_RATE])
+        s[EL_RATE] += share * ((s[EL] - before_el) / dt - s[EL_RATE])
+        azimuth, elevation = s[AZ], s[EL]
+        course = math.atan2(math.cos(elevation) * s[AZ_RATE], s[EL_RATE])
 
-        if s[4] * azimuth > switch_azimuth:
-            s[4] = -s[4]
-        wanted = math.atan2(math.cos(elevation) * (s[4] * target_azimuth - azimuth), target_elevation - elevation)
+        if s[SIDE] * azimuth > switch_azimuth:
+            s[SIDE] = -s[SIDE]
+        wanted = math.atan2(math.cos(elevation) * (s[SIDE] * target_azimuth - azimuth), target_elevation - elevation)
         retracting = x[i, PHASE_INPUT] > 0.5
-        climbing = retracting and elevation < climb_elevation and not (flightpath and s[5] == 1.0)
-        sinking = flightpath and retracting and s[5] == 1.0 and elevation < hold_guard
+        climbing = retracting and elevation < climb_elevation and not (flightpath and s[DEPOWERED] == 1.0)
+        sinking = flightpath and retracting and s[DEPOWERED] == 1.0 and elevation < hold_guard
         if elevation < guard_elevation or climbing or sinking:
             wanted = 0.0
         if flightpath:
             length = min_length + x[i, LENGTH_INPUT]
-            speed = length * math.hypot(s[2] * math.cos(elevation), s[3])
+            speed = length * math.hypot(s[AZ_RATE] * math.cos(elevation), s[EL_RATE])
             per_steer = -turn_per_steer * max(speed, min_speed)
             control = course_gain * _wrap(wanted - course) / per_steer
         else:
             control = -gain * _wrap(wanted - course)
-        hold = hold_azimuth * azimuth + hold_rate * s[2]
+        hold = hold_azimuth * azimuth + hold_rate * s[AZ_RATE]
         holding = retracting and not climbing
-        s[5] = 1.0 if holding else 0.0
+        s[DEPOWERED] = 1.0 if holding else 0.0
         steer = hold if holding and not sinking else control
         out[i, 0] = min(max(steer, -steer_limit), steer_limit)
         out[i, 1] = (1.0 if holding else 0.0) - COMMAND_LIMIT

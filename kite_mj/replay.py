@@ -170,7 +170,7 @@ def replay(cycle: FlightCycle, config: ReplayConfig = ReplayConfig(), geometry: 
     sim.start(qpos0[None])
     sim.qvel[:] = qvel0  # KiteSim.start leaves the kites at rest: the cycle starts in flight
     sim.batch.forward()
-    run = ReplayRun(sim, inputs, config, TURN_SIGN)
+    run = ReplayRun(sim, inputs, config, TURN_SIGN, float(cycle.ground_force[0]))
     watch = observer(sim, run, length) if observer is not None else None
     rec = {k: np.full(n_samples, np.nan) for k in ("ground_force", "steering", "length", "alpha_centre")}
     for k, shape in (("position", (3,)), ("velocity", (3,)), ("wind", (3,)), ("particles", (g.n_particles, 3))):

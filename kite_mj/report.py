@@ -165,6 +165,14 @@ SAME_DRAW = ("optimizer", "cma_protocol", "controller", "centre_crossing", "popu
 SAME_TRIALS = SAME_DRAW + ("wind", "start", "trial_seconds", "kite", "mode", "trials_per_tournament", "task")
 
 
+# Task options that change only how a flight is scored, not what is flown (kite_mj.tasks.pumping).
+SCORING_OPTIONS = ("crash_penalty", "crash_cost", "owed_force")
+
+
+def _flown_options(config: dict) -> dict:
+    return {k: v for k, v in config["task_options"].items() if k not in SCORING_OPTIONS}
+
+
 def pairing(a_runs: list[dict], b_runs: list[dict]) -> str:
     """'trials' (a seed's runs fly the same first generation: tested seed-paired), 'genomes' (the same
     first genomes on other trials: tested as independent, the paired reading shown beside) or ''."""
@@ -172,7 +180,7 @@ def pairing(a_runs: list[dict], b_runs: list[dict]) -> str:
 
     # through EvolutionConfig: a run.json older than a setting lacks it, meaning its default
     ca, cb = (EvolutionConfig.from_dict(rs[0]["run"]["config"]).to_dict() for rs in (a_runs, b_runs))
-    if all(ca[k] == cb[k] for k in SAME_TRIALS):
+    if all(ca[k] == cb[k] for k in SAME_TRIALS) and _flown_options(ca) == _flown_options(cb):
         return "trials"
     return "genomes" if all(ca[k] == cb[k] for k in SAME_DRAW) else ""
 

@@ -172,9 +172,11 @@ class V3Geometry:
                      "timestep"):
             if not getattr(self, name) > 0:
                 problems.append(f"{name} must be > 0, got {getattr(self, name)}")
-        if not (self.load_drag_area >= 0 and self.load_drag_onset >= 0 and self.load_drag_time > 0):
-            problems.append("need load_drag_area >= 0 m^2/kN, load_drag_onset >= 0 N and load_drag_time > 0 s, got "
-                            f"{self.load_drag_area}, {self.load_drag_onset}, {self.load_drag_time}")
+        if not (self.load_drag_area >= 0 and self.load_drag_onset >= 0 and self.load_drag_time > 0
+                and 0 <= self.load_drag_depower <= 1):
+            problems.append("need load_drag_area >= 0 m^2/kN, load_drag_onset >= 0 N, load_drag_time > 0 s and "
+                            f"load_drag_depower in [0, 1], got {self.load_drag_area}, {self.load_drag_onset}, "
+                            f"{self.load_drag_time}, {self.load_drag_depower}")
         cols = len(self.ribs)
         for name in ("front_columns", "rear_left_columns", "rear_right_columns"):
             if any(not 0 <= c < cols for c in getattr(self, name)):

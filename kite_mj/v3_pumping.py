@@ -162,7 +162,8 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     sim.start(qpos0[None])
     sim.qvel[:] = qvel0
     sim.batch.forward()
-    run = ReplayRun(sim, inputs, dataclasses.replace(ReplayConfig(), limit=c.steering_limit), TURN_SIGN)
+    run = ReplayRun(sim, inputs, dataclasses.replace(ReplayConfig(), limit=c.steering_limit), TURN_SIGN,
+                    float(cycle.ground_force[0]))
     _, length_in, depower_in, _, target_in, _ = run.inputs
     watch = observer(sim, run, length_in) if observer is not None else None
     every = max(1, int(round(record_every / dt)))

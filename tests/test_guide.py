@@ -128,3 +128,15 @@ def test_init_spread_narrows_the_first_genomes_and_is_checked():
     assert np.allclose(narrow, 0.05 * wide) and np.abs(wide).max() > 0.5
     with pytest.raises(ValueError, match=r"init_spread must be in \(0, 1\]"):
         EvolutionConfig(init_spread=0.0)
+
+
+def test_a_reset_kite_starts_its_guide_again_and_the_others_keep_theirs():
+    from kite_mj.sim import KiteSim
+
+    kite = Kite.build(kite_geometry("pumping-implicit"))
+    run = make_task("pumping", {"guide": "heading"}).start(KiteSim(kite, 2, nthread=1))
+    run.guide_state[:] = 5.0
+    run.reset(np.array([1]))
+    assert np.all(run.guide_state[0] == 5.0) and np.array_equal(run.guide_state[1], new_guide_state(1)[0])
+    with pytest.raises(ValueError, match="a guide steers and depowers: it needs outputs = 2"):
+        make_task("pumping", {"guide": "heading", "outputs": 3})

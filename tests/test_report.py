@@ -50,3 +50,13 @@ def test_wall_time_counts_a_continuations_copied_generations_once():
     source = {"seed": 1, "source": None, "log": [{"wall_seconds": 10.0}] * 3}
     longer = {"seed": 1, "source": "base", "log": [{"wall_seconds": 10.0}] * 3 + [{"wall_seconds": 1.0}] * 2}
     assert unique_wall_seconds({"base": [source], "longer": [longer]}) == 32.0
+
+
+def test_a_task_option_that_changes_the_flight_breaks_the_pairing_and_a_scoring_one_does_not():
+    pumping = {"task": "pumping"}
+    a = runs([3, 4, 5, 6, 7, 8], config=pumping, genomes=[[1.0], [2.0], [3.0], [4.0], [5.0], [6.0]])
+    scored = runs([2, 3, 4, 5, 6, 7], config={**pumping, "task_options": {"crash_cost": 500.0}},
+                  genomes=[[1.0], [9.0], [3.0], [9.0], [9.0], [9.0]])
+    guided = runs([2, 3, 4, 5, 6, 7], config={**pumping, "task_options": {"guide": "heading"}})
+    assert compare(a, scored, "gusty.crash_rate", "A", np.random.default_rng(0))["test"].startswith("Wilcoxon")
+    assert compare(a, guided, "gusty.crash_rate", "A", np.random.default_rng(0))["test"] == "Mann-Whitney U"

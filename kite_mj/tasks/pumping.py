@@ -160,8 +160,8 @@ class PumpingConfig:
     # parked 4.7 m short of max_length, so no retraction and no whole cycle ever began.
     stall_time: float = 0.0
     # A guided controller (kite_mj.guide): 'heading' or 'flightpath' adds that hand-written baseline's
-    # commands to the controller's, so that a network of zero outputs flies the baseline (issue 20's
-    # condition seeded from the baseline); "": none, the controller flies alone.
+    # commands to the controller's, whatever the controller (a network of zero outputs then flies the
+    # baseline: issue 20's condition seeded from the baseline); "": none, the controller flies alone.
     guide: str = ""
     # Depower: the most the rear lines lengthen relative to the front (m);
     # models/README.md has the measured mean angle of attack against it.
@@ -215,6 +215,9 @@ class PumpingConfig:
             problems.append(f"depower_max must be in [0, min_length / 2), got {self.depower_max}")
         if self.guide and self.guide not in GUIDES:
             problems.append(f"guide must be one of {', '.join(GUIDES)} or empty (none), got {self.guide!r}")
+        if self.guide and self.outputs != 2:
+            problems.append("a guide steers and depowers: it needs outputs = 2 (the baselines set no reel-out "
+                            f"factor), got {self.outputs}")
         if self.outputs not in (2, 3):
             problems.append(f"outputs must be 2 (steering, depower) or 3 (plus reel-out factor), got {self.outputs}")
         if not 0 <= self.shear < 1:

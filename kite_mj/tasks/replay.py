@@ -128,12 +128,14 @@ def replay_step(i, state, lines, aero, chain, bridle, tracker, inputs, kite_wind
 class ReplayRun:
     """One replay's inputs per physics step, bound to a KiteSim of the V3 (one kite)."""
 
-    def __init__(self, sim, inputs: dict, config, turn_sign: float):
+    def __init__(self, sim, inputs: dict, config, turn_sign: float, start_tension: float):
+        """start_tension (N): the tether's tension at the start (kite_mj.replay.start_state sets the tether
+        so that it is the measured ground force), where the load-dependent drag's filter starts."""
         kite = sim.kite
         g = kite.geometry
         self.sim, self.kite = sim, kite
         self.tension = np.zeros((1, g.tether_segments))
-        self.tension_filtered = np.zeros(1)  # N: the top tension the load-dependent drag reads
+        self.tension_filtered = np.array([float(start_tension)])  # N: the top tension the load drag reads
         self.kite_wind = np.zeros((1, 3))
         self.memory = np.zeros(2)  # the steering's position (fraction) and the last course (rad)
         self.rest = np.zeros(1)
