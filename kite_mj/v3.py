@@ -74,7 +74,7 @@ class V3Geometry:
     kcu_drag_coefficient: float = 1.0
     # Drag that grows with load: load_drag_area m^2 of drag area at the KCU per kN of tether tension (at the
     # KCU, low-passed with time constant load_drag_time s) above load_drag_onset N, and less below it, the
-    # KCU's drag area never below zero (so it only ever dissipates). A soft wing
+    # KCU's drag area never below zero (never a thrust relative to the air). A soft wing
     # deforms under load and its glide ratio falls (Oehler & Schmehl 2019, "Aerodynamic characterization of
     # a soft kite by in situ flow measurement", Wind Energ. Sci. 4): in the given cycles' reel-out the
     # measured tangential-over-radial apparent wind falls from 5.6 to 4.0 as the wind rises while the
@@ -84,7 +84,8 @@ class V3Geometry:
     # given cycles (`python scripts/measure_v3.py --load-drag-fit FLIGHTDATA`, docs/v3.md, "The
     # load-dependent drag"): of 0.5, 0.75 and 1.0 m^2/kN about 3 kN (the given cycles' median reel-out
     # force), 0.75 put the most cycles' reel-out force within 10 %. Below 2.36 kN the KCU's drag is zero: a
-    # lumped correction of the whole system's drag, not a model of the KCU's.
+    # lumped correction of the whole system's drag, not a model of the KCU's; that lower branch has no
+    # physical source (it is what cured the light-wind crashes). The 0.5 s settling time is assumed.
     load_drag_area: float = 0.75
     load_drag_onset: float = 3000.0
     load_drag_time: float = 0.5
