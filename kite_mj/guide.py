@@ -133,3 +133,20 @@ def add_guide(x, state, params, flying, scratch, command):
         if flying[i]:
             command[i, 0] += scratch[i, 0]
             command[i, 1] += scratch[i, 1]
+
+
+class SteeringResidual:
+    """A figure-eight policy (the five Table 1 readings, one steering output) as a guided task's
+    controller: its steering added to the guide's in both phases, nothing added to the depower. With
+    no steering (`kite-mj fly --steer none`) the guided task flies its baseline alone."""
+
+    def __init__(self, steering):
+        self.steering = steering
+
+    def reset(self, n_kites: int) -> None:
+        self.steering.reset(n_kites)
+        self.out = np.zeros((n_kites, 2))
+
+    def __call__(self, time: float, inputs: np.ndarray) -> np.ndarray:
+        self.out[:, 0] = self.steering(time, np.ascontiguousarray(inputs[:, :5]))
+        return self.out

@@ -140,3 +140,22 @@ def test_a_reset_kite_starts_its_guide_again_and_the_others_keep_theirs():
     assert np.all(run.guide_state[0] == 5.0) and np.array_equal(run.guide_state[1], new_guide_state(1)[0])
     with pytest.raises(ValueError, match="a guide steers and depowers: it needs outputs = 2"):
         make_task("pumping", {"guide": "heading", "outputs": 3})
+
+
+def test_a_figure_eight_policy_on_a_guided_task_adds_its_steering_and_no_depower():
+    from kite_mj.guide import SteeringResidual
+
+    class Steer:
+        def reset(self, n):
+            pass
+
+        def __call__(self, t, x):
+            assert x.shape[1] == 5  # the Table 1 readings only
+            return np.full(len(x), 0.1)
+
+    policy, what = make_task("pumping", {"guide": "heading"}).adapt(Steer(), "a steering")
+    assert isinstance(policy, SteeringResidual) and "added to the heading baseline" in what
+    policy.reset(3)
+    x = np.zeros((3, len(INPUT_NAMES)))
+    x[:, 5] = [0.0, 1.0, 1.0]  # traction and retraction alike
+    assert np.array_equal(policy(0.0, x), np.array([[0.1, 0.0]] * 3))

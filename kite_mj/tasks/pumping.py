@@ -500,9 +500,15 @@ class PumpingTask:
 
     def adapt(self, policy, what: str, spec=None):
         """A figure-eight steering (5 inputs) flies as the hand-made baseline: it steers in traction,
-        neutral steering and full depower in retraction (kite_mj.baselines)."""
+        neutral steering and full depower in retraction (kite_mj.baselines); on a guided task its
+        steering is added to the guide's (kite_mj.guide.SteeringResidual)."""
         if spec is not None and spec.n_inputs != 5:
             return policy, what
+        if self.config.guide:
+            from kite_mj.guide import SteeringResidual
+
+            return SteeringResidual(policy), (f"{what}, added to the {self.config.guide} baseline's commands "
+                                              "(task option guide)")
         from kite_mj.baselines import FigureEightBaseline
 
         return FigureEightBaseline(policy), (f"{what} in traction; neutral steering and full depower in "
