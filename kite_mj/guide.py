@@ -5,8 +5,9 @@ makes the ground station fly, each step,
 
     command = baseline(inputs) + network(inputs)     (then clipped to +-0.5)
 
-so that a network whose outputs are all zero flies exactly the baseline, and
-evolution searches for corrections to it. This is issue 20's second, labelled
+so that a network whose outputs are all zero flies the baseline (to rounding:
+the compiled arithmetic's last bits differ from numpy's, and a gusty flight
+grows them), and evolution searches for corrections to it. This is issue 20's second, labelled
 condition, "seeded from the baseline"; a residual policy in the sense of
 Silver et al. ("Residual policy learning", 2018) and Johannink et al.
 ("Residual reinforcement learning for robot control", ICRA 2019). A DTRNN
