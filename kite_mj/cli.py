@@ -603,6 +603,8 @@ def cmd_view(args) -> int:
 
 
 def _add_flight_options(p):
+    from kite_mj.geometry import KITES
+
     p.add_argument("--steer", default="none", help="none, sine:AMPLITUDE:PERIOD (command units, s), heading or "
                    "flightpath (the pumping task's hand-written baselines, kite_mj.baselines)")
     p.add_argument("--controller", help="a controller JSON (e.g. a run's champion.json)")
@@ -613,7 +615,7 @@ def _add_flight_options(p):
     p.add_argument("--seed", type=int, default=1, help="seed of the wind trace and the sensor noise")
     p.add_argument("--duration", type=_seconds, help="seconds (default: the task's, figure8 42 as the paper, "
                    f"pumping 180; at most {MAX_SECONDS:g})")
-    p.add_argument("--kite", help="a kite variant: default, flat-plate or pumping (default: the controller's own, "
+    p.add_argument("--kite", help=f"a kite variant: {', '.join(KITES)} (default: the controller's own, "
                    "else the task's)")
     p.add_argument("--task", choices=("figure8", "pumping"), help="default: the controller's own, else figure8")
 
@@ -654,6 +656,8 @@ def cmd_replay(args) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
+    from kite_mj.geometry import KITES
+
     top = _Parser(prog="kite-mj", description="Fly and evolve controllers for a MuJoCo kite.")
     sub = top.add_subparsers(dest="command", required=True)
 
@@ -685,7 +689,7 @@ def parser() -> argparse.ArgumentParser:
                    help="lateral wind direction wander, std in degrees (gust presets only)")
     p.add_argument("--traces", type=_number(1, int), default=20)
     p.add_argument("--duration", type=_seconds, help="seconds per flight (default: the task's, 42 or 180)")
-    p.add_argument("--kite", help="a kite variant: default, flat-plate or pumping (default: the controller's own, "
+    p.add_argument("--kite", help=f"a kite variant: {', '.join(KITES)} (default: the controller's own, "
                    "else the task's)")
     p.set_defaults(func=cmd_assess)
 

@@ -32,7 +32,8 @@ def make_task(name: str, options: dict | None = None):
     options = options or {}
     if name == "figure8":
         if options:
-            raise ValueError(f"the figure8 task takes no options, got {', '.join(options)}")
+            raise ValueError(f"the figure8 task takes no options, got {', '.join(options)} (task options are the "
+                             "pumping task's: add --task pumping)")
         return Figure8Task()
     if name == "pumping":
         fields = set(PumpingConfig.__dataclass_fields__)
