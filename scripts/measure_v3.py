@@ -114,7 +114,7 @@ def main() -> None:
     p.add_argument("--trims", help="with --rig-fit: comma-separated rig trims, m")
     p.add_argument("--ratios", help="with --rig-fit: comma-separated depower pulley ratios")
     p.add_argument("--load-drag-fit", metavar="FOLDER", help="fit the load-dependent drag on the cycles in FOLDER")
-    p.add_argument("--areas", default="0,0.5,1", help="with --load-drag-fit: comma-separated m^2 per kN")
+    p.add_argument("--areas", default="0.5,0.75,1.0", help="with --load-drag-fit: comma-separated m^2 per kN")
     p.add_argument("--onsets", default="3000", help="with --load-drag-fit: comma-separated N")
     p.add_argument("--out", default="load-drag-fit", help="with --load-drag-fit: the replays' folder")
     a = p.parse_args()
