@@ -124,6 +124,7 @@ class EvolutionConfig:
     # Not the paper's: the first genomes' genes are uniform in +-init_spread (1: the whole range, the
     # paper's random start). Small with a guided task (PumpingConfig.guide): the first population is then
     # near-copies of the hand-written baseline, whose network outputs are all near zero (kite_mj.guide).
+    # Unused where init_from gives the first population (a staged run's later stages).
     init_spread: float = 1.0
 
     def __post_init__(self):
