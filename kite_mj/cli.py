@@ -743,6 +743,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--init-spread", dest="init_spread", type=float,
                    help="the first genomes' genes uniform in +-this share of their range (default 1: all of it); "
                    "small with a guided pumping task (guide): near-copies of the baseline")
+    p.add_argument("--fixed-traces", dest="fixed_traces", action="store_const", const=True,
+                   help="every generation flies the same --trials-per-tournament traces (common random numbers)")
     p.add_argument("--single-stage", dest="single_stage", action="store_true",
                    help="run the first stage only of a task that evolves in stages (pumping: 200 generations "
                    "without the second stage's crash cost; kite_mj/stages.py)")

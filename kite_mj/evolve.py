@@ -70,6 +70,7 @@ def read_population(path: pathlib.Path) -> tuple[np.ndarray, dict]:
     return population, source
 
 
+FIXED_TRACES_STREAM = 7  # EvolutionConfig.fixed_traces: the traces' generator is seeded with (seed, this)
 LOG_FIELDS = ("generation", "best", "mean", "median", "worst", "trials", "crashes", "diverged", "wall_seconds")
 
 
@@ -126,6 +127,10 @@ class EvolutionConfig:
     # near-copies of the hand-written baseline, whose network outputs are all near zero (kite_mj.guide).
     # Unused where init_from gives the first population (a staged run's later stages).
     init_spread: float = 1.0
+    # Not the paper's: every generation flies the same trials_per_tournament traces (wind and noise seeds
+    # drawn once from the seed), common random numbers across generations as well as within one; the
+    # held-out test traces stay apart. False: fresh traces every tournament (the paper's).
+    fixed_traces: bool = False
 
     def __post_init__(self):
         problems = []
@@ -386,6 +391,8 @@ class Evolution:
             groups = self.optimizer.ask(self.rng)  # (G, M, genes): members of a group share traces
             n_groups, members = groups.shape[:2]
             seeds = self.rng.integers(0, 2**62, size=(n_groups, k, 2))  # (wind, noise) per group and trace
+            if cfg.fixed_traces:  # the run's own k traces, the same every generation
+                seeds[:] = np.random.default_rng([cfg.seed, FIXED_TRACES_STREAM]).integers(0, 2**62, size=(k, 2))
             # kites ordered group, trace, member
             genomes = np.repeat(groups[:, None], k, axis=1).reshape(-1, groups.shape[2])
             trace_seeds = np.repeat(seeds[..., 0].reshape(-1), members)

@@ -267,3 +267,22 @@ def test_fair_cmaes_flies_pairs_on_their_own_traces_and_offers_the_mean_as_champ
         EvolutionConfig(optimizer="cmaes", cma_protocol="fair", population=5)
     with pytest.raises(ValueError, match="cma_protocol must be shared or fair"):
         EvolutionConfig(cma_protocol="paired")
+
+
+def test_fixed_traces_fly_the_same_traces_every_generation(tmp_path, monkeypatch):
+    from kite_mj.evolve import Evolution, EvolutionConfig
+
+    seen = []
+    for fixed in (True, False):
+        config = EvolutionConfig(population=4, generations=2, trial_seconds=0.2, trials_per_tournament=2,
+                                 fixed_traces=fixed)
+        evo = Evolution(config, tmp_path / str(fixed))
+        flown = []
+        real = evo._fly
+        monkeypatch.setattr(evo, "_fly", lambda g, t, n, s=None: flown.append((t.copy(), n.copy())) or real(g, t, n, s))
+        evo.start()
+        evo.run()
+        seen.append(flown)
+    (t1, n1), (t2, n2) = seen[0][0], seen[0][1]
+    assert np.array_equal(t1, t2) and np.array_equal(n1, n2) and len(set(t1.tolist())) == 2
+    assert not np.array_equal(seen[1][0][0], seen[1][1][0])
