@@ -28,7 +28,7 @@ import numba
 import numpy as np
 
 from kite_mj.baselines import (AZIMUTH_INPUT, ELEVATION_INPUT, LENGTH_INPUT, PHASE_INPUT, FlightPathBaseline,
-                               HeadingBaseline)
+                               HeadingBaseline, course_angle, wrap_angle)
 from kite_mj.sim import COMMAND_LIMIT
 
 GUIDES = ("heading", "flightpath")  # PumpingConfig.guide's values besides "" (none)
@@ -71,10 +71,9 @@ def new_guide_state(n: int) -> np.ndarray:
     return state
 
 
-@numba.njit(cache=True, nogil=True)
-def _wrap(a):
-    """a in (-pi, pi] (baselines.wrap_angle)."""
-    return np.pi - (np.pi - a) % (2 * np.pi)
+# the baselines' own angle helpers, compiled for scalars
+_wrap = numba.njit(cache=True, nogil=True)(wrap_angle)
+_course = numba.njit(cache=True, nogil=True)(course_angle)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -101,11 +100,11 @@ def guide_commands(x, state, params, flying, out):
         s[AZ_RATE] += share * ((s[AZ] - before_az) / dt - s[AZ_RATE])
         s[EL_RATE] += share * ((s[EL] - before_el) / dt - s[EL_RATE])
         azimuth, elevation = s[AZ], s[EL]
-        course = math.atan2(math.cos(elevation) * s[AZ_RATE], s[EL_RATE])
+        course = _course(azimuth, elevation, s[AZ_RATE], s[EL_RATE])
 
         if s[SIDE] * azimuth > switch_azimuth:
             s[SIDE] = -s[SIDE]
-        wanted = math.atan2(math.cos(elevation) * (s[SIDE] * target_azimuth - azimuth), target_elevation - elevation)
+        wanted = _course(azimuth, elevation, s[SIDE] * target_azimuth - azimuth, target_elevation - elevation)
         retracting = x[i, PHASE_INPUT] > 0.5
         climbing = retracting and elevation < climb_elevation and not (flightpath and s[DEPOWERED] == 1.0)
         sinking = flightpath and retracting and s[DEPOWERED] == 1.0 and elevation < hold_guard
