@@ -280,6 +280,9 @@ def load_controller(path: pathlib.Path | str) -> tuple[NetworkSpec, np.ndarray, 
         genome = np.asarray(doc["genome"], dtype=float)
     except OSError as err:
         raise ValueError(f"cannot read controller {path}: {err.strerror}") from None
+    except UnicodeDecodeError:  # a binary file, often a flight record (.npz) given for its controller
+        raise ValueError(f"{path} is not a kite_mj controller file: it is binary, not JSON text "
+                         "(a controller is the .json that evolve writes; a flight record .npz is not one)") from None
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
         raise ValueError(f"{path} is not a kite_mj controller file ({type(err).__name__}: {err})") from None
     if genome.shape != (spec.genome_size,) or not np.all(np.isfinite(genome)) or np.any(np.abs(genome) > 1):

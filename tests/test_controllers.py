@@ -97,5 +97,8 @@ def test_controller_files_round_trip_and_bad_ones_are_refused(tmp_path):
         load_controller(tmp_path / "bad.json")
     with pytest.raises(ValueError, match="cannot read controller"):
         load_controller(tmp_path / "missing.json")
+    (tmp_path / "flight.npz").write_bytes(b"PK\x03\x04\xc3\x28")  # a zip's start, not UTF-8: a flight record
+    with pytest.raises(ValueError, match="it is binary, not JSON"):
+        load_controller(tmp_path / "flight.npz")
     with pytest.raises(ValueError, match="controller must be one of"):
         NetworkSpec("lstm")
