@@ -19,7 +19,11 @@ station):
     (+-target_azimuth, target_elevation), the side switching when the kite passes +-switch_azimuth
     (figure-eights, as HeadingBaseline and KiteControllers.jl's planner fly them); in the transition and
     reel-in the point (0, retraction_elevation) above the ground station;
-  - depower: depower_traction, depower_retraction (the flight's set values).
+  - depower: depower_traction, depower_retraction (the flight's set values);
+  - optionally a neural controller (`policy`, every control_every steps, from V3_INPUT_NAMES): 'residual'
+    adds its outputs to the above (steering to the tracker's command, depower to the phase's setting:
+    a network of zero outputs flies the hand-written controller exactly); 'network' steers alone (the
+    tracker off) and adds to the depower as 'residual' does.
 Power is the winch's, F times the reel speed: the KCU's actuators draw on the kite's own battery and are
 not charged (the V3 has no energy ledger yet).
 """
@@ -40,6 +44,33 @@ from kite_mj.v3 import V3Geometry, V3Kite
 from kite_mj.windprofile import WindProfile, reference_speed
 
 TRACTION, TRANSITION, REEL_IN = 0, 1, 2
+
+# What a V3 controller network reads, every control step: what the ground station (force, tether length and
+# reel speed, the phase) and the kite's GPS (position and velocity of the canopy, seen from the ground
+# station) measure. Angles in rad; the course is the tangential velocity's angle from 'up' (towards the
+# zenith) about the outward radial, as the tracker's (kite_mj.tasks.replay.track_command). Each reading is
+# divided by its scale (order 1 in flight).
+V3_INPUT_NAMES = ("azimuth", "elevation", "course_sin", "course_cos", "tangential_speed", "ground_force",
+                  "phase", "reeled_out_length", "reel_speed")
+V3_INPUT_SCALE = np.array([1.0, 1.0, 1.0, 1.0, 20.0, 3000.0, 1.0, 120.0, 5.0])
+CONTROLS = ("residual", "network")
+
+
+def v3_readings(position: np.ndarray, velocity: np.ndarray, force: float, phase: int, reeled_out: float,
+                reel_speed: float) -> np.ndarray:
+    """(len(V3_INPUT_NAMES),) unscaled readings (SI, rad) from the canopy's position and velocity (world
+    frame), the ground force (N), the phase (TRACTION, TRANSITION, REEL_IN read as 0, 0.5, 1), the line out
+    beyond min_length (m) and the reel speed (m/s, out positive)."""
+    r = float(np.linalg.norm(position))
+    er = position / r
+    up = np.array([0.0, 0.0, 1.0]) - er[2] * er
+    up /= np.linalg.norm(up)
+    side = np.cross(er, up)
+    tangential = velocity - np.dot(velocity, er) * er
+    course = math.atan2(np.dot(velocity, side), np.dot(velocity, up))
+    return np.array([math.atan2(position[1], position[0]), math.asin(min(1.0, max(-1.0, er[2]))),
+                     math.sin(course), math.cos(course), float(np.linalg.norm(tangential)), force, phase / 2.0,
+                     reeled_out, reel_speed])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,16 +162,31 @@ def _direction(azimuth_deg: float, elevation_deg: float) -> np.ndarray:
 
 def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingConfig(),
         geometry: V3Geometry = V3Geometry(), profile: WindProfile = WindProfile(source="kite"),
-        wind_speed: float | None = None, record_every: float = 0.1, observer=None) -> dict:
+        wind_speed: float | None = None, record_every: float = 0.1, observer=None, policy=None,
+        control: str = "residual", control_every: int = 5, depower_authority: float = 0.2,
+        max_cycles: int | None = None) -> dict:
     """Fly the module docstring's pumping cycles for `seconds` from `cycle`'s start, in its wind (its mean
     reference wind, `profile` carrying it over heights) or, given `wind_speed` (m/s at the profile's
     reference height), in that wind along +x. Returns samples every `record_every` s (time, phase,
     length, reel_speed, force, and the canopy's position, velocity and steering), each phase's time and
     winch energy, the whole cycles (from the first return to min_length to the last: their number, time
     and mean power), crashed, diverged. `observer`: as kite_mj.replay.replay's, with the tether's
-    unstretched length per step (scripts/measure_v3_energy.py)."""
+    unstretched length per step (scripts/measure_v3_energy.py).
+
+    policy: a one-network rollout policy (kite_mj.controllers.NetworkPolicy, n_inputs len(V3_INPUT_NAMES),
+    input_scale V3_INPUT_SCALE, n_outputs 2), called every control_every physics steps with the readings
+    (1, n) (v3_readings); its outputs o in (-0.5, 0.5) are held in between. Steering: 2 o_0 x
+    steering_limit, added to the tracker's command ('residual', the sum within the tracker's range) or
+    alone ('network'). Depower: the phase's setting + 2 o_1 x depower_authority, within [0, 1] of the tape.
+    max_cycles: stop at that many returns to min_length (cycle_starts)."""
     if not seconds > 0:
         raise ValueError(f"seconds must be > 0, got {seconds}")
+    if control not in CONTROLS:
+        raise ValueError(f"control must be one of {', '.join(CONTROLS)}, got {control!r}")
+    if not (isinstance(control_every, int) and control_every >= 1):
+        raise ValueError(f"control_every must be a whole number of steps >= 1, got {control_every!r}")
+    if not 0 <= depower_authority <= 1:
+        raise ValueError(f"depower_authority must be in [0, 1] of the tape, got {depower_authority}")
     if wind_speed is not None and not wind_speed > 0:
         raise ValueError(f"wind_speed must be > 0 m/s, got {wind_speed}")
     c = config
@@ -157,14 +203,18 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     # the per-step inputs replay_step reads: the controller below writes step i's just before it
     inputs = {"wind_ref": np.tile(wind, (n_steps, 1)), "length": np.zeros(n_steps),
               "depower": np.zeros(n_steps), "steering": np.zeros(n_steps), "target": np.zeros((n_steps, 3)),
-              "los": np.zeros(n_steps)}  # los 0: the tracker aims at the target point
+              "los": np.zeros(n_steps), "steering_offset": np.zeros(n_steps)}  # los 0: the tracker aims at the target point
     sim = KiteSim(kite, 1, nthread=1)
     sim.start(qpos0[None])
     sim.qvel[:] = qvel0
     sim.batch.forward()
-    run = ReplayRun(sim, inputs, dataclasses.replace(ReplayConfig(), limit=c.steering_limit), TURN_SIGN,
+    steer = "measured" if policy is not None and control == "network" else "track"
+    run = ReplayRun(sim, inputs, dataclasses.replace(ReplayConfig(), limit=c.steering_limit, steer=steer), TURN_SIGN,
                     float(cycle.ground_force[0]))
-    _, length_in, depower_in, _, target_in, _ = run.inputs
+    _, length_in, depower_in, steering_in, target_in, _, offset_in = run.inputs
+    if policy is not None:
+        policy.reset(1)
+    steer_out, depower_out = 0.0, 0.0
     watch = observer(sim, run, length_in) if observer is not None else None
     every = max(1, int(round(record_every / dt)))
     rec = {k: [] for k in ("time", "phase", "length", "reel_speed", "force", "position", "steering", "velocity")}
@@ -178,7 +228,7 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     for i in range(n_steps):
         if i % int(round(1.0 / dt)) == 0:  # the tether's mass follows its length, once a second
             run.carry_tether(length)
-        p = run.canopy()[0]
+        p, v = run.canopy()
         azimuth = math.degrees(math.atan2(p[1], p[0]))
         elevation = math.degrees(math.atan2(p[2], math.hypot(p[0], p[1])))
         if phase == TRACTION and length >= c.max_length:
@@ -190,12 +240,21 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
             side = 1.0 if azimuth >= 0.0 else -1.0  # towards the kite's own side, unless past the switch
             cycle_starts.append(i)
             cycle_energy.append(sum(energy.values()))
+        if policy is not None and i % control_every == 0:
+            o = policy(i * dt, v3_readings(p, v, force, phase, length - c.min_length, speed)[None])
+            steer_out, depower_out = float(o[0, 0]), float(o[0, 1])
         if phase == REEL_IN:
             wanted = -c.reel_in_speed * min(1.0, max(0.0, 2.0 - force / band))
             depower_in[i] = c.depower_retraction
         else:  # traction and the powered climb of the transition: the reel-out law
             wanted = reel_out_law(force, c.force_low, c.force_high, c.speed_at_high, c.max_reel_in_speed)
             depower_in[i] = c.depower_traction
+        if policy is not None:
+            depower_in[i] = min(1.0, max(0.0, depower_in[i] + 2.0 * depower_out * depower_authority))
+            if control == "network":
+                steering_in[i] = 2.0 * steer_out * c.steering_limit
+            else:
+                offset_in[i] = 2.0 * steer_out * c.steering_limit
         if phase == TRACTION:
             if side * azimuth > c.switch_azimuth:
                 side = -side
@@ -227,7 +286,7 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
             rec["position"].append(p)
             rec["steering"].append(run.steering)
             rec["velocity"].append(run.canopy()[1])
-        if stopped:
+        if stopped or (max_cycles is not None and len(cycle_starts) >= max_cycles):
             break
     out = {k: np.asarray(v) for k, v in rec.items()}
     flown = (i + 1) * dt
@@ -242,5 +301,6 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
                                                               (REEL_IN, "reel_in"))},
                phase_time={name: time_in[k] for k, name in ((TRACTION, "traction"), (TRANSITION, "transition"),
                                                             (REEL_IN, "reel_in"))},
-               cycle_starts=np.asarray(cycle_starts) * dt, whole_cycles=whole)
+               cycle_starts=np.asarray(cycle_starts) * dt, cycle_energy=np.asarray(cycle_energy), whole_cycles=whole,
+               energy=sum(energy.values()), final_length=length)
     return out

@@ -3,7 +3,8 @@ tracker steers it (kite_mj.replay is the door: loading, start state, records, me
 
 Per physics step i (one kite, world frame, SI), `ReplayRun.step(i)`, one compiled call:
   1. steering: the tracker's command (closed loop on the measured path, kite_mj.replay's docstring) or the
-     measured steering (open loop), then the KCU's rate limit;
+     measured steering (open loop), plus the step's steering offset (a controller's residual, zero in a
+     replay; with the tracker the sum is clipped to its range), then the KCU's rate limit;
   2. bridle: the rear lines' (and with roll steering the front lines') length limits from depower and
      steering (kite_mj.v3.V3Kite.set_bridle, the same arithmetic) into tendon_range;
   3. forces into qfrc_applied: the aero (kite_mj.sim.push, in the wind at the canopy's height) plus the
@@ -99,14 +100,15 @@ def replay_step(i, state, lines, aero, chain, bridle, tracker, inputs, kite_wind
     reference, nodes, rest, stiffness, damping, air_density, cd_t, d_t, kcu, kcu_cda, tension, dz, profile, load = chain
     base, groups, tapes = bridle
     track, gain, damp, limit, sign, max_step, members, masses, memory, dt, lookahead = tracker
-    wind_ref, length, depower, steer_meas, target, los = inputs
+    wind_ref, length, depower, steer_meas, target, los, offset = inputs
     if track:
         # no course history at the first step: no damping term there
         cmd, course = track_command(qpos[0], reference, members, masses, qvel[0], target[i], gain,
                                     damp if i > 0 else 0.0, limit, sign, memory[1], dt, los[i] > 0.5, lookahead)
         memory[1] = course
+        cmd = min(limit, max(-limit, cmd + offset[i]))
     else:
-        cmd = steer_meas[i]
+        cmd = steer_meas[i] + offset[i]
     memory[0] += min(max_step, max(-max_step, cmd - memory[0]))
     _set_bridle(tendon_range, base, groups, depower[i], memory[0], tapes)
     f = profile_factor(profile, dz, reference[0, 2] + qpos[0, 2])
@@ -129,7 +131,8 @@ class ReplayRun:
     """One replay's inputs per physics step, bound to a KiteSim of the V3 (one kite)."""
 
     def __init__(self, sim, inputs: dict, config, turn_sign: float, start_tension: float):
-        """start_tension (N): the tether's tension at the start (kite_mj.replay.start_state sets the tether
+        """inputs: per-step arrays (kite_mj.replay.replay's), "steering_offset" optional (zeros).
+        start_tension (N): the tether's tension at the start (kite_mj.replay.start_state sets the tether
         so that it is the measured ground force), where the load-dependent drag's filter starts."""
         kite = sim.kite
         g = kite.geometry
@@ -154,8 +157,9 @@ class ReplayRun:
         self.tracker = (config.steer == "track", config.gain, config.damping, config.limit, float(turn_sign),
                         config.steering_rate * dt, np.arange(g.n_canopy), g.canopy_masses().ravel(), self.memory,
                         dt, float(config.lookahead))
+        inputs = {"steering_offset": np.zeros(len(inputs["length"])), **inputs}
         self.inputs = tuple(np.ascontiguousarray(inputs[k], dtype=float)
-                            for k in ("wind_ref", "length", "depower", "steering", "target", "los"))
+                            for k in ("wind_ref", "length", "depower", "steering", "target", "los", "steering_offset"))
         self.groups = (sim.state, sim.lines, sim.aero, self.chain, self.bridle, self.tracker, self.inputs,
                        self.kite_wind)
         self._body_mass = sim.batch.expand("body_mass")

@@ -1,0 +1,268 @@
+"""Evolving a V3 controller: CMA-ES over a network that flies the V3's own pumping cycles (kite_mj.v3_pumping).
+
+A trial flies one measured cycle's start state in that cycle's wind (kite_mj.v3_pumping.fly) with the
+candidate network, until the kite is back at the tether's shortest length (one whole cycle from the start),
+a crash, or `seconds`. Its fitness, W:
+  - back at min_length: the winch's energy (force x reel speed) over that first cycle / its time;
+  - not back by `seconds`: (energy - owed) / seconds, owed the reel-in force x the line still out (what
+    taking it in would cost at least), so parking with line out does not pay;
+  - crashed or diverged: the energy / time flown, less crash_cost.
+Every generation's candidates fly the same training cycles (common random numbers across candidates and
+generations); the champion is the CMA-ES distribution mean at the end, which `assess` flies on other
+cycles' starts and winds beside the hand-written controller (the zero network on 'residual').
+
+Conditions (`control`, kite_mj.v3_pumping.fly): 'residual', the network's outputs added to the
+hand-written controller's, from the zero genome (issue 20's labelled condition seeded from a baseline);
+'network', the network steers alone from a random genome (the condition from random).
+
+A run directory holds run.json (the config, model hash), log.csv (one row a generation), checkpoint.json
+(atomic, after every generation; rerunning the same command resumes it exactly), champion.json.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import functools
+import io
+import json
+import math
+import pathlib
+import time
+
+import numpy as np
+
+from kite_mj.checkpoint import CheckpointError, atomic_write_text, read_checkpoint, write_checkpoint
+from kite_mj.controllers import NetworkPolicy, NetworkSpec, save_controller
+from kite_mj.flightdata import load_cycle
+from kite_mj.optimizers import CMAES
+from kite_mj.v3 import V3Geometry
+from kite_mj.v3_pumping import CONTROLS, V3_INPUT_NAMES, V3_INPUT_SCALE, V3PumpingConfig, fly
+
+LOG_FIELDS = ("generation", "best", "mean", "median", "worst", "crashes", "returned", "wall_seconds")
+TIMESTEP = V3Geometry().timestep  # the network steps with the physics (held over control_every steps)
+
+
+@dataclasses.dataclass(frozen=True)
+class V3EvolutionConfig:
+    """One V3 evolution (SI)."""
+
+    control: str = "residual"
+    # cycle files (names in the flight-data folder, without .csv.gz) whose start states and winds train
+    train_cycles: tuple[str, ...] = ("20191008_0013", "20191008_0043")
+    population: int = 8
+    generations: int = 20
+    # CMA-ES step size in gene units ([-1, 1]); residual: small, around the hand-written controller
+    sigma: float = 0.05
+    seed: int = 1
+    seconds: float = 200.0  # a trial's longest flight
+    crash_cost: float = 5000.0  # W, above any power difference between two surviving trials
+    n_neurons: int = 7  # the paper's
+    depower_authority: float = 0.2  # the network's depower range, +- this fraction of the tape
+
+    def __post_init__(self):
+        problems = []
+        if self.control not in CONTROLS:
+            problems.append(f"control must be one of {', '.join(CONTROLS)}, got {self.control!r}")
+        if not self.train_cycles:
+            problems.append("train_cycles must name at least one cycle")
+        for name in ("population", "n_neurons"):
+            if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 2):
+                problems.append(f"{name} must be a whole number >= 2, got {getattr(self, name)!r}")
+        if not (isinstance(self.generations, int) and self.generations >= 1):
+            problems.append(f"generations must be a whole number >= 1, got {self.generations!r}")
+        for name in ("sigma", "seconds"):
+            if not getattr(self, name) > 0:
+                problems.append(f"{name} must be > 0, got {getattr(self, name)}")
+        if not self.crash_cost >= 0:
+            problems.append(f"crash_cost must be >= 0 W, got {self.crash_cost}")
+        if not 0 <= self.depower_authority <= 1:
+            problems.append(f"depower_authority must be in [0, 1], got {self.depower_authority}")
+        if problems:
+            raise ValueError("invalid V3 evolution: " + "; ".join(problems))
+
+    @property
+    def spec(self) -> NetworkSpec:
+        return NetworkSpec("dtrnn", n_neurons=self.n_neurons, n_inputs=len(V3_INPUT_NAMES), n_outputs=2)
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["train_cycles"] = list(self.train_cycles)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "V3EvolutionConfig":
+        return cls(**{**d, "train_cycles": tuple(d["train_cycles"])})
+
+
+@functools.lru_cache(maxsize=64)
+def _cycle(path: str):
+    return load_cycle(path)
+
+
+def trial(genome, cycle_path: str, control: str, seconds: float, crash_cost: float, depower_authority: float,
+          n_neurons: int = 7) -> dict:
+    """One trial (module docstring): its fitness (W) and what it did."""
+    spec = NetworkSpec("dtrnn", n_neurons=n_neurons, n_inputs=len(V3_INPUT_NAMES), n_outputs=2)
+    policy = NetworkPolicy(spec, np.asarray(genome, dtype=float)[None], TIMESTEP, V3_INPUT_SCALE)
+    station = V3PumpingConfig()
+    out = fly(_cycle(cycle_path), seconds, policy=policy, control=control, depower_authority=depower_authority,
+              max_cycles=1, record_every=seconds)
+    flown = out["seconds_flown"]
+    crashed = out["crashed"] or out["diverged"]
+    returned = len(out["cycle_starts"]) > 0 and not crashed
+    if returned:
+        fitness = float(out["cycle_energy"][0] / out["cycle_starts"][0])
+    elif crashed:
+        fitness = out["energy"] / flown - crash_cost
+    else:
+        owed = station.reel_in_force * (out["final_length"] - station.min_length)
+        fitness = (out["energy"] - owed) / flown
+    traction = out["phase_time"]["traction"]
+    return {"fitness": fitness, "crashed": bool(crashed), "returned": bool(returned), "seconds": flown,
+            "reel_out_power": out["phase_energy"]["traction"] / traction if traction > 0 else 0.0}
+
+
+def _trial_job(job):
+    return trial(*job)
+
+
+class V3Evolution:
+    """A run directory's evolution (module docstring): start or resume, run, choose the champion."""
+
+    def __init__(self, config: V3EvolutionConfig, directory: pathlib.Path, flightdata: pathlib.Path,
+                 processes: int = 2):
+        self.config, self.directory, self.processes = config, pathlib.Path(directory), processes
+        self.paths = []
+        for name in config.train_cycles:
+            path = pathlib.Path(flightdata) / f"{name}.csv.gz"
+            if not path.is_file():
+                raise ValueError(f"training cycle {name}: no file {path}")
+            self.paths.append(str(path))
+        spec = config.spec
+        rng = np.random.default_rng(config.seed)
+        x0 = np.zeros(spec.genome_size) if config.control == "residual" else spec.random_genomes(rng, 1)[0]
+        self.cma = CMAES(np.tile(x0, (config.population, 1)), sigma=config.sigma, protocol="shared")
+        self.rng = rng
+        self.generation, self.log = 0, []
+        checkpoint = self.directory / "checkpoint.json"
+        if checkpoint.exists():
+            self._load(checkpoint)
+        else:
+            self.directory.mkdir(parents=True, exist_ok=True)
+            info = {"config": config.to_dict(), "inputs": list(V3_INPUT_NAMES),
+                    "input_scale": V3_INPUT_SCALE.tolist(), "model_hash": _model_hash()}
+            atomic_write_text(self.directory / "run.json", json.dumps(info, indent=1) + "\n")
+
+    def _load(self, path: pathlib.Path) -> None:
+        payload = read_checkpoint(path)
+        settings = lambda d: {k: v for k, v in d.items() if k != "generations"}  # a run may be extended
+        if settings(payload["config"]) != settings(self.config.to_dict()):
+            raise CheckpointError(f"{self.directory} holds a V3 evolution with other settings: "
+                                  f"{settings(payload['config'])}; rerun with those, or choose another --out")
+        if payload["generation"] > self.config.generations:
+            raise CheckpointError(f"{self.directory} has run {payload['generation']} generations, more than "
+                                  f"the {self.config.generations} asked")
+        self.cma.load(payload["cma"])
+        self.rng.bit_generator.state = payload["rng"]
+        self.generation, self.log = payload["generation"], payload["log"]
+
+    def _save(self) -> None:
+        write_checkpoint(self.directory / "checkpoint.json",
+                         {"config": self.config.to_dict(), "cma": self.cma.state(), "rng": self.rng.bit_generator.state,
+                          "generation": self.generation, "log": self.log})
+        text = io.StringIO()
+        w = csv.DictWriter(text, LOG_FIELDS)
+        w.writeheader()
+        w.writerows(self.log)
+        atomic_write_text(self.directory / "log.csv", text.getvalue())
+
+    def step(self, pool=None) -> dict:
+        c = self.config
+        t0 = time.perf_counter()
+        genomes = self.cma.ask(self.rng).reshape(c.population, -1)
+        jobs = [(g.tolist(), path, c.control, c.seconds, c.crash_cost, c.depower_authority, c.n_neurons)
+                for g in genomes for path in self.paths]
+        results = pool.map(_trial_job, jobs, chunksize=1) if pool is not None else [_trial_job(j) for j in jobs]
+        fitness = np.array([r["fitness"] for r in results]).reshape(c.population, len(self.paths)).mean(axis=1)
+        self.cma.tell(self.rng, fitness)
+        self.generation += 1
+        row = {"generation": self.generation, "best": float(fitness.max()), "mean": float(fitness.mean()),
+               "median": float(np.median(fitness)), "worst": float(fitness.min()),
+               "crashes": sum(r["crashed"] for r in results), "returned": sum(r["returned"] for r in results),
+               "wall_seconds": round(time.perf_counter() - t0, 1)}
+        self.log.append(row)
+        self._save()
+        return row
+
+    def mean_genome(self) -> np.ndarray:
+        return np.clip(np.asarray(self.cma.es.result.xfavorite, dtype=float), -1.0, 1.0)
+
+    def run(self, progress=print) -> pathlib.Path:
+        """Run to config.generations (checkpointing after each), then write champion.json (the mean)."""
+        pool = None
+        if self.processes > 1:
+            import multiprocessing
+
+            pool = multiprocessing.get_context("spawn").Pool(self.processes)
+        try:
+            while self.generation < self.config.generations:
+                row = self.step(pool)
+                progress(f"generation {row['generation']}/{self.config.generations}: best {row['best']:.0f} W, "
+                         f"mean {row['mean']:.0f} W, {row['crashes']} crashes, {row['returned']} back at "
+                         f"min_length, {row['wall_seconds']:.0f} s")
+        finally:
+            if pool is not None:
+                pool.close()
+                pool.join()
+        champion = self.directory / "champion.json"
+        save_controller(champion, self.config.spec, self.mean_genome(), task="v3-pumping",
+                        control=self.config.control, depower_authority=self.config.depower_authority,
+                        inputs=list(V3_INPUT_NAMES), input_scale=V3_INPUT_SCALE.tolist(),
+                        chosen="the CMA-ES distribution mean after the last generation",
+                        v3_evolution=self.config.to_dict(), model_hash=_model_hash())
+        return champion
+
+
+def _model_hash() -> str:
+    from kite_mj.v3 import V3Kite
+
+    return V3Kite.build(V3Geometry()).model_hash
+
+
+def assess(genome, config: V3EvolutionConfig, cycle_paths: list[str], seconds: float, processes: int = 2) -> list[dict]:
+    """Per cycle start: the genome's and the hand-written controller's (zero network, 'residual') flights of
+    `seconds`: whole-cycle power (first return to min_length to the last), the first cycle's power, reel-out
+    power, crashed. The champion flies as it was evolved (its control)."""
+    zero = np.zeros(config.spec.genome_size)
+    jobs = [(g, path, ctl, seconds, config.depower_authority, config.n_neurons)
+            for path in cycle_paths for g, ctl in ((list(map(float, genome)), config.control), (zero.tolist(), "residual"))]
+    if processes > 1:
+        import multiprocessing
+
+        with multiprocessing.get_context("spawn").Pool(processes) as pool:
+            flights = pool.map(_assess_job, jobs, chunksize=1)
+    else:
+        flights = [_assess_job(j) for j in jobs]
+    rows = []
+    for k, path in enumerate(cycle_paths):
+        rows.append({"cycle": pathlib.Path(path).name.split(".")[0], "champion": flights[2 * k],
+                     "hand_written": flights[2 * k + 1]})
+    return rows
+
+
+def _assess_job(job):
+    genome, path, control, seconds, authority, n_neurons = job
+    spec = NetworkSpec("dtrnn", n_neurons=n_neurons, n_inputs=len(V3_INPUT_NAMES), n_outputs=2)
+    policy = NetworkPolicy(spec, np.asarray(genome, dtype=float)[None], TIMESTEP, V3_INPUT_SCALE)
+    out = fly(_cycle(path), seconds, policy=policy, control=control, depower_authority=authority,
+              record_every=seconds)
+    whole = out["whole_cycles"]
+    first = (float(out["cycle_energy"][0] / out["cycle_starts"][0])
+             if len(out["cycle_starts"]) and not (out["crashed"] or out["diverged"]) else math.nan)
+    traction = out["phase_time"]["traction"]
+    return {"whole_cycle_power": whole["power"] if whole else math.nan, "whole_cycles": whole["cycles"] if whole else 0,
+            "first_cycle_power": first, "crashed": bool(out["crashed"] or out["diverged"]),
+            "reel_out_power": out["phase_energy"]["traction"] / traction if traction > 0 else math.nan,
+            "reel_in_power": (out["phase_energy"]["reel_in"] / out["phase_time"]["reel_in"]
+                              if out["phase_time"]["reel_in"] > 0 else math.nan)}

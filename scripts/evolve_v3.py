@@ -1,0 +1,101 @@
+"""Evolve a V3 controller on its own pumping cycles, and assess it (kite_mj.v3_evolution).
+
+  python scripts/evolve_v3.py run FLIGHTDATA --out DIR [--control residual|network] [--seed S]
+      [--generations G] [--population P] [--sigma X] [--train 20191008_0013,20191008_0043] [--processes 2]
+      rerunning the same command resumes DIR where it stopped (its checkpoint after every generation)
+  python scripts/evolve_v3.py assess FLIGHTDATA DIR [--seconds 300] [--processes 2]
+      flies DIR/champion.json and the hand-written controller from the start state and wind of every cycle in
+      FLIGHTDATA that did not train it; writes DIR/assessment.json and prints a markdown table
+
+FLIGHTDATA: the folder of measured cycles (20191008_NNNN.csv.gz; docs/v3.md, "Data and attribution").
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+
+import numpy as np
+
+from kite_mj.checkpoint import CheckpointError, atomic_write_text
+from kite_mj.controllers import load_controller
+from kite_mj.flightdata import cycle_files
+from kite_mj.v3_evolution import V3Evolution, V3EvolutionConfig, assess
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run")
+    r.add_argument("flightdata", type=pathlib.Path)
+    r.add_argument("--out", type=pathlib.Path, required=True)
+    defaults = V3EvolutionConfig()
+    r.add_argument("--control", default=defaults.control)
+    r.add_argument("--seed", type=int, default=defaults.seed)
+    r.add_argument("--generations", type=int, default=defaults.generations)
+    r.add_argument("--population", type=int, default=defaults.population)
+    r.add_argument("--sigma", type=float, default=defaults.sigma)
+    r.add_argument("--seconds", type=float, default=defaults.seconds)
+    r.add_argument("--train", default=",".join(defaults.train_cycles))
+    r.add_argument("--processes", type=int, default=2)
+    a = sub.add_parser("assess")
+    a.add_argument("flightdata", type=pathlib.Path)
+    a.add_argument("run", type=pathlib.Path)
+    a.add_argument("--seconds", type=float, default=300.0)
+    a.add_argument("--processes", type=int, default=2)
+    args = p.parse_args(argv)
+    try:
+        return _run(args) if args.command == "run" else _assess(args)
+    except (ValueError, CheckpointError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+
+def _run(args) -> int:
+    config = V3EvolutionConfig(control=args.control, seed=args.seed, generations=args.generations,
+                               population=args.population, sigma=args.sigma, seconds=args.seconds,
+                               train_cycles=tuple(t.strip() for t in args.train.split(",") if t.strip()))
+    evo = V3Evolution(config, args.out, args.flightdata, processes=args.processes)
+    if evo.generation:
+        print(f"resuming {args.out} at generation {evo.generation} of {config.generations}")
+    champion = evo.run(progress=lambda line: print(line, flush=True))
+    print(f"champion (the distribution mean) -> {champion}")
+    return 0
+
+
+def _assess(args) -> int:
+    run = json.loads((args.run / "run.json").read_text())
+    config = V3EvolutionConfig.from_dict(run["config"])
+    _, genome, _ = load_controller(args.run / "champion.json")
+    paths = [str(f) for f in cycle_files(args.flightdata) if f.name.split(".")[0] not in config.train_cycles]
+    if not paths:
+        raise ValueError(f"no cycle in {args.flightdata} outside the training cycles {config.train_cycles}")
+    rows = assess(genome, config, paths, args.seconds, args.processes)
+    keys = ("whole_cycle_power", "first_cycle_power", "reel_out_power", "reel_in_power")
+    summary = {}
+    for who in ("champion", "hand_written"):
+        summary[who] = {k: float(np.nanmedian([r[who][k] for r in rows])) for k in keys}
+        summary[who]["crashes"] = int(sum(r[who]["crashed"] for r in rows))
+        summary[who]["whole_cycles"] = int(sum(r[who]["whole_cycles"] for r in rows))
+    ratio = [r["champion"]["first_cycle_power"] / r["hand_written"]["first_cycle_power"] for r in rows]
+    summary["first_cycle_ratio_median"] = float(np.nanmedian(ratio))
+    report = {"cycles": len(rows), "seconds": args.seconds, "summary": summary, "rows": rows,
+              "command": f"python scripts/evolve_v3.py assess FLIGHTDATA {args.run} --seconds {args.seconds:g}"}
+    atomic_write_text(args.run / "assessment.json", json.dumps(report, indent=1) + "\n")
+    print(f"{len(rows)} cycle starts not trained on, {args.seconds:g} s each; medians over the flights:")
+    print("| controller | whole-cycle power (kW) | first cycle (kW) | reel-out (kW) | reel-in (kW) | crashes | whole cycles |")
+    print("|---|---|---|---|---|---|---|")
+    for who in ("champion", "hand_written"):
+        s = summary[who]
+        kw = lambda k: "-" if math.isnan(s[k]) else f"{s[k] / 1000:.2f}"
+        print(f"| {who} | {kw('whole_cycle_power')} | {kw('first_cycle_power')} | {kw('reel_out_power')} | "
+              f"{kw('reel_in_power')} | {s['crashes']} | {s['whole_cycles']} |")
+    print(f"champion / hand-written, first cycle, median: {summary['first_cycle_ratio_median']:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

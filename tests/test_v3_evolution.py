@@ -1,0 +1,78 @@
+"""A network flying the V3's pumping cycles (kite_mj.v3_pumping's policy) and its evolution (kite_mj.v3_evolution)."""
+
+import csv
+import pathlib
+
+import numpy as np
+import pytest
+
+from kite_mj import v3_pumping
+from kite_mj.controllers import NetworkPolicy, NetworkSpec
+from kite_mj.flightdata import load_cycle
+from kite_mj.v3 import V3Geometry
+from kite_mj.v3_evolution import TIMESTEP, V3Evolution, V3EvolutionConfig
+
+DATA = pathlib.Path(__file__).parent / "data" / "v3_20191008_0019_60-75s.csv.gz"
+SPEC = NetworkSpec("dtrnn", n_inputs=len(v3_pumping.V3_INPUT_NAMES), n_outputs=2)
+
+
+def _policy(genome):
+    return NetworkPolicy(SPEC, np.asarray(genome, dtype=float)[None], TIMESTEP, v3_pumping.V3_INPUT_SCALE)
+
+
+def test_the_zero_network_as_residual_flies_the_hand_written_controller_exactly():
+    cycle = load_cycle(DATA)
+    alone = v3_pumping.fly(cycle, 3.0, record_every=TIMESTEP)
+    zero = v3_pumping.fly(cycle, 3.0, record_every=TIMESTEP, policy=_policy(np.zeros(SPEC.genome_size)))
+    assert np.array_equal(alone["force"], zero["force"]) and np.array_equal(alone["steering"], zero["steering"])
+    # a network that is not zero changes the flight: its steering reaches the tether
+    genome = np.random.default_rng(3).uniform(-1, 1, SPEC.genome_size)
+    other = v3_pumping.fly(cycle, 3.0, record_every=TIMESTEP, policy=_policy(genome))
+    assert not np.array_equal(alone["steering"], other["steering"])
+    assert np.abs(other["steering"]).max() <= v3_pumping.V3PumpingConfig().steering_limit + 1e-12
+
+
+def test_the_network_alone_steers_within_the_limit_and_the_readings_are_in_si():
+    cycle = load_cycle(DATA)
+    genome = np.random.default_rng(4).uniform(-1, 1, SPEC.genome_size)
+    out = v3_pumping.fly(cycle, 2.0, record_every=TIMESTEP, policy=_policy(genome), control="network")
+    assert np.abs(out["steering"]).max() <= v3_pumping.V3PumpingConfig().steering_limit + 1e-12
+    # readings by hand: a kite at 30 deg elevation, 10 deg azimuth, moving straight up the window at 5 m/s
+    az, el = np.radians(10.0), np.radians(30.0)
+    p = 300.0 * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    up = np.array([-np.sin(el) * np.cos(az), -np.sin(el) * np.sin(az), np.cos(el)])
+    r = v3_pumping.v3_readings(p, 5.0 * up + 0.1 * p / 300.0, 2500.0, v3_pumping.REEL_IN, 40.0, -3.0)
+    assert r == pytest.approx([az, el, 0.0, 1.0, 5.0, 2500.0, 1.0, 40.0, -3.0], abs=1e-12)
+
+
+def test_bad_controls_are_named():
+    with pytest.raises(ValueError, match="control must be one of"):
+        v3_pumping.fly(load_cycle(DATA), 1.0, control="autopilot")
+    with pytest.raises(ValueError, match="control_every"):
+        v3_pumping.fly(load_cycle(DATA), 1.0, control_every=0)
+    with pytest.raises(ValueError, match="population"):
+        V3EvolutionConfig(population=1)
+    with pytest.raises(ValueError, match="control must be one of"):
+        V3EvolutionConfig(control="x")
+
+
+def test_an_evolution_resumes_exactly_and_refuses_other_settings(tmp_path):
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "c19.csv.gz").write_bytes(DATA.read_bytes())
+    config = V3EvolutionConfig(train_cycles=("c19",), population=2, generations=2, seconds=0.5)
+    straight = V3Evolution(config, tmp_path / "straight", data, processes=1)
+    straight.run(progress=lambda line: None)
+    V3Evolution(V3EvolutionConfig(**{**config.to_dict(), "train_cycles": ("c19",), "generations": 1}),
+                tmp_path / "stopped", data, processes=1).run(progress=lambda line: None)
+    resumed = V3Evolution(config, tmp_path / "stopped", data, processes=1)
+    assert resumed.generation == 1
+    resumed.run(progress=lambda line: None)
+    rows = lambda d: [{k: v for k, v in r.items() if k != "wall_seconds"} for r in csv.DictReader(open(d / "log.csv"))]
+    assert rows(tmp_path / "straight") == rows(tmp_path / "stopped") and len(rows(tmp_path / "straight")) == 2
+    assert np.array_equal(straight.mean_genome(), resumed.mean_genome())
+    with pytest.raises(ValueError, match="other settings"):
+        V3Evolution(V3EvolutionConfig(train_cycles=("c19",), population=4, generations=2, seconds=0.5),
+                    tmp_path / "stopped", data, processes=1)
+    with pytest.raises(ValueError, match="no file"):
+        V3Evolution(V3EvolutionConfig(train_cycles=("missing",)), tmp_path / "x", data, processes=1)
