@@ -33,7 +33,7 @@ import time
 import numpy as np
 
 from kite_mj.checkpoint import CheckpointError, atomic_write_text, read_checkpoint, write_checkpoint
-from kite_mj.controllers import NetworkPolicy, NetworkSpec, save_controller
+from kite_mj.controllers import NetworkPolicy, NetworkSpec, load_controller, save_controller
 from kite_mj.flightdata import load_cycle
 from kite_mj.optimizers import CMAES
 from kite_mj.v3 import V3Geometry
@@ -266,3 +266,14 @@ def _assess_job(job):
             "reel_out_power": out["phase_energy"]["traction"] / traction if traction > 0 else math.nan,
             "reel_in_power": (out["phase_energy"]["reel_in"] / out["phase_time"]["reel_in"]
                               if out["phase_time"]["reel_in"] > 0 else math.nan)}
+
+
+def controller_flight(path) -> dict:
+    """kite_mj.v3_pumping.fly's keyword arguments that fly a V3 controller file (a run's champion.json) as it
+    was evolved: policy, control, depower_authority."""
+    spec, genome, doc = load_controller(path)
+    if doc.get("task") != "v3-pumping":
+        raise ValueError(f"{path} is not a V3 controller (its task is {doc.get('task')!r}, not 'v3-pumping'): "
+                         "give a champion.json of scripts/evolve_v3.py")
+    policy = NetworkPolicy(spec, genome[None], TIMESTEP, np.asarray(doc["input_scale"], dtype=float))
+    return {"policy": policy, "control": doc["control"], "depower_authority": float(doc["depower_authority"])}

@@ -5,6 +5,7 @@
     python scripts/v3_pumping.py curve FLIGHTDATA/20191008_0013.csv.gz --out results/v3/pumping-scaled \
         --reel-in-reference-wind 6.16
     python scripts/v3_pumping.py reel-in-stats FLIGHTDATA   # where 6.16 m/s comes from
+    ... cycles|curve ... --controller RUN/champion.json   # an evolved V3 controller (scripts/evolve_v3.py) flies
 
 `cycles`: for every cycle file of a folder, the model flies its own cycles for `--seconds` from that cycle's
 measured start, in that cycle's wind (kite_mj.windprofile, the kite's airspeed), and is compared with the
@@ -53,23 +54,40 @@ def _measured(cycle) -> dict:
             "measured_cycle_seconds": float(cycle.duration)}
 
 
+def _controller(path) -> dict:
+    """fly's keyword arguments for the --controller file (none: the hand-written controller)."""
+    from kite_mj.v3_evolution import controller_flight
+
+    return controller_flight(path) if path else {}
+
+
+def _controller_id(path) -> str:
+    """What a results JSON records of its controller: the file's sha256, or 'hand-written'."""
+    import hashlib
+
+    return hashlib.sha256(pathlib.Path(path).read_bytes()).hexdigest() if path else "hand-written"
+
+
 def _one_cycle(job):
     from kite_mj import v3_pumping
 
-    path, seconds = job
+    path, seconds, controller = job
     cycle = load_cycle(path)
     return {"cycle": pathlib.Path(path).name.split(".")[0], "seconds_asked": seconds, **_measured(cycle),
-            **_flight_numbers(v3_pumping.fly(cycle, seconds))}
+            **_flight_numbers(v3_pumping.fly(cycle, seconds, **_controller(controller))),
+            **({"controller": _controller_id(controller)} if controller else {})}
 
 
 def _one_speed(job):
     from kite_mj import v3_pumping
 
-    path, seconds, speed, reference = job
+    path, seconds, speed, reference, controller = job
     config = v3_pumping.V3PumpingConfig(reel_in_reference_wind=reference)
-    result = v3_pumping.fly(load_cycle(path), seconds, config, profile=WindProfile(source="6m"), wind_speed=speed)
+    result = v3_pumping.fly(load_cycle(path), seconds, config, profile=WindProfile(source="6m"), wind_speed=speed,
+                            **_controller(controller))
     return {"wind_at_6m": speed, "reel_in_reference_wind": reference, "seconds_asked": seconds,
-            "start_cycle": pathlib.Path(path).name.split(".")[0], **_flight_numbers(result)}
+            "start_cycle": pathlib.Path(path).name.split(".")[0], **_flight_numbers(result),
+            **({"controller": _controller_id(controller)} if controller else {})}
 
 
 def _run(jobs, worker, out: pathlib.Path, name, processes, expect: dict):
@@ -131,6 +149,8 @@ def main(argv=None) -> int:
         p.add_argument("--out", required=True)
         p.add_argument("--seconds", type=float, default=450.0)
         p.add_argument("--processes", type=int, default=2)
+        p.add_argument("--controller", help="an evolved V3 controller (scripts/evolve_v3.py's champion.json); "
+                       "default: the hand-written one")
     args = parser.parse_args(argv)
     try:
         if args.command == "reel-in-stats":
@@ -140,10 +160,13 @@ def main(argv=None) -> int:
 
         out = pathlib.Path(args.out)
         model_hash = V3Kite.build().model_hash  # what v3_pumping.fly flies
+        _controller(args.controller)  # a bad file: one line, before any process
+        # the hand-written controller's JSONs carry no "controller": None, so neither folder takes the other's
+        controller = {"controller": _controller_id(args.controller) if args.controller else None}
         if args.command == "cycles":
-            jobs = [(p.name.split(".")[0], (str(p), args.seconds)) for p in cycle_files(args.folder)]
+            jobs = [(p.name.split(".")[0], (str(p), args.seconds, args.controller)) for p in cycle_files(args.folder)]
             table = _run(jobs, _one_cycle, out / "cycles", "summary.csv", args.processes,
-                         {"model_hash": model_hash, "seconds_asked": args.seconds})
+                         {"model_hash": model_hash, "seconds_asked": args.seconds, **controller})
             flown = [r for r in table if not r["crashed"]]
             ratio = [r["cycle_power_W"] / r["measured_cycle_power_W"] for r in flown if np.isfinite(r["cycle_power_W"])]
             print(f"{len(table)} cycles, {len(table) - len(flown)} crashed; whole-cycle power over the measured "
@@ -152,9 +175,10 @@ def main(argv=None) -> int:
             from kite_mj.v3_pumping import V3PumpingConfig
 
             V3PumpingConfig(reel_in_reference_wind=args.reel_in_reference_wind)  # bad values refused before any process
-            jobs = [(f"wind{v:g}", (args.cycle, args.seconds, v, args.reel_in_reference_wind)) for v in args.speeds]
+            jobs = [(f"wind{v:g}", (args.cycle, args.seconds, v, args.reel_in_reference_wind, args.controller))
+                    for v in args.speeds]
             _run(jobs, _one_speed, out / "curve", "curve.csv", args.processes,
-                 {"model_hash": model_hash, "seconds_asked": args.seconds,
+                 {"model_hash": model_hash, "seconds_asked": args.seconds, **controller,
                   "reel_in_reference_wind": args.reel_in_reference_wind,
                   "start_cycle": pathlib.Path(args.cycle).name.split(".")[0]})
     except ValueError as err:

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from kite_mj import v3_pumping
-from kite_mj.controllers import NetworkPolicy, NetworkSpec
+from kite_mj.controllers import NetworkPolicy, NetworkSpec, save_controller
 from kite_mj.flightdata import load_cycle
 from kite_mj.v3 import V3Geometry
-from kite_mj.v3_evolution import TIMESTEP, V3Evolution, V3EvolutionConfig
+from kite_mj.v3_evolution import TIMESTEP, V3Evolution, V3EvolutionConfig, controller_flight
 
 DATA = pathlib.Path(__file__).parent / "data" / "v3_20191008_0019_60-75s.csv.gz"
 SPEC = NetworkSpec("dtrnn", n_inputs=len(v3_pumping.V3_INPUT_NAMES), n_outputs=2)
@@ -76,3 +76,13 @@ def test_an_evolution_resumes_exactly_and_refuses_other_settings(tmp_path):
                     tmp_path / "stopped", data, processes=1)
     with pytest.raises(ValueError, match="no file"):
         V3Evolution(V3EvolutionConfig(train_cycles=("missing",)), tmp_path / "x", data, processes=1)
+    # the champion file flies as it was evolved: the distribution mean, residual
+    kwargs = controller_flight(tmp_path / "stopped" / "champion.json")
+    assert kwargs["control"] == "residual" and kwargs["depower_authority"] == config.depower_authority
+    by_file = v3_pumping.fly(load_cycle(DATA), 1.0, record_every=TIMESTEP, **kwargs)
+    by_genome = v3_pumping.fly(load_cycle(DATA), 1.0, record_every=TIMESTEP, policy=_policy(resumed.mean_genome()))
+    assert np.array_equal(by_file["force"], by_genome["force"])
+    figure_eight = tmp_path / "f8.json"
+    save_controller(figure_eight, NetworkSpec("dtrnn"), np.zeros(NetworkSpec("dtrnn").genome_size))
+    with pytest.raises(ValueError, match="not a V3 controller"):
+        controller_flight(figure_eight)
