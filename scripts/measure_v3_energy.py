@@ -4,6 +4,7 @@
     python scripts/measure_v3_energy.py FLIGHTDATA/20191008_0013.csv.gz --own --seconds 450 [--wind-6m 8]
         [--bridle-solref 0.008 4] [--solref 0.008 1] [--timestep 0.002]   (V3Geometry fields; default: the model's)
         [--steering-rate 0.3]   (the replay tracker's KCU rate limit)
+        [--controller RUN/champion.json]   (with --own: an evolved V3 controller, scripts/evolve_v3.py)
 
 Replays the cycle as `kite-mj replay` does, or with --own flies the V3's own pumping cycles from its start
 (kite_mj.v3_pumping.fly, as scripts/v3_pumping.py does; --wind-6m: in that steady wind at 6 m, as its
@@ -37,6 +38,7 @@ def main(argv=None) -> int:
     p.add_argument("--own", action="store_true",
                    help="the V3's own pumping cycles (kite_mj.v3_pumping), not the replay")
     p.add_argument("--wind-6m", type=float, help="with --own: steady wind at 6 m (m/s), the cited log law above")
+    p.add_argument("--controller", help="with --own: an evolved V3 controller file (default: the hand-written one)")
     args = p.parse_args(argv)
     changes = {k: (tuple(v) if isinstance(v, list) else v) for k, v in
                (("bridle_solref", args.bridle_solref), ("solref", args.solref), ("timestep", args.timestep))
@@ -48,9 +50,17 @@ def main(argv=None) -> int:
         p.error("--steering-rate sets the replay's tracker; the own cycles fly V3PumpingConfig's")
     if args.wind_6m is not None and not args.own:
         p.error("--wind-6m goes with --own (a replay flies its cycle's wind)")
+    if args.controller and not args.own:
+        p.error("--controller goes with --own (a replay follows the measured path)")
     try:
         geometry = V3Geometry(**changes)
         cycle = load_cycle(args.cycle)
+        if args.controller:
+            from kite_mj.v3_evolution import controller_flight
+
+            flight = controller_flight(args.controller)
+        else:
+            flight = {}
     except (ValueError, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -61,7 +71,7 @@ def main(argv=None) -> int:
         profile = WindProfile(source="6m") if args.wind_6m else WindProfile(source="kite")
         seconds = 450.0 if args.seconds is None else args.seconds
         result = v3_pumping.fly(cycle, seconds, geometry=geometry, profile=profile, wind_speed=args.wind_6m,
-                                observer=recorder)
+                                observer=recorder, **flight)
         flown, crashed = result["seconds_flown"], result["crashed"] or result["diverged"]
     else:
         config = replay_module.ReplayConfig()
