@@ -170,7 +170,7 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     reference height), in that wind along +x. Returns samples every `record_every` s (time, phase,
     length, reel_speed, force, and the canopy's position, velocity and steering), each phase's time and
     winch energy, the whole cycles (from the first return to min_length to the last: their number, time
-    and mean power), crashed, diverged. `observer`: as kite_mj.replay.replay's, with the tether's
+    and mean power), crashed, diverged. (The record's depower is the power tape's setting, 0..1.) `observer`: as kite_mj.replay.replay's, with the tether's
     unstretched length per step (scripts/measure_v3_energy.py).
 
     policy: a one-network rollout policy (kite_mj.controllers.NetworkPolicy, n_inputs len(V3_INPUT_NAMES),
@@ -217,7 +217,8 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     steer_out, depower_out = 0.0, 0.0
     watch = observer(sim, run, length_in) if observer is not None else None
     every = max(1, int(round(record_every / dt)))
-    rec = {k: [] for k in ("time", "phase", "length", "reel_speed", "force", "position", "steering", "velocity")}
+    rec = {k: [] for k in ("time", "phase", "length", "reel_speed", "force", "position", "steering", "velocity",
+                           "depower")}
     phase, side, length, speed = TRACTION, 1.0, max(length0, c.min_length), 0.0
     energy = {TRACTION: 0.0, TRANSITION: 0.0, REEL_IN: 0.0}
     time_in = {TRACTION: 0.0, TRANSITION: 0.0, REEL_IN: 0.0}
@@ -285,6 +286,7 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
             rec["force"].append(force)
             rec["position"].append(p)
             rec["steering"].append(run.steering)
+            rec["depower"].append(depower_in[i])
             rec["velocity"].append(run.canopy()[1])
         if stopped or (max_cycles is not None and len(cycle_starts) >= max_cycles):
             break

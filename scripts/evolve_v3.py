@@ -2,6 +2,7 @@
 
   python scripts/evolve_v3.py run FLIGHTDATA --out DIR [--control residual|network] [--seed S]
       [--generations G] [--population P] [--sigma X] [--train 20191008_0013,20191008_0043] [--processes 2]
+      [--depower-authority 0.2]   (0: the network steers only; the depower stays the flight's settings)
       rerunning the same command resumes DIR where it stopped (its checkpoint after every generation)
   python scripts/evolve_v3.py assess FLIGHTDATA DIR [--seconds 300] [--processes 2]
       flies DIR/champion.json and the hand-written controller from the start state and wind of every cycle in
@@ -39,6 +40,8 @@ def main(argv=None) -> int:
     r.add_argument("--population", type=int, default=defaults.population)
     r.add_argument("--sigma", type=float, default=defaults.sigma)
     r.add_argument("--seconds", type=float, default=defaults.seconds)
+    r.add_argument("--depower-authority", type=float, default=defaults.depower_authority,
+                   help="the network's depower range, +- this fraction of the tape (0: steering only)")
     r.add_argument("--train", default=",".join(defaults.train_cycles))
     r.add_argument("--processes", type=int, default=2)
     a = sub.add_parser("assess")
@@ -57,6 +60,7 @@ def main(argv=None) -> int:
 def _run(args) -> int:
     config = V3EvolutionConfig(control=args.control, seed=args.seed, generations=args.generations,
                                population=args.population, sigma=args.sigma, seconds=args.seconds,
+                               depower_authority=args.depower_authority,
                                train_cycles=tuple(t.strip() for t in args.train.split(",") if t.strip()))
     evo = V3Evolution(config, args.out, args.flightdata, processes=args.processes)
     if evo.generation:
