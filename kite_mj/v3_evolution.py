@@ -235,8 +235,9 @@ def assess(genome, config: V3EvolutionConfig, cycle_paths: list[str], seconds: f
     `seconds`: whole-cycle power (first return to min_length to the last), the first cycle's power, reel-out
     power, crashed. The champion flies as it was evolved (its control)."""
     zero = np.zeros(config.spec.genome_size)
+    pair = ((list(map(float, genome)), config.control), (zero.tolist(), "residual"))
     jobs = [(g, path, ctl, seconds, config.depower_authority, config.n_neurons)
-            for path in cycle_paths for g, ctl in ((list(map(float, genome)), config.control), (zero.tolist(), "residual"))]
+            for path in cycle_paths for g, ctl in pair]
     if processes > 1:
         import multiprocessing
 

@@ -170,8 +170,9 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     reference height), in that wind along +x. Returns samples every `record_every` s (time, phase,
     length, reel_speed, force, and the canopy's position, velocity and steering), each phase's time and
     winch energy, the whole cycles (from the first return to min_length to the last: their number, time
-    and mean power), crashed, diverged. (The record's depower is the power tape's setting, 0..1.) `observer`: as kite_mj.replay.replay's, with the tether's
-    unstretched length per step (scripts/measure_v3_energy.py).
+    and mean power), crashed, diverged; the record's depower is the power tape's setting (0..1).
+    `observer`: as kite_mj.replay.replay's, with the tether's unstretched length per step
+    (scripts/measure_v3_energy.py).
 
     policy: a one-network rollout policy (kite_mj.controllers.NetworkPolicy, n_inputs len(V3_INPUT_NAMES),
     input_scale V3_INPUT_SCALE, n_outputs 2), called every control_every physics steps with the readings
@@ -203,14 +204,15 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     # the per-step inputs replay_step reads: the controller below writes step i's just before it
     inputs = {"wind_ref": np.tile(wind, (n_steps, 1)), "length": np.zeros(n_steps),
               "depower": np.zeros(n_steps), "steering": np.zeros(n_steps), "target": np.zeros((n_steps, 3)),
-              "los": np.zeros(n_steps), "steering_offset": np.zeros(n_steps)}  # los 0: the tracker aims at the target point
+              "los": np.zeros(n_steps),  # 0: the tracker aims at the target point
+              "steering_offset": np.zeros(n_steps)}
     sim = KiteSim(kite, 1, nthread=1)
     sim.start(qpos0[None])
     sim.qvel[:] = qvel0
     sim.batch.forward()
     steer = "measured" if policy is not None and control == "network" else "track"
-    run = ReplayRun(sim, inputs, dataclasses.replace(ReplayConfig(), limit=c.steering_limit, steer=steer), TURN_SIGN,
-                    float(cycle.ground_force[0]))
+    run = ReplayRun(sim, inputs, dataclasses.replace(ReplayConfig(), limit=c.steering_limit, steer=steer),
+                    TURN_SIGN, float(cycle.ground_force[0]))
     _, length_in, depower_in, steering_in, target_in, _, offset_in = run.inputs
     if policy is not None:
         policy.reset(1)

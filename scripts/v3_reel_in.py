@@ -36,14 +36,16 @@ def reel_in_study(record, cycle) -> dict:
     parts = []
     for q in np.array_split(m, 5):
         parts.append({"reel_in_speed": float(-record["measured_reel_speed"][q].mean()),
-                      "airspeed_measured": float(cycle.airspeed[q].mean()), "airspeed_replayed": float(airspeed[q].mean()),
+                      "airspeed_measured": float(cycle.airspeed[q].mean()),
+                      "airspeed_replayed": float(airspeed[q].mean()),
                       "force_measured": float(record["measured_ground_force"][q].mean()),
                       "force_replayed": float(record["line_force"][q, 0].mean())})
     rms = lambda x: float(np.sqrt(np.mean(x ** 2)))
     return {"parts": parts,
             "azimuthal_speed_rms_replayed": rms(azimuthal_speed(p, t)[m]),
             "azimuthal_speed_rms_measured": rms(azimuthal_speed(record["measured_position"], t)[m]),
-            "steering_rms_replayed": rms(record["command"][m, 0]), "steering_rms_measured": rms(record["measured_steering"][m])}
+            "steering_rms_replayed": rms(record["command"][m, 0]),
+            "steering_rms_measured": rms(record["measured_steering"][m])}
 
 
 def main() -> None:
@@ -71,7 +73,8 @@ def main() -> None:
         print(f"  {name} fifth of the reel-in: reel-in speed {med(lambda s: s['parts'][k]['reel_in_speed']):.1f} m/s, "
               f"airspeed measured {med(lambda s: s['parts'][k]['airspeed_measured']):.1f} / replayed "
               f"{med(lambda s: s['parts'][k]['airspeed_replayed']):.1f} m/s, force measured "
-              f"{med(lambda s: s['parts'][k]['force_measured']):.0f} / replayed {med(lambda s: s['parts'][k]['force_replayed']):.0f} N")
+              f"{med(lambda s: s['parts'][k]['force_measured']):.0f} / replayed "
+              f"{med(lambda s: s['parts'][k]['force_replayed']):.0f} N")
     print(f"  azimuthal speed RMS: replayed {med(lambda s: s['azimuthal_speed_rms_replayed']):.1f}, measured "
           f"{med(lambda s: s['azimuthal_speed_rms_measured']):.1f} m/s; steering RMS: replayed "
           f"{med(lambda s: s['steering_rms_replayed']):.2f}, measured {med(lambda s: s['steering_rms_measured']):.2f}")
