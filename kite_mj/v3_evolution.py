@@ -6,7 +6,8 @@ a crash, or `seconds`. Its fitness, W:
   - back at min_length: the winch's energy (force x reel speed) over that first cycle / its time;
   - not back by `seconds`: (energy - owed) / seconds, owed the reel-in force x the line still out (what
     taking it in would cost at least), so parking with line out does not pay;
-  - crashed or diverged: the energy / time flown, less crash_cost.
+  - crashed or diverged: the energy / `seconds` (the time asked, not the time flown: a short dive at full
+    power must not pay), less crash_cost.
 Every generation's candidates fly the same training cycles (common random numbers across candidates and
 generations); the champion is the CMA-ES distribution mean at the end, which `assess` flies on other
 cycles' starts and winds beside the hand-written controller (the zero network on 'residual').
@@ -108,19 +109,22 @@ def trial(genome, cycle_path: str, control: str, seconds: float, crash_cost: flo
     station = V3PumpingConfig()
     out = fly(_cycle(cycle_path), seconds, policy=policy, control=control, depower_authority=depower_authority,
               max_cycles=1, record_every=seconds)
-    flown = out["seconds_flown"]
     crashed = out["crashed"] or out["diverged"]
-    returned = len(out["cycle_starts"]) > 0 and not crashed
-    if returned:
-        fitness = float(out["cycle_energy"][0] / out["cycle_starts"][0])
-    elif crashed:
-        fitness = out["energy"] / flown - crash_cost
-    else:
-        owed = station.reel_in_force * (out["final_length"] - station.min_length)
-        fitness = (out["energy"] - owed) / flown
     traction = out["phase_time"]["traction"]
-    return {"fitness": fitness, "crashed": bool(crashed), "returned": bool(returned), "seconds": flown,
+    return {"fitness": trial_fitness(out, seconds, crash_cost, station), "crashed": bool(crashed),
+            "returned": len(out["cycle_starts"]) > 0 and not crashed, "seconds": out["seconds_flown"],
             "reel_out_power": out["phase_energy"]["traction"] / traction if traction > 0 else 0.0}
+
+
+def trial_fitness(out: dict, seconds: float, crash_cost: float, station: V3PumpingConfig) -> float:
+    """The module docstring's fitness (W) of a flight `out` (kite_mj.v3_pumping.fly's, max_cycles=1) asked to
+    fly `seconds`."""
+    if out["crashed"] or out["diverged"]:
+        return out["energy"] / seconds - crash_cost
+    if len(out["cycle_starts"]):
+        return float(out["cycle_energy"][0] / out["cycle_starts"][0])
+    owed = station.reel_in_force * (out["final_length"] - station.min_length)
+    return (out["energy"] - owed) / out["seconds_flown"]
 
 
 def _trial_job(job):

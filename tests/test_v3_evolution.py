@@ -10,7 +10,7 @@ from kite_mj import v3_pumping
 from kite_mj.controllers import NetworkPolicy, NetworkSpec, save_controller
 from kite_mj.flightdata import load_cycle
 from kite_mj.v3 import V3Geometry
-from kite_mj.v3_evolution import TIMESTEP, V3Evolution, V3EvolutionConfig, controller_flight
+from kite_mj.v3_evolution import TIMESTEP, V3Evolution, V3EvolutionConfig, controller_flight, trial_fitness
 
 DATA = pathlib.Path(__file__).parent / "data" / "v3_20191008_0019_60-75s.csv.gz"
 SPEC = NetworkSpec("dtrnn", n_inputs=len(v3_pumping.V3_INPUT_NAMES), n_outputs=2)
@@ -86,3 +86,17 @@ def test_an_evolution_resumes_exactly_and_refuses_other_settings(tmp_path):
     save_controller(figure_eight, NetworkSpec("dtrnn"), np.zeros(NetworkSpec("dtrnn").genome_size))
     with pytest.raises(ValueError, match="not a V3 controller"):
         controller_flight(figure_eight)
+
+
+def test_the_fitness_rules():
+    station = v3_pumping.V3PumpingConfig()
+    back = {"crashed": False, "diverged": False, "cycle_starts": np.array([120.0]), "cycle_energy": np.array([240e3]),
+            "energy": 240e3, "seconds_flown": 120.0, "final_length": station.min_length}
+    assert trial_fitness(back, 200.0, 5000.0, station) == pytest.approx(2000.0)  # the first cycle's power
+    # a 10 s dive at 30 kW into the ground: its energy over the time asked, less the cost, far below any survivor
+    dive = {**back, "crashed": True, "cycle_starts": np.array([]), "energy": 300e3, "seconds_flown": 10.0}
+    assert trial_fitness(dive, 200.0, 5000.0, station) == pytest.approx(1500.0 - 5000.0)
+    # parked with 50 m out after 200 s: what reeling it in would cost at least is owed
+    parked = {**back, "cycle_starts": np.array([]), "energy": 300e3, "seconds_flown": 200.0,
+              "final_length": station.min_length + 50.0}
+    assert trial_fitness(parked, 200.0, 5000.0, station) == pytest.approx((300e3 - station.reel_in_force * 50.0) / 200.0)
