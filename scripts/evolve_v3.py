@@ -70,6 +70,12 @@ def _run(args) -> int:
     return 0
 
 
+def _median(values) -> float:
+    """The median of the finite values; NaN (no warning) when there are none, as when every flight crashed."""
+    finite = [v for v in values if math.isfinite(v)]
+    return float(np.median(finite)) if finite else math.nan
+
+
 def _assess(args) -> int:
     run = json.loads((args.run / "run.json").read_text())
     config = V3EvolutionConfig.from_dict(run["config"])
@@ -81,11 +87,11 @@ def _assess(args) -> int:
     keys = ("whole_cycle_power", "first_cycle_power", "reel_out_power", "reel_in_power")
     summary = {}
     for who in ("champion", "hand_written"):
-        summary[who] = {k: float(np.nanmedian([r[who][k] for r in rows])) for k in keys}
+        summary[who] = {k: _median([r[who][k] for r in rows]) for k in keys}
         summary[who]["crashes"] = int(sum(r[who]["crashed"] for r in rows))
         summary[who]["whole_cycles"] = int(sum(r[who]["whole_cycles"] for r in rows))
     ratio = [r["champion"]["first_cycle_power"] / r["hand_written"]["first_cycle_power"] for r in rows]
-    summary["first_cycle_ratio_median"] = float(np.nanmedian(ratio))
+    summary["first_cycle_ratio_median"] = _median(ratio)
     report = {"cycles": len(rows), "seconds": args.seconds, "summary": summary, "rows": rows,
               "command": f"python scripts/evolve_v3.py assess FLIGHTDATA {args.run} --seconds {args.seconds:g}"}
     atomic_write_text(args.run / "assessment.json", json.dumps(report, indent=1) + "\n")
