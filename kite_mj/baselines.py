@@ -168,9 +168,18 @@ class HeadingBaseline(CourseEstimate):
 
         holding = retracting & ~climbing
         steer = np.where(holding, hold, traction)
-        self.out[:, 0] = np.clip(steer, -self.steer_limit, self.steer_limit)
-        self.out[:, 1] = np.where(holding, 1.0, 0.0) - COMMAND_LIMIT
+        limit = self.steering_limit(inputs, climbing)
+        self.out[:, 0] = np.clip(steer, -limit, limit)
+        self.out[:, 1] = np.where(holding, self.hold_depower(elevation), 0.0) - COMMAND_LIMIT
         return self.out
+
+    def steering_limit(self, inputs: np.ndarray, climbing: np.ndarray):
+        """The steering's bound this step: steer_limit (a variant may schedule it, scripts/tune_inboard_baseline.py)."""
+        return self.steer_limit
+
+    def hold_depower(self, elevation: np.ndarray):
+        """The depower (0..1 of the throw) in the hold: full (a variant may hold the elevation with it)."""
+        return 1.0
 
 
 @dataclasses.dataclass

@@ -25,11 +25,10 @@ import sys
 
 import numpy as np
 
-from kite_mj.baselines import PHASE_INPUT, HeadingBaseline, course_angle, wrap_angle
+from kite_mj.baselines import HeadingBaseline
 from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.power import assess_policy
-from kite_mj.sim import COMMAND_LIMIT
 from kite_mj.tasks import make_task
 from kite_mj.tasks.pumping import FIELD_STATION
 from kite_mj.wind import parse_wind
@@ -48,24 +47,13 @@ class GlideHeading(HeadingBaseline):
     glide_depower: float = 0.6  # of the throw, at hold_elevation
     glide_gain: float = 2.0  # of the throw per rad above it
 
-    def __call__(self, time: float, inputs: np.ndarray) -> np.ndarray:
-        azimuth, elevation, course = self.estimate(inputs)
-        self.side = np.where(self.side * azimuth > self.switch_azimuth, -self.side, self.side)
-        wanted = course_angle(azimuth, elevation, self.side * self.target_azimuth - azimuth,
-                              self.target_elevation - elevation)
-        retracting = inputs[:, PHASE_INPUT] > 0.5
-        climbing = retracting & (elevation < self.climb_elevation)
-        wanted = np.where((elevation < self.guard_elevation) | climbing, 0.0, wanted)
-        traction = -self.gain * wrap_angle(wanted - course)
-        hold = self.hold_azimuth * azimuth + self.hold_rate * self.rates[:, 0]
-        holding = retracting & ~climbing
+    def steering_limit(self, inputs: np.ndarray, climbing: np.ndarray):
         tension = np.clip(inputs[:, 0] / self.limit_tension, 0.0, 1.0)  # total tension, N
         limit = self.steer_limit + tension * (self.limit_high - self.steer_limit)
-        limit = np.where(climbing, np.maximum(limit, self.climb_limit), limit)
-        self.out[:, 0] = np.clip(np.where(holding, hold, traction), -limit, limit)
-        glide = np.clip(self.glide_depower + self.glide_gain * (elevation - self.hold_elevation), 0.0, 1.0)
-        self.out[:, 1] = np.where(holding, glide, 0.0) - COMMAND_LIMIT
-        return self.out
+        return np.where(climbing, np.maximum(limit, self.climb_limit), limit)
+
+    def hold_depower(self, elevation: np.ndarray):
+        return np.clip(self.glide_depower + self.glide_gain * (elevation - self.hold_elevation), 0.0, 1.0)
 
 
 def main(argv=None) -> int:
