@@ -96,6 +96,12 @@ class V3EvolutionConfig:
         return cls(**{**d, "train_cycles": tuple(d["train_cycles"])})
 
 
+def _policy(genome, n_neurons: int) -> NetworkPolicy:
+    """One V3 controller network (V3EvolutionConfig.spec's shape) of `genome`, reading V3_INPUT_SCALE."""
+    spec = NetworkSpec("dtrnn", n_neurons=n_neurons, n_inputs=len(V3_INPUT_NAMES), n_outputs=2)
+    return NetworkPolicy(spec, np.asarray(genome, dtype=float)[None], TIMESTEP, V3_INPUT_SCALE)
+
+
 @functools.lru_cache(maxsize=64)
 def _cycle(path: str):
     return load_cycle(path)
@@ -104,10 +110,8 @@ def _cycle(path: str):
 def trial(genome, cycle_path: str, control: str, seconds: float, crash_cost: float, depower_authority: float,
           n_neurons: int = 7) -> dict:
     """One trial (module docstring): its fitness (W) and what it did."""
-    spec = NetworkSpec("dtrnn", n_neurons=n_neurons, n_inputs=len(V3_INPUT_NAMES), n_outputs=2)
-    policy = NetworkPolicy(spec, np.asarray(genome, dtype=float)[None], TIMESTEP, V3_INPUT_SCALE)
     station = V3PumpingConfig()
-    out = fly(_cycle(cycle_path), seconds, policy=policy, control=control, depower_authority=depower_authority,
+    out = fly(_cycle(cycle_path), seconds, policy=_policy(genome, n_neurons), control=control, depower_authority=depower_authority,
               max_cycles=1, record_every=seconds)
     crashed = out["crashed"] or out["diverged"]
     traction = out["phase_time"]["traction"]
@@ -258,9 +262,7 @@ def assess(genome, config: V3EvolutionConfig, cycle_paths: list[str], seconds: f
 
 def _assess_job(job):
     genome, path, control, seconds, authority, n_neurons = job
-    spec = NetworkSpec("dtrnn", n_neurons=n_neurons, n_inputs=len(V3_INPUT_NAMES), n_outputs=2)
-    policy = NetworkPolicy(spec, np.asarray(genome, dtype=float)[None], TIMESTEP, V3_INPUT_SCALE)
-    out = fly(_cycle(path), seconds, policy=policy, control=control, depower_authority=authority,
+    out = fly(_cycle(path), seconds, policy=_policy(genome, n_neurons), control=control, depower_authority=authority,
               record_every=seconds)
     whole = out["whole_cycles"]
     first = (float(out["cycle_energy"][0] / out["cycle_starts"][0])
