@@ -105,14 +105,26 @@ class _Progress:
             self.bar.close()
 
 
+def _load_controller(path):
+    """load_controller for the paper kite's commands: a V3 controller (scripts/evolve_v3.py) is refused with
+    the command that flies it."""
+    from kite_mj.controllers import load_controller
+
+    spec, genome, doc = load_controller(path)
+    if doc.get("task") == "v3-pumping":
+        raise ValueError(f"{path} is a Kitepower V3 pumping controller, which kite-mj fly, assess and view do "
+                         f"not fly: fly it with `python scripts/v3_pumping.py cycles CYCLE.csv.gz --controller "
+                         f"{path}` (docs/power.md, \"The V3 evolved\")")
+    return spec, genome, doc
+
+
 def _task(args):
     """The task of a flight: --task, else the controller's own, else figure8."""
-    from kite_mj.controllers import load_controller
     from kite_mj.tasks import make_task
 
     name, options = getattr(args, "task", None), {}
     if getattr(args, "controller", None):
-        under = load_controller(args.controller)[2].get("evolved_under", {})
+        under = _load_controller(args.controller)[2].get("evolved_under", {})
         if name is None or name == under.get("task", "figure8"):
             name, options = under.get("task", "figure8"), under.get("task_options", {})
     return make_task(name or "figure8", {**options, **_task_options(getattr(args, "task_option", []))})
@@ -151,13 +163,13 @@ def _policy(args, kite, task):
 
 
 def _steering(args, kite, task=None):
-    from kite_mj.controllers import NetworkPolicy, load_controller
+    from kite_mj.controllers import NetworkPolicy
     from kite_mj.rollout import NoSteering, SineSteering
 
     if args.controller:
         if args.steer != "none":
             raise ValueError("give --controller or --steer, not both")
-        spec, genome, _ = load_controller(args.controller)
+        spec, genome, _ = _load_controller(args.controller)
         if task is not None and spec.n_inputs != 5 and spec.n_inputs != len(task.input_names):
             raise ValueError(f"{args.controller} has {spec.n_inputs} inputs: it was evolved for another task "
                              f"than {task.name} ({len(task.input_names)} inputs)")
@@ -193,13 +205,12 @@ def _start(text: str | None, kite):
 def _kite(args, task=None):
     """The kite to fly: --kite, else the controller's own if evolved for this
     task, else the task's (figure8: default; pumping: elastic lines)."""
-    from kite_mj.controllers import load_controller
     from kite_mj.geometry import kite_geometry
     from kite_mj.kite import Kite
 
     name = args.kite
     if name is None and getattr(args, "controller", None):
-        under = load_controller(args.controller)[2].get("evolved_under", {})
+        under = _load_controller(args.controller)[2].get("evolved_under", {})
         if task is None or under.get("task", "figure8") == task.name:
             name = under.get("kite")
     if name is None and task is not None:
@@ -212,9 +223,7 @@ def _kite(args, task=None):
 
 def _warn_other_kite(path: str, kite, name: str, task) -> None:
     """Say so (stderr) when a controller flies another kite, or another model, than it was evolved on."""
-    from kite_mj.controllers import load_controller
-
-    doc = load_controller(path)[2]
+    doc = _load_controller(path)[2]
     under = doc.get("evolved_under", {})
     if task is not None and under.get("task", "figure8") != task.name:
         return  # flown on another task on purpose (the pumping baselines)
@@ -332,11 +341,10 @@ def cmd_analyze(args) -> int:
 
 def cmd_assess(args) -> int:
     from kite_mj.assess import assess
-    from kite_mj.controllers import load_controller
     from kite_mj.wind import parse_wind
 
     wind = parse_wind(args.wind, args.wander)
-    spec, genome, _ = load_controller(args.controller)
+    spec, genome, _ = _load_controller(args.controller)
     task = _task(args)
     duration = task.default_seconds if args.duration is None else args.duration
     kite = _kite(args, task)

@@ -268,3 +268,65 @@ def plot_power_curve(curve: list[dict], out: pathlib.Path, baselines: dict[str, 
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
+
+
+V3_PHASE_COLOURS = ("tab:green", "tab:orange", "tab:red")  # kite_mj.v3_pumping's TRACTION, TRANSITION, REEL_IN
+
+
+def plot_v3_cycles(flight: dict, out: pathlib.Path, title: str = "") -> pathlib.Path:
+    """A V3 flight of its own cycles (kite_mj.v3_pumping.fly's result): the winch's power (ground force x
+    reel speed) and the tether's unstretched length against time, the ground force against reel speed,
+    the path in the wind window, the steering and depower; coloured by phase (green traction, orange
+    transition, red reel-in)."""
+    t = flight["time"]
+    colours = np.array(V3_PHASE_COLOURS)[flight["phase"].astype(int)]
+    fig, axes = plt.subplots(2, 2, figsize=(13, 9))
+    ax = axes[0, 0]
+    ax.scatter(t, flight["force"] * flight["reel_speed"] / 1e3, c=colours, s=1)
+    ax.set(xlabel="time (s)", ylabel="winch power, force x reel speed (kW)",
+           title="Power (green traction, orange transition, red reel-in)")
+    ax.axhline(0, color="k", lw=0.5)
+    twin = ax.twinx()
+    twin.plot(t, flight["length"], color="k", lw=0.8)
+    twin.set_ylabel("tether out, unstretched (m)")
+    ax = axes[0, 1]
+    ax.scatter(flight["reel_speed"], flight["force"] / 1e3, c=colours, s=1)
+    ax.set(xlabel="reel speed (m/s, + out)", ylabel="ground force (kN)", title="Force against reel speed")
+    ax = axes[1, 0]
+    az, el = path_angles(flight["position"][:, None, :])  # the canopy's centre of mass
+    ax.scatter(np.degrees(az), np.degrees(el), c=colours, s=1)
+    ax.set(xlabel="azimuth (deg, + left)", ylabel="elevation (deg)", title="Wind window seen from the ground station",
+           xlim=(-60, 60), ylim=(0, 90))
+    ax.invert_xaxis()
+    ax = axes[1, 1]
+    ax.plot(t, flight["depower"], lw=0.8, label="depower (power tape, 0..1)")
+    ax.plot(t, flight["steering"], lw=0.6, label="steering (-1..1 of the range)")
+    ax.set(xlabel="time (s)", title="The control unit")
+    ax.legend(fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    out = pathlib.Path(out)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
+def plot_v3_power_curve(curves: dict[str, list[dict]], out: pathlib.Path) -> pathlib.Path:
+    """Whole-cycle and reel-out power against the steady wind at 6 m, one line pair per named curve (rows of
+    scripts/v3_pumping.py's curve.csv)."""
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for (name, rows), marker, colour in zip(curves.items(), "os^x", ("tab:blue", "tab:orange", "tab:green", "tab:red")):
+        v = [float(r["wind_at_6m"]) for r in rows]
+        ax.plot(v, [float(r["cycle_power_W"]) / 1e3 for r in rows], marker + "-", color=colour,
+                label=f"whole cycles ({name})")
+        ax.plot(v, [float(r["reel_out_power_W"]) / 1e3 for r in rows], marker + ":", color=colour,
+                label=f"reel-out ({name})")
+    ax.set(xlabel="steady wind at 6 m (m/s), log law above", ylabel="winch power (kW)",
+           title="The V3's power curve")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    out = pathlib.Path(out)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out

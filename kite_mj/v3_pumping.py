@@ -25,7 +25,7 @@ station):
     a network of zero outputs flies the hand-written controller exactly); 'network' steers alone (the
     tracker off) and adds to the depower as 'residual' does.
 Power is the winch's, F times the reel speed: the KCU's actuators draw on the kite's own battery and are
-not charged (the V3 has no energy ledger yet).
+not charged to the winch (the energy books, kite_mj.v3_energy, count them as `tapes`).
 """
 
 from __future__ import annotations

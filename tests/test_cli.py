@@ -328,3 +328,12 @@ def test_fly_takes_task_options_over_the_defaults_and_refuses_bad_ones(tmp_path,
                          (["--task-option", "max_length=long"], "max_length must be a float")):
         assert main(["fly", "--task", "pumping", "--duration", "5", "--out", str(tmp_path / "x.npz"), *bad]) == 2
         assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["fly", "assess"])
+def test_a_v3_controller_is_refused_with_the_command_that_flies_it(tmp_path, capsys, command):
+    v3 = pathlib.Path(__file__).resolve().parent.parent / "models" / "controllers" / "v3_steering_seed1.json"
+    out = ["--out", str(tmp_path / "x.npz")] if command == "fly" else []
+    assert main([command, "--controller", str(v3), *out]) == 2
+    err = capsys.readouterr().err
+    assert "Kitepower V3" in err and "scripts/v3_pumping.py" in err and "Traceback" not in err

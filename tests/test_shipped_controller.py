@@ -1,5 +1,6 @@
 """Every shipped champion does its task out of the box, on the model it was evolved on: the figure-eight
-champions fly figure-eights, the pumping champions make net power in whole cycles."""
+champions fly figure-eights, the pumping champions make net power in whole cycles, the V3 champions beat the
+hand-written V3 controller and the flight."""
 
 import json
 import pathlib
@@ -17,7 +18,10 @@ from kite_mj.rollout import NoSteering, fly
 from kite_mj.tasks import make_task
 from kite_mj.wind import parse_wind
 
-SHIPPED = sorted((pathlib.Path(__file__).resolve().parent.parent / "models" / "controllers").glob("*.json"))
+ALL = sorted((pathlib.Path(__file__).resolve().parent.parent / "models" / "controllers").glob("*.json"))
+V3 = [p for p in ALL if json.loads(p.read_text()).get("task") == "v3-pumping"]  # scripts/evolve_v3.py's
+SHIPPED = [p for p in ALL if p not in V3]  # the four-line kites'
+STRETCH = pathlib.Path(__file__).resolve().parent / "data" / "v3_20191008_0019_60-75s.csv.gz"
 
 
 def evolved_under(path):
@@ -73,3 +77,62 @@ def test_pumping_champion_makes_net_power_as_kite_mj_fly_does(path):
     a = analyze_power(flight.record, 0, PowerReference.of(kite, task.config))
     assert not a.crashed and not a.diverged
     assert a.cycles >= 2 and a.cycle_power > 0  # whole cycles: no line left out counted as made
+
+
+def test_a_v3_champion_is_shipped():
+    assert V3
+
+
+@pytest.mark.parametrize("path", V3, ids=lambda p: p.stem)
+def test_v3_champion_was_evolved_on_its_model(path):
+    from kite_mj.v3 import V3Geometry, V3Kite
+
+    assert json.loads(path.read_text())["model_hash"] == V3Kite.build(V3Geometry()).model_hash, \
+        "the V3 model changed: re-evolve the shipped controller with its made_by command (models/controllers/README.md)"
+
+
+@pytest.mark.parametrize("path", V3, ids=lambda p: p.stem)
+def test_v3_champion_beats_the_hand_written_controller_and_the_flight(path):
+    """From the committed stretch's start (cycle 19 at 60 s, mid-traction, a start it was not trained on), to
+    its second return to the shortest tether (scripts/ship_v3_champion.py's figure): no crash, a whole
+    cycle, more power over it than the hand-written controller makes on the same start, and more than the
+    flight's 0.11 kW a cycle and 3.04 kW in reel-out (at the drum; docs/power.md). Measured for
+    v3_steering_seed1 at commit time: 1.57 kW against the hand-written 1.48 kW, reel-out 4.31 kW."""
+    from kite_mj import v3_pumping
+    from kite_mj.flightdata import load_cycle
+    from kite_mj.v3_evolution import controller_flight
+
+    flights = {name: v3_pumping.fly(load_cycle(STRETCH), 300.0, max_cycles=2, record_every=10.0, **kwargs)
+               for name, kwargs in (("champion", controller_flight(path)), ("hand_written", {}))}
+    for flight in flights.values():
+        assert not flight["crashed"] and not flight["diverged"]
+        assert flight["whole_cycles"] is not None and flight["whole_cycles"]["cycles"] == 1
+    champion, hand_written = (flights[k]["whole_cycles"]["power"] for k in ("champion", "hand_written"))
+    assert champion > hand_written
+    assert champion > 110.0
+    assert flights["champion"]["phase_energy"]["traction"] / flights["champion"]["phase_time"]["traction"] > 3040.0
+
+
+@pytest.mark.parametrize("path", V3, ids=lambda p: p.stem)
+def test_v3_champion_flight_passes_the_energy_ledger(path):
+    """kite_mj.v3_energy's books over the champion's first 75 s from the committed stretch (traction, the
+    transition and the start of the reel-in): they close, the constraints dissipate, the explicit springs
+    make less than 1 % of the winch's energy and the control unit's tapes (its motors, not charged to the
+    winch) less than 10 %. Measured for v3_steering_seed1 over 245 s at commit time: residual 0, links
+    -1.03 %, bridle limits -0.77 %, spring stepping +0.11 %, tapes +3.91 % of the winch's 310 kJ."""
+    from kite_mj import v3_pumping
+    from kite_mj.flightdata import load_cycle
+    from kite_mj.v3_energy import Recorder
+    from kite_mj.v3_evolution import controller_flight
+
+    recorder = Recorder()
+    flight = v3_pumping.fly(load_cycle(STRETCH), 75.0, record_every=75.0, observer=recorder,
+                            **controller_flight(path))
+    assert flight["phase_time"]["reel_in"] > 0 and not flight["crashed"]
+    b = recorder.books.close()
+    winch = b["ground_winch"]
+    assert winch > 1e5
+    assert abs(b["residual"]) < 1e-6 * max(abs(v) for k, v in b.items() if k != "residual")
+    assert b["links"] < 0 and b["bridle_limits"] < 0, b
+    assert abs(b["spring_stepping"]) < 0.01 * winch, b
+    assert 0 <= b["tapes"] < 0.10 * winch, b
