@@ -649,7 +649,8 @@ def cmd_replay(args) -> int:
         result = summarize(args.summary, out, config, processes=args.processes)
         for key, value in result["headline"].items():
             print(f"{key}: {value:.3f}" if isinstance(value, float) else f"{key}: {value}")
-        print(f"wrote {out / 'summary.csv'} and the cycles' records, figures and metrics")
+        print(f"wrote {out / 'summary.csv'} and the cycles' records, figures and metrics ({result['replayed_now']} "
+              f"replayed now, {result['read_back']} read back from an earlier run into {out})")
         return 0
     if not args.cycle:
         raise ValueError("give a cycle file (CYCLE.csv or CYCLE.csv.gz) or --summary DIR")
@@ -784,7 +785,8 @@ def parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("replay", help="fly a measured Kitepower V3 pumping cycle (docs/v3.md)")
     p.add_argument("cycle", nargs="?", help="a cycle file, CYCLE.csv or CYCLE.csv.gz (the flight data's format)")
-    p.add_argument("--summary", metavar="DIR", help="replay every cycle file in DIR and write one table")
+    p.add_argument("--summary", metavar="DIR", help="replay every cycle file in DIR and write one table (resumable: "
+                   "cycles already replayed in --out on this model with these settings are read back)")
     p.add_argument("--out", default="replay", help="output directory (default: replay)")
     p.add_argument("--steer", choices=("track", "measured"), default="track",
                    help="track: steer closed loop on the measured path (default); measured: open loop")

@@ -34,6 +34,7 @@ import time as _time
 
 import numpy as np
 
+from kite_mj.checkpoint import atomic_write_text
 from kite_mj.flightdata import SAMPLE_TIME, FlightCycle, cycle_metrics, load_cycle
 from kite_mj.sim import KiteSim
 from kite_mj.tasks.replay import ReplayRun
@@ -77,6 +78,12 @@ class ReplayConfig:
         for name in ("lookahead", "gain", "limit", "steering_rate"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+
+
+def config_record(config: ReplayConfig) -> dict:
+    """The replay's settings as JSON values (a cycle's metrics carry them: a summary resumes only replays
+    flown as it asks)."""
+    return json.loads(json.dumps(dataclasses.asdict(config)))
 
 
 def _unit(v):
@@ -210,7 +217,8 @@ def replay(cycle: FlightCycle, config: ReplayConfig = ReplayConfig(), geometry: 
     position = np.where(flown[:, None], rec["position"], last)
     metrics = cycle_metrics(short, force, position)
     metrics.update(crashed=crashed, diverged=diverged, seconds_flown=float(flown.sum() * SAMPLE_TIME),
-                   wall_seconds=wall, model_hash=kite.model_hash, steer=config.steer, guidance=config.guidance,
+                   wall_seconds=wall, model_hash=kite.model_hash, replay_config=config_record(config),
+                   seconds_asked=seconds, steer=config.steer, guidance=config.guidance,
                    wind_profile=config.profile.describe(), tether_segments=g.tether_segments,
                    wind_at_kite_mean=float(np.nanmean(np.linalg.norm(rec["wind"], axis=1))))
     rec["time"] = short.time
@@ -294,7 +302,8 @@ def write_outputs(result: Replay, out_dir: pathlib.Path) -> dict[str, pathlib.Pa
              "metrics": stem.with_suffix(".json")}
     np.savez_compressed(paths["record"], **flight_record(result))
     plot_replay(result, paths["figure"])
-    paths["metrics"].write_text(json.dumps(result.metrics, indent=1) + "\n")
+    # last and atomic: a summary takes a cycle whose metrics exist as finished (summarize)
+    atomic_write_text(paths["metrics"], json.dumps(result.metrics, indent=1) + "\n")
     return paths
 
 
@@ -349,30 +358,50 @@ def _replay_job(job):
     return replay_file(path, out_dir, config, geometry)
 
 
+def _finished(metrics_path: pathlib.Path, model_hash: str, config: dict) -> dict | None:
+    """A cycle's metrics already in a summary's folder, or None; an error if they were replayed otherwise
+    (another model or other settings): a folder holds one summary."""
+    if not metrics_path.exists():
+        return None
+    m = json.loads(metrics_path.read_text())
+    differs = [what for what, ok in (("on another model", m.get("model_hash") == model_hash),
+                                     ("with other replay settings", m.get("replay_config") == config),
+                                     ("for part of its cycle only", m.get("seconds_asked") is None)) if not ok]
+    if differs:
+        raise ValueError(f"{metrics_path} was replayed {' and '.join(differs)}, not as this summary asks: give "
+                         "another --out folder (a folder holds one summary), or delete the file to replay it")
+    return m
+
+
 def summarize(folder: str | pathlib.Path, out_dir: pathlib.Path, config: ReplayConfig = ReplayConfig(),
               geometry: V3Geometry = V3Geometry(), processes: int = 2) -> dict:
     """Replay every cycle file in `folder` (in parallel over `processes`), each one's outputs in out_dir, and
-    write out_dir/summary.csv (one row a cycle), summary.json (the rows and the headline). Returns the latter."""
+    write out_dir/summary.csv (one row a cycle), summary.json (the rows and the headline). Returns the latter.
+    Resumable: a cycle whose metrics are already in out_dir, replayed on this model with these settings, is
+    read back, not replayed (a stopped summary picks up where it stopped)."""
     from kite_mj.flightdata import cycle_files
 
     files = cycle_files(folder)
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    jobs = [(p, out_dir, config, geometry) for p in files]
-    if processes > 1:
+    model_hash = V3Kite.build(geometry).model_hash
+    settings = config_record(config)
+    metrics = {p: _finished(out_dir / (p.name.split(".")[0] + ".json"), model_hash, settings) for p in files}
+    jobs = [(p, out_dir, config, geometry) for p in files if metrics[p] is None]
+    if processes > 1 and len(jobs) > 1:
         import multiprocessing
 
-        with multiprocessing.get_context("spawn").Pool(processes) as pool:
-            metrics = pool.map(_replay_job, jobs, chunksize=1)
+        with multiprocessing.get_context("spawn").Pool(min(processes, len(jobs))) as pool:
+            flown = pool.map(_replay_job, jobs, chunksize=1)
     else:
-        metrics = [_replay_job(j) for j in jobs]
-    rows = [_row(m) for m in metrics]
-    with open(out_dir / "summary.csv", "w") as f:
-        f.write(",".join(SUMMARY_COLUMNS) + "\n")
-        for r in rows:
-            f.write(",".join(f"{r[k]:.4f}" if isinstance(r[k], float) else str(r[k]) for k in SUMMARY_COLUMNS) + "\n")
+        flown = [_replay_job(j) for j in jobs]
+    metrics.update({job[0]: m for job, m in zip(jobs, flown)})
+    rows = [_row(metrics[p]) for p in files]
+    lines = [",".join(SUMMARY_COLUMNS)] + [
+        ",".join(f"{r[k]:.4f}" if isinstance(r[k], float) else str(r[k]) for k in SUMMARY_COLUMNS) for r in rows]
+    atomic_write_text(out_dir / "summary.csv", "\n".join(lines) + "\n")
     result = {"headline": headline(rows), "targets": TARGETS, "rows": rows, "steer": config.steer,
-              "guidance": config.guidance,
-              "wind_profile": config.profile.describe(), "model_hash": metrics[0]["model_hash"]}
-    (out_dir / "summary.json").write_text(json.dumps(result, indent=1) + "\n")
+              "guidance": config.guidance, "wind_profile": config.profile.describe(), "model_hash": model_hash,
+              "replayed_now": len(jobs), "read_back": len(files) - len(jobs)}
+    atomic_write_text(out_dir / "summary.json", json.dumps(result, indent=1) + "\n")
     return result

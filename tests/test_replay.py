@@ -172,3 +172,24 @@ def test_the_load_dependent_drag_follows_the_load_and_acts_only_while_powered():
     assert np.mean(force(load_drag_area=0.75, load_drag_onset=10000.0)) > 1.01 * np.mean(none)
     with pytest.raises(ValueError, match="load_drag_area >= 0"):
         V3Geometry(load_drag_area=-1.0)
+
+
+def test_a_stopped_summary_resumes_and_refuses_other_settings(tmp_path):
+    """kite_mj.replay.summarize reads back a cycle already replayed in its folder (a stopped summary picks up
+    where it stopped) and refuses a folder replayed with other settings or for part of a cycle."""
+    from kite_mj.replay import summarize
+
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / DATA.name).write_bytes(DATA.read_bytes())
+    first = summarize(data, tmp_path / "out", processes=1)
+    assert (first["replayed_now"], first["read_back"]) == (1, 0)
+    again = summarize(data, tmp_path / "out", processes=1)
+    assert (again["replayed_now"], again["read_back"]) == (0, 1)
+    assert json.dumps(again["rows"]) == json.dumps(first["rows"])  # (NaN for the stretch's missing reel-in)
+    assert json.dumps(again["headline"]) == json.dumps(first["headline"])
+    with pytest.raises(ValueError, match="with other replay settings"):
+        summarize(data, tmp_path / "out", ReplayConfig(lookahead=0.5), processes=1)
+    write_outputs(replay(load_cycle(DATA), seconds=2.0), tmp_path / "part")
+    with pytest.raises(ValueError, match="for part of its cycle only"):
+        summarize(data, tmp_path / "part", processes=1)
