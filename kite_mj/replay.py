@@ -359,11 +359,14 @@ def _replay_job(job):
 
 
 def _finished(metrics_path: pathlib.Path, model_hash: str, config: dict) -> dict | None:
-    """A cycle's metrics already in a summary's folder, or None; an error if they were replayed otherwise
-    (another model or other settings): a folder holds one summary."""
+    """A cycle's metrics already in a summary's folder, or None (none yet, or written before summaries
+    resumed); an error if they were replayed otherwise (another model, other settings, part of the cycle):
+    a folder holds one summary."""
     if not metrics_path.exists():
         return None
     m = json.loads(metrics_path.read_text())
+    if "replay_config" not in m:  # written before summaries resumed (the committed results): replay it again
+        return None
     differs = [what for what, ok in (("on another model", m.get("model_hash") == model_hash),
                                      ("with other replay settings", m.get("replay_config") == config),
                                      ("for part of its cycle only", m.get("seconds_asked") is None)) if not ok]

@@ -193,3 +193,19 @@ def test_a_stopped_summary_resumes_and_refuses_other_settings(tmp_path):
     write_outputs(replay(load_cycle(DATA), seconds=2.0), tmp_path / "part")
     with pytest.raises(ValueError, match="for part of its cycle only"):
         summarize(data, tmp_path / "part", processes=1)
+
+
+def test_a_summary_replays_again_what_an_earlier_version_wrote(tmp_path):
+    """Metrics without the replay's settings (written before summaries resumed, as the committed results
+    were) are replayed again, not refused."""
+    from kite_mj.replay import summarize
+
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / DATA.name).write_bytes(DATA.read_bytes())
+    summarize(data, tmp_path / "out", processes=1)
+    path = tmp_path / "out" / (DATA.name.split(".")[0] + ".json")
+    old = json.loads(path.read_text())
+    del old["replay_config"], old["seconds_asked"]
+    path.write_text(json.dumps(old))
+    assert summarize(data, tmp_path / "out", processes=1)["replayed_now"] == 1
