@@ -108,10 +108,10 @@ class _Progress:
 def _load_controller(path):
     """load_controller for the paper kite's commands: a V3 controller (scripts/evolve_v3.py) is refused with
     the command that flies it."""
-    from kite_mj.controllers import load_controller
+    from kite_mj.controllers import V3_TASK, load_controller
 
     spec, genome, doc = load_controller(path)
-    if doc.get("task") == "v3-pumping":
+    if doc.get("task") == V3_TASK:
         raise ValueError(f"{path} is a Kitepower V3 pumping controller, which kite-mj fly, assess and view do "
                          f"not fly: fly it with `python scripts/v3_pumping.py cycles CYCLE.csv.gz --controller "
                          f"{path}` (docs/power.md, \"The V3 evolved\")")

@@ -271,6 +271,9 @@ def save_controller(path: pathlib.Path, spec: NetworkSpec, genome: np.ndarray, *
     atomic_write_text(pathlib.Path(path), json.dumps(doc, indent=1) + "\n")
 
 
+V3_TASK = "v3-pumping"  # the task a V3 controller file records (kite_mj.v3_evolution, scripts/evolve_v3.py)
+
+
 def load_controller(path: pathlib.Path | str) -> tuple[NetworkSpec, np.ndarray, dict]:
     """(spec, genome (G,), the whole document) from a controller JSON."""
     path = pathlib.Path(path)

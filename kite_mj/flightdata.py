@@ -182,7 +182,7 @@ def load_cycle(path: str | pathlib.Path) -> FlightCycle:
     wind_dir = -(np.radians(num["ground_upwind_direction"]) - upwind)
     wind_dir = (wind_dir + math.pi) % (2 * math.pi) - math.pi
     return FlightCycle(
-        name=path.name.split(".")[0],
+        name=cycle_name(path),
         time=num["time"] - num["time"][0],
         position=enu @ axes.T,
         velocity=v_enu @ axes.T,
@@ -200,6 +200,11 @@ def load_cycle(path: str | pathlib.Path) -> FlightCycle:
         angle_of_attack=np.radians(num["airspeed_angle_of_attack"]),
         phase=np.array([PHASE_CODES[p] for p in labels], dtype=np.int64),
     )
+
+
+def cycle_name(path: str | pathlib.Path) -> str:
+    """A cycle file's name without its .csv / .csv.gz: FlightCycle.name, and the stem of its replay's outputs."""
+    return pathlib.Path(path).name.split(".")[0]
 
 
 def cycle_files(folder: str | pathlib.Path) -> list[pathlib.Path]:

@@ -19,6 +19,15 @@ MAX_PHASES = 12  # plot_phases: panels side by side
 SMOOTH_SECONDS = 0.1  # plot_flight: the means that tame line chatter and bang-bang commands
 
 
+def _save(fig, out, dpi: int = 110) -> pathlib.Path:
+    """Lay out, write and close a figure; returns its path."""
+    fig.tight_layout()
+    out = pathlib.Path(out)
+    fig.savefig(out, dpi=dpi)
+    plt.close(fig)
+    return out
+
+
 def _running_mean(x: np.ndarray, n: int) -> np.ndarray:
     """Centred running mean of `n` samples along axis 0 (shorter windows at the ends)."""
     if n <= 1 or len(x) == 0:
@@ -96,11 +105,7 @@ def plot_flight(record: dict, out: pathlib.Path, kite_index: int = 0) -> pathlib
     crashed = bool(np.asarray(record["crashed"])[kite_index])
     diverged = bool(np.asarray(record["diverged"])[kite_index])
     fig.suptitle(f"{t[-1] if steps else 0:.1f} s flown" + (" - DIVERGED" if diverged else " - crashed" if crashed else ""))
-    fig.tight_layout()
-    out = pathlib.Path(out)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def plot_phases(record: dict, out: pathlib.Path, seconds: float, kite_index: int = 0) -> pathlib.Path:
@@ -128,11 +133,7 @@ def plot_phases(record: dict, out: pathlib.Path, seconds: float, kite_index: int
     if bool(np.asarray(record["crashed"])[kite_index]) or bool(np.asarray(record["diverged"])[kite_index]):
         end = "diverged" if bool(np.asarray(record["diverged"])[kite_index]) else "crashed"
         fig.suptitle(f"{end} at {t[-1] if steps else 0:.1f} s", color="darkred")  # the phases after it are empty
-    fig.tight_layout()
-    out = pathlib.Path(out)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def plot_polar(polars, out: pathlib.Path) -> pathlib.Path:
@@ -243,11 +244,7 @@ def plot_pumping(record: dict, out: pathlib.Path, kite_index: int = 0) -> pathli
     ax.plot(t, np.asarray(record["steer"])[:steps, i], lw=0.7, label="steering motor")
     ax.set(xlabel="time (s)", title="Actuators")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    out = pathlib.Path(out)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def plot_power_curve(curve: list[dict], out: pathlib.Path, baselines: dict[str, list[dict]] | None = None
@@ -263,11 +260,7 @@ def plot_power_curve(curve: list[dict], out: pathlib.Path, baselines: dict[str, 
     ax.axhline(0, color="k", lw=0.5)
     ax.set(xlabel="base wind speed (m/s), gusty", ylabel="mean power over 180 s (W)", title="Power curve")
     ax.legend()
-    fig.tight_layout()
-    out = pathlib.Path(out)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 V3_PHASE_COLOURS = ("tab:green", "tab:orange", "tab:red")  # kite_mj.v3_pumping's TRACTION, TRANSITION, REEL_IN
@@ -305,18 +298,17 @@ def plot_v3_cycles(flight: dict, out: pathlib.Path, title: str = "") -> pathlib.
     ax.legend(fontsize=8)
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    out = pathlib.Path(out)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out
+    return _save(fig, out, dpi=100)
 
 
 def plot_v3_power_curve(curves: dict[str, list[dict]], out: pathlib.Path) -> pathlib.Path:
     """Whole-cycle and reel-out power against the steady wind at 6 m, one line pair per named curve (rows of
     scripts/v3_pumping.py's curve.csv)."""
     fig, ax = plt.subplots(figsize=(7, 5))
-    for (name, rows), marker, colour in zip(curves.items(), "os^x", ("tab:blue", "tab:orange", "tab:green", "tab:red")):
+    styles = tuple(zip("os^x", ("tab:blue", "tab:orange", "tab:green", "tab:red")))
+    if len(curves) > len(styles):
+        raise ValueError(f"plot_v3_power_curve draws at most {len(styles)} curves, got {len(curves)}")
+    for (name, rows), (marker, colour) in zip(curves.items(), styles):
         v = [float(r["wind_at_6m"]) for r in rows]
         ax.plot(v, [float(r["cycle_power_W"]) / 1e3 for r in rows], marker + "-", color=colour,
                 label=f"whole cycles ({name})")
@@ -325,8 +317,4 @@ def plot_v3_power_curve(curves: dict[str, list[dict]], out: pathlib.Path) -> pat
     ax.set(xlabel="steady wind at 6 m (m/s), log law above", ylabel="winch power (kW)",
            title="The V3's power curve")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    out = pathlib.Path(out)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out
+    return _save(fig, out, dpi=100)

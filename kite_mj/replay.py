@@ -75,9 +75,12 @@ class ReplayConfig:
             raise ValueError(f"steer must be 'track' or 'measured', got {self.steer!r}")
         if self.guidance not in GUIDANCE:
             raise ValueError(f"guidance must be one of {', '.join(GUIDANCE)}, got {self.guidance!r}")
-        for name in ("lookahead", "gain", "limit", "steering_rate"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("lookahead", "gain", "damping", "limit", "steering_rate", "start_alpha"):
+            if not 0 <= getattr(self, name) < math.inf:  # (also refuses NaN)
+                raise ValueError(f"{name} must be a finite number >= 0, got {getattr(self, name)}")
+        if not (0 < self.profile_step < math.inf and 0 < self.profile_top < math.inf):
+            raise ValueError(f"profile_top and profile_step must be finite and > 0 m, got {self.profile_top}, "
+                             f"{self.profile_step}")
 
 
 def config_record(config: ReplayConfig) -> dict:
@@ -218,7 +221,7 @@ def replay(cycle: FlightCycle, config: ReplayConfig = ReplayConfig(), geometry: 
     metrics = cycle_metrics(short, force, position)
     metrics.update(crashed=crashed, diverged=diverged, seconds_flown=float(flown.sum() * SAMPLE_TIME),
                    wall_seconds=wall, model_hash=kite.model_hash, replay_config=config_record(config),
-                   seconds_asked=seconds, steer=config.steer, guidance=config.guidance,
+                   whole_cycle=seconds is None, steer=config.steer, guidance=config.guidance,
                    wind_profile=config.profile.describe(), tether_segments=g.tether_segments,
                    wind_at_kite_mean=float(np.nanmean(np.linalg.norm(rec["wind"], axis=1))))
     rec["time"] = short.time
@@ -293,13 +296,18 @@ def plot_replay(result: Replay, out: pathlib.Path) -> pathlib.Path:
     return out
 
 
+def metrics_path(out_dir: pathlib.Path, name: str) -> pathlib.Path:
+    """Where a cycle's metrics go in an output folder (name: FlightCycle.name)."""
+    return pathlib.Path(out_dir) / f"{name}.json"
+
+
 def write_outputs(result: Replay, out_dir: pathlib.Path) -> dict[str, pathlib.Path]:
     """<cycle>.npz (flight record), <cycle>.png (figure), <cycle>.json (metrics) in out_dir."""
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     stem = out_dir / result.cycle.name
     paths = {"record": stem.with_suffix(".npz"), "figure": stem.with_suffix(".png"),
-             "metrics": stem.with_suffix(".json")}
+             "metrics": metrics_path(out_dir, result.cycle.name)}
     np.savez_compressed(paths["record"], **flight_record(result))
     plot_replay(result, paths["figure"])
     # last and atomic: a summary takes a cycle whose metrics exist as finished (summarize)
@@ -369,7 +377,7 @@ def _finished(metrics_path: pathlib.Path, model_hash: str, config: dict) -> dict
         return None
     differs = [what for what, ok in (("on another model", m.get("model_hash") == model_hash),
                                      ("with other replay settings", m.get("replay_config") == config),
-                                     ("for part of its cycle only", m.get("seconds_asked") is None)) if not ok]
+                                     ("for part of its cycle only", m.get("whole_cycle") is True)) if not ok]
     if differs:
         raise ValueError(f"{metrics_path} was replayed {' and '.join(differs)}, not as this summary asks: give "
                          "another --out folder (a folder holds one summary), or delete the file to replay it")
@@ -381,15 +389,22 @@ def summarize(folder: str | pathlib.Path, out_dir: pathlib.Path, config: ReplayC
     """Replay every cycle file in `folder` (in parallel over `processes`), each one's outputs in out_dir, and
     write out_dir/summary.csv (one row a cycle), summary.json (the rows and the headline). Returns the latter.
     Resumable: a cycle whose metrics are already in out_dir, replayed on this model with these settings, is
-    read back, not replayed (a stopped summary picks up where it stopped)."""
-    from kite_mj.flightdata import cycle_files
+    read back, not replayed (a stopped summary picks up where it stopped). The check is the model's hash and
+    the settings: a change of the replay's code that leaves both alone (the tracker's, the metrics') is not
+    seen, so after one replay into a new folder."""
+    from kite_mj.flightdata import cycle_files, cycle_name
 
     files = cycle_files(folder)
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     model_hash = V3Kite.build(geometry).model_hash
     settings = config_record(config)
-    metrics = {p: _finished(out_dir / (p.name.split(".")[0] + ".json"), model_hash, settings) for p in files}
+    names = [cycle_name(p) for p in files]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"{folder} holds more than one file of cycle {', '.join(twice)} (.csv and .csv.gz?): "
+                         "keep one of each, their outputs would overwrite each other")
+    metrics = {p: _finished(metrics_path(out_dir, cycle_name(p)), model_hash, settings) for p in files}
     jobs = [(p, out_dir, config, geometry) for p in files if metrics[p] is None]
     if processes > 1 and len(jobs) > 1:
         import multiprocessing

@@ -34,7 +34,7 @@ import time
 import numpy as np
 
 from kite_mj.checkpoint import CheckpointError, atomic_write_text, read_checkpoint, write_checkpoint
-from kite_mj.controllers import NetworkPolicy, NetworkSpec, load_controller, save_controller
+from kite_mj.controllers import V3_TASK, NetworkPolicy, NetworkSpec, load_controller, save_controller
 from kite_mj.flightdata import load_cycle
 from kite_mj.optimizers import CMAES
 from kite_mj.v3 import V3Geometry
@@ -114,10 +114,10 @@ def trial(genome, cycle_path: str, control: str, seconds: float, crash_cost: flo
     out = fly(_cycle(cycle_path), seconds, policy=_policy(genome, n_neurons), control=control, depower_authority=depower_authority,
               max_cycles=1, record_every=seconds)
     crashed = out["crashed"] or out["diverged"]
-    traction = out["phase_time"]["traction"]
+    reel_out = out["phase_power"]["traction"]
     return {"fitness": trial_fitness(out, seconds, crash_cost, station), "crashed": bool(crashed),
             "returned": len(out["cycle_starts"]) > 0 and not crashed, "seconds": out["seconds_flown"],
-            "reel_out_power": out["phase_energy"]["traction"] / traction if traction > 0 else 0.0}
+            "reel_out_power": reel_out if math.isfinite(reel_out) else 0.0}
 
 
 def trial_fitness(out: dict, seconds: float, crash_cost: float, station: V3PumpingConfig) -> float:
@@ -224,7 +224,7 @@ class V3Evolution:
                 pool.close()
                 pool.join()
         champion = self.directory / "champion.json"
-        save_controller(champion, self.config.spec, self.mean_genome(), task="v3-pumping",
+        save_controller(champion, self.config.spec, self.mean_genome(), task=V3_TASK,
                         control=self.config.control, depower_authority=self.config.depower_authority,
                         inputs=list(V3_INPUT_NAMES), input_scale=V3_INPUT_SCALE.tolist(),
                         chosen="the CMA-ES distribution mean after the last generation",
@@ -267,20 +267,23 @@ def _assess_job(job):
     whole = out["whole_cycles"]
     first = (float(out["cycle_energy"][0] / out["cycle_starts"][0])
              if len(out["cycle_starts"]) and not (out["crashed"] or out["diverged"]) else math.nan)
-    traction = out["phase_time"]["traction"]
     return {"whole_cycle_power": whole["power"] if whole else math.nan, "whole_cycles": whole["cycles"] if whole else 0,
             "first_cycle_power": first, "crashed": bool(out["crashed"] or out["diverged"]),
-            "reel_out_power": out["phase_energy"]["traction"] / traction if traction > 0 else math.nan,
-            "reel_in_power": (out["phase_energy"]["reel_in"] / out["phase_time"]["reel_in"]
-                              if out["phase_time"]["reel_in"] > 0 else math.nan)}
+            "reel_out_power": out["phase_power"]["traction"], "reel_in_power": out["phase_power"]["reel_in"]}
 
 
 def controller_flight(path) -> dict:
     """kite_mj.v3_pumping.fly's keyword arguments that fly a V3 controller file (a run's champion.json) as it
     was evolved: policy, control, depower_authority."""
     spec, genome, doc = load_controller(path)
-    if doc.get("task") != "v3-pumping":
-        raise ValueError(f"{path} is not a V3 controller (its task is {doc.get('task')!r}, not 'v3-pumping'): "
+    if doc.get("task") != V3_TASK:
+        raise ValueError(f"{path} is not a V3 controller (its task is {doc.get('task')!r}, not {V3_TASK!r}): "
                          "give a champion.json of scripts/evolve_v3.py")
     policy = NetworkPolicy(spec, genome[None], TIMESTEP, np.asarray(doc["input_scale"], dtype=float))
     return {"policy": policy, "control": doc["control"], "depower_authority": float(doc["depower_authority"])}
+
+
+def fly_controller(cycle, seconds: float, path=None, **kwargs) -> dict:
+    """kite_mj.v3_pumping.fly from `cycle`'s start with a V3 controller file as it was evolved, or (path None)
+    the hand-written controller; kwargs go to fly."""
+    return fly(cycle, seconds, **(controller_flight(path) if path is not None else {}), **kwargs)

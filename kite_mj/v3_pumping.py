@@ -168,8 +168,8 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     """Fly the module docstring's pumping cycles for `seconds` from `cycle`'s start, in its wind (its mean
     reference wind, `profile` carrying it over heights) or, given `wind_speed` (m/s at the profile's
     reference height), in that wind along +x. Returns samples every `record_every` s (time, phase,
-    length, reel_speed, force, and the canopy's position, velocity and steering), each phase's time and
-    winch energy, the whole cycles (from the first return to min_length to the last: their number, time
+    length, reel_speed, force, and the canopy's position, velocity and steering), each phase's time,
+    winch energy and mean power (phase_power: NaN for a phase not flown), the whole cycles (from the first return to min_length to the last: their number, time
     and mean power), crashed, diverged; the record's depower is the power tape's setting (0..1).
     `observer`: as kite_mj.replay.replay's, with the tether's unstretched length per step
     (scripts/measure_v3_energy.py).
@@ -305,6 +305,8 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
                                                               (REEL_IN, "reel_in"))},
                phase_time={name: time_in[k] for k, name in ((TRACTION, "traction"), (TRANSITION, "transition"),
                                                             (REEL_IN, "reel_in"))},
+               phase_power={name: energy[k] / time_in[k] if time_in[k] > 0 else math.nan
+                            for k, name in ((TRACTION, "traction"), (TRANSITION, "transition"), (REEL_IN, "reel_in"))},
                cycle_starts=np.asarray(cycle_starts) * dt, cycle_energy=np.asarray(cycle_energy), whole_cycles=whole,
                energy=sum(energy.values()), final_length=length)
     return out

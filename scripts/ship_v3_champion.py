@@ -22,11 +22,11 @@ import json
 import pathlib
 import shutil
 
-from kite_mj import v3_pumping
 from kite_mj.checkpoint import atomic_write_text
 from kite_mj.flightdata import load_cycle
 from kite_mj.plots import plot_v3_cycles, plot_v3_power_curve
-from kite_mj.v3_evolution import controller_flight
+from kite_mj.v3 import V3Geometry, V3Kite
+from kite_mj.v3_evolution import fly_controller
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 STRETCH = ROOT / "tests" / "data" / "v3_20191008_0019_60-75s.csv.gz"
@@ -37,15 +37,19 @@ HAND_WRITTEN_CURVE = ROOT / "results" / "v3" / "pumping-scaled" / "curve" / "cur
 def fly_from_stretch(path=None) -> dict:
     """The shipped test's flight: a V3 controller file (or, None, the hand-written controller) from the
     committed stretch's start, until its second return to the shortest tether."""
-    kwargs = controller_flight(path) if path is not None else {}
-    return v3_pumping.fly(load_cycle(STRETCH), SECONDS, max_cycles=2, record_every=0.2, **kwargs)
+    return fly_controller(load_cycle(STRETCH), SECONDS, path, max_cycles=2, record_every=0.2)
 
 
 def _numbers(flight: dict) -> str:
     whole = flight["whole_cycles"]
-    reel_out = flight["phase_energy"]["traction"] / flight["phase_time"]["traction"]
     cycle = f"{whole['power'] / 1e3:.2f} kW over a whole cycle" if whole else "no whole cycle"
-    return f"{cycle}, {reel_out / 1e3:.2f} kW in reel-out" + (", crashed" if flight["crashed"] else "")
+    return (f"{cycle}, {flight['phase_power']['traction'] / 1e3:.2f} kW in reel-out"
+            + (", crashed" if flight["crashed"] else ""))
+
+
+def _curve(path: pathlib.Path) -> list[dict]:
+    with path.open() as f:
+        return list(csv.DictReader(f))
 
 
 def main(argv=None) -> int:
@@ -59,6 +63,8 @@ def main(argv=None) -> int:
             raise SystemExit(f"{args.run} has no {needed}: give a finished and assessed V3 evolution's folder")
     out = ROOT / "models" / "controllers"
     champion = json.loads((args.run / "champion.json").read_text())
+    if champion.get("model_hash") != V3Kite.build(V3Geometry()).model_hash:
+        raise SystemExit(f"{args.run} was evolved on another V3 model than today's default: evolve it again")
     try:
         results = str(args.run.resolve().relative_to(ROOT))
     except ValueError:
@@ -73,8 +79,9 @@ def main(argv=None) -> int:
     print(f"{args.name}: {_numbers(flight)}; hand-written on the same start: {_numbers(hand)}")
     curve = args.run / "curve" / "curve.csv"
     if curve.exists():
-        rows = lambda f: list(csv.DictReader(f.open()))
-        plot_v3_power_curve({"evolved": rows(curve), "hand-written": rows(HAND_WRITTEN_CURVE)},
+        if not HAND_WRITTEN_CURVE.exists():
+            raise SystemExit(f"no {HAND_WRITTEN_CURVE} to draw beside the curve (results/v3/pumping-scaled/README.md)")
+        plot_v3_power_curve({"evolved": _curve(curve), "hand-written": _curve(HAND_WRITTEN_CURVE)},
                             out / f"{args.name}_curve.png")
     print(f"shipped {target} (+ _log.csv, _cycle.png{', _curve.png' if curve.exists() else ''})")
     return 0

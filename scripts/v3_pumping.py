@@ -31,19 +31,17 @@ import sys
 import numpy as np
 
 from kite_mj.checkpoint import atomic_write_text
-from kite_mj.flightdata import PHASE_CODES, cycle_files, load_cycle
+from kite_mj.flightdata import PHASE_CODES, cycle_files, cycle_name, load_cycle
 from kite_mj.windprofile import WindProfile
 
 
 def _flight_numbers(result: dict) -> dict:
-    e, t = result["phase_energy"], result["phase_time"]
     whole = result["whole_cycles"]
     return {"crashed": result["crashed"] or result["diverged"], "seconds_flown": result["seconds_flown"],
             "wind_reference": result["wind_reference"],
             "whole_cycles": whole["cycles"] if whole else 0,
             "cycle_power_W": whole["power"] if whole else float("nan"),
-            "reel_out_power_W": e["traction"] / t["traction"] if t["traction"] else float("nan"),
-            "reel_in_power_W": e["reel_in"] / t["reel_in"] if t["reel_in"] else float("nan"),
+            "reel_out_power_W": result["phase_power"]["traction"], "reel_in_power_W": result["phase_power"]["reel_in"],
             "model_hash": result["model_hash"]}
 
 
@@ -54,13 +52,6 @@ def _measured(cycle) -> dict:
             "measured_cycle_seconds": float(cycle.duration)}
 
 
-def _controller(path) -> dict:
-    """fly's keyword arguments for the --controller file (none: the hand-written controller)."""
-    from kite_mj.v3_evolution import controller_flight
-
-    return controller_flight(path) if path else {}
-
-
 def _controller_id(path) -> str:
     """What a results JSON records of its controller: the file's sha256, or 'hand-written'."""
     import hashlib
@@ -69,24 +60,25 @@ def _controller_id(path) -> str:
 
 
 def _one_cycle(job):
-    from kite_mj import v3_pumping
+    from kite_mj.v3_evolution import fly_controller
 
     path, seconds, controller = job
     cycle = load_cycle(path)
-    return {"cycle": pathlib.Path(path).name.split(".")[0], "seconds_asked": seconds, **_measured(cycle),
-            **_flight_numbers(v3_pumping.fly(cycle, seconds, **_controller(controller))),
+    return {"cycle": cycle_name(path), "seconds_asked": seconds, **_measured(cycle),
+            **_flight_numbers(fly_controller(cycle, seconds, controller or None)),
             **({"controller": _controller_id(controller)} if controller else {})}
 
 
 def _one_speed(job):
-    from kite_mj import v3_pumping
+    from kite_mj.v3_evolution import fly_controller
+    from kite_mj.v3_pumping import V3PumpingConfig
 
     path, seconds, speed, reference, controller = job
-    config = v3_pumping.V3PumpingConfig(reel_in_reference_wind=reference)
-    result = v3_pumping.fly(load_cycle(path), seconds, config, profile=WindProfile(source="6m"), wind_speed=speed,
-                            **_controller(controller))
+    result = fly_controller(load_cycle(path), seconds, controller or None,
+                            config=V3PumpingConfig(reel_in_reference_wind=reference), profile=WindProfile(source="6m"),
+                            wind_speed=speed)
     return {"wind_at_6m": speed, "reel_in_reference_wind": reference, "seconds_asked": seconds,
-            "start_cycle": pathlib.Path(path).name.split(".")[0], **_flight_numbers(result),
+            "start_cycle": cycle_name(path), **_flight_numbers(result),
             **({"controller": _controller_id(controller)} if controller else {})}
 
 
@@ -160,11 +152,14 @@ def main(argv=None) -> int:
 
         out = pathlib.Path(args.out)
         model_hash = V3Kite.build().model_hash  # what v3_pumping.fly flies
-        _controller(args.controller)  # a bad file: one line, before any process
+        if args.controller:
+            from kite_mj.v3_evolution import controller_flight
+
+            controller_flight(args.controller)  # a bad file: one line, before any process
         # the hand-written controller's JSONs carry no "controller": None, so neither folder takes the other's
         controller = {"controller": _controller_id(args.controller) if args.controller else None}
         if args.command == "cycles":
-            jobs = [(p.name.split(".")[0], (str(p), args.seconds, args.controller)) for p in cycle_files(args.folder)]
+            jobs = [(cycle_name(p), (str(p), args.seconds, args.controller)) for p in cycle_files(args.folder)]
             table = _run(jobs, _one_cycle, out / "cycles", "summary.csv", args.processes,
                          {"model_hash": model_hash, "seconds_asked": args.seconds, **controller})
             flown = [r for r in table if not r["crashed"]]
@@ -180,7 +175,7 @@ def main(argv=None) -> int:
             _run(jobs, _one_speed, out / "curve", "curve.csv", args.processes,
                  {"model_hash": model_hash, "seconds_asked": args.seconds, **controller,
                   "reel_in_reference_wind": args.reel_in_reference_wind,
-                  "start_cycle": pathlib.Path(args.cycle).name.split(".")[0]})
+                  "start_cycle": cycle_name(args.cycle)})
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

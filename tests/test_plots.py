@@ -50,3 +50,21 @@ def test_polar_zoom_has_its_own_range(tmp_path, monkeypatch):
     margin = 0.05 * (high - low)
     np.testing.assert_allclose(zoom.get_ylim(), (low - margin, high + margin))
     assert full.get_ylim()[0] < low - margin  # the flat plate's CL of -1.2 at -45 deg is outside the zoom
+
+
+def test_v3_figures_draw_a_flight_and_curves(tmp_path):
+    """plot_v3_cycles on a synthetic kite_mj.v3_pumping.fly result (a circle in the window, three phases),
+    plot_v3_power_curve on two curves; a fifth curve is refused."""
+    n = 200
+    t = np.arange(n) * 0.2
+    angle = t / 5.0
+    position = 250.0 * np.stack([np.cos(0.5) * np.cos(0.2 * np.sin(angle)), np.cos(0.5) * np.sin(0.2 * np.sin(angle)),
+                                 np.full(n, np.sin(0.5))], axis=1)
+    flight = {"time": t, "phase": np.repeat([0, 1, 2, 0], n // 4), "force": np.full(n, 3000.0),
+              "reel_speed": np.linspace(1.5, -4.0, n), "length": np.linspace(230.0, 350.0, n), "position": position,
+              "depower": np.full(n, 0.22), "steering": 0.2 * np.sin(angle)}
+    assert plots.plot_v3_cycles(flight, tmp_path / "cycle.png", "a title").stat().st_size > 10_000
+    rows = [{"wind_at_6m": v, "cycle_power_W": 1000.0 * v, "reel_out_power_W": 2000.0 * v} for v in (5, 6, 7)]
+    assert plots.plot_v3_power_curve({"a": rows, "b": rows}, tmp_path / "curve.png").stat().st_size > 10_000
+    with pytest.raises(ValueError, match="at most 4 curves"):
+        plots.plot_v3_power_curve({k: rows for k in "abcde"}, tmp_path / "five.png")

@@ -100,6 +100,8 @@ def test_line_of_sight_guidance_tracks_the_stretch_and_bad_options_fail(stretch)
     assert abs(r.metrics["phases"]["reel-out"]["force_mean_rel_error"]) <= FORCE_TOLERANCE
     with pytest.raises(ValueError, match="guidance must be one of point, los, retraction, got 'ahead'"):
         ReplayConfig(guidance="ahead")
+    with pytest.raises(ValueError, match="damping must be a finite number >= 0, got nan"):
+        ReplayConfig(damping=float("nan"))
 
 
 def test_retraction_guidance_switches_on_the_measured_phase(stretch):
@@ -206,6 +208,6 @@ def test_a_summary_replays_again_what_an_earlier_version_wrote(tmp_path):
     summarize(data, tmp_path / "out", processes=1)
     path = tmp_path / "out" / (DATA.name.split(".")[0] + ".json")
     old = json.loads(path.read_text())
-    del old["replay_config"], old["seconds_asked"]
+    del old["replay_config"], old["whole_cycle"]
     path.write_text(json.dumps(old))
     assert summarize(data, tmp_path / "out", processes=1)["replayed_now"] == 1

@@ -2,6 +2,7 @@
 champions fly figure-eights, the pumping champions make net power in whole cycles, the V3 champions beat the
 hand-written V3 controller and the flight."""
 
+import functools
 import json
 import pathlib
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 
 from kite_mj.analysis import analyze_record
-from kite_mj.controllers import NetworkPolicy, load_controller
+from kite_mj.controllers import V3_TASK, NetworkPolicy, load_controller
 from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.power import analyze_power
@@ -19,7 +20,7 @@ from kite_mj.tasks import make_task
 from kite_mj.wind import parse_wind
 
 ALL = sorted((pathlib.Path(__file__).resolve().parent.parent / "models" / "controllers").glob("*.json"))
-V3 = [p for p in ALL if json.loads(p.read_text()).get("task") == "v3-pumping"]  # scripts/evolve_v3.py's
+V3 = [p for p in ALL if json.loads(p.read_text()).get("task") == V3_TASK]  # scripts/evolve_v3.py's
 SHIPPED = [p for p in ALL if p not in V3]  # the four-line kites'
 STRETCH = pathlib.Path(__file__).resolve().parent / "data" / "v3_20191008_0019_60-75s.csv.gz"
 
@@ -98,19 +99,23 @@ def test_v3_champion_beats_the_hand_written_controller_and_the_flight(path):
     cycle, more power over it than the hand-written controller makes on the same start, and more than the
     flight's 0.11 kW a cycle and 3.04 kW in reel-out (at the drum; docs/power.md). Measured for
     v3_steering_seed1 at commit time: 1.57 kW against the hand-written 1.48 kW, reel-out 4.31 kW."""
-    from kite_mj import v3_pumping
-    from kite_mj.flightdata import load_cycle
-    from kite_mj.v3_evolution import controller_flight
+    import concurrent.futures
+    import multiprocessing
 
-    flights = {name: v3_pumping.fly(load_cycle(STRETCH), 300.0, max_cycles=2, record_every=10.0, **kwargs)
-               for name, kwargs in (("champion", controller_flight(path)), ("hand_written", {}))}
-    for flight in flights.values():
+    from kite_mj.flightdata import load_cycle
+    from kite_mj.v3_evolution import fly_controller
+
+    cycle = load_cycle(STRETCH)
+    # the two flights side by side (a V3 flight is one kite in a Python loop): half the test's wall time
+    with concurrent.futures.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        champion, hand_written = pool.map(functools.partial(fly_controller, cycle, 300.0, max_cycles=2,
+                                                            record_every=10.0), (path, None))
+    for flight in (champion, hand_written):
         assert not flight["crashed"] and not flight["diverged"]
         assert flight["whole_cycles"] is not None and flight["whole_cycles"]["cycles"] == 1
-    champion, hand_written = (flights[k]["whole_cycles"]["power"] for k in ("champion", "hand_written"))
-    assert champion > hand_written
-    assert champion > 110.0
-    assert flights["champion"]["phase_energy"]["traction"] / flights["champion"]["phase_time"]["traction"] > 3040.0
+    assert champion["whole_cycles"]["power"] > hand_written["whole_cycles"]["power"]
+    assert champion["whole_cycles"]["power"] > 110.0  # the flight's cycle at the drum (implied by the above today)
+    assert champion["phase_power"]["traction"] > 3040.0
 
 
 @pytest.mark.parametrize("path", V3, ids=lambda p: p.stem)
@@ -120,14 +125,12 @@ def test_v3_champion_flight_passes_the_energy_ledger(path):
     make less than 1 % of the winch's energy and the control unit's tapes (its motors, not charged to the
     winch) less than 10 %. Measured for v3_steering_seed1 over 245 s at commit time: residual 0, links
     -1.03 %, bridle limits -0.77 %, spring stepping +0.11 %, tapes +3.91 % of the winch's 310 kJ."""
-    from kite_mj import v3_pumping
     from kite_mj.flightdata import load_cycle
     from kite_mj.v3_energy import Recorder
-    from kite_mj.v3_evolution import controller_flight
+    from kite_mj.v3_evolution import fly_controller
 
     recorder = Recorder()
-    flight = v3_pumping.fly(load_cycle(STRETCH), 75.0, record_every=75.0, observer=recorder,
-                            **controller_flight(path))
+    flight = fly_controller(load_cycle(STRETCH), 75.0, path, record_every=75.0, observer=recorder)
     assert flight["phase_time"]["reel_in"] > 0 and not flight["crashed"]
     b = recorder.books.close()
     winch = b["ground_winch"]
