@@ -113,8 +113,9 @@ def _load_controller(path):
     spec, genome, doc = load_controller(path)
     if doc.get("task") == V3_TASK:
         raise ValueError(f"{path} is a Kitepower V3 pumping controller, which kite-mj fly, assess and view do "
-                         f"not fly: fly it with `python scripts/v3_pumping.py cycles CYCLE.csv.gz --controller "
-                         f"{path}` (docs/power.md, \"The V3 evolved\")")
+                         f"not fly: fly it with `python scripts/v3_pumping.py cycles CYCLE.csv.gz --out DIR "
+                         f"--controller {path}` (CYCLE.csv.gz: a measured cycle whose start it flies, or a folder "
+                         f"of them; docs/power.md, \"The V3 evolved\")")
     return spec, genome, doc
 
 

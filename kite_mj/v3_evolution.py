@@ -131,6 +131,12 @@ def trial_fitness(out: dict, seconds: float, crash_cost: float, station: V3Pumpi
     return (out["energy"] - owed) / out["seconds_flown"]
 
 
+def _ignore_interrupts() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _trial_job(job):
     return trial(*job)
 
@@ -164,10 +170,12 @@ class V3Evolution:
 
     def _load(self, path: pathlib.Path) -> None:
         payload = read_checkpoint(path)
-        settings = lambda d: {k: v for k, v in d.items() if k != "generations"}  # a run may be extended
-        if settings(payload["config"]) != settings(self.config.to_dict()):
-            raise CheckpointError(f"{self.directory} holds a V3 evolution with other settings: "
-                                  f"{settings(payload['config'])}; rerun with those, or choose another --out")
+        held, asked = payload["config"], self.config.to_dict()
+        differs = [f"{k} {held.get(k)!r} (asked: {asked.get(k)!r})" for k in sorted(set(held) | set(asked))
+                   if k != "generations" and held.get(k) != asked.get(k)]  # a run may be extended
+        if differs:
+            raise CheckpointError(f"{self.directory} holds a V3 evolution with other settings: {'; '.join(differs)}; "
+                                  "rerun with those, or choose another --out")
         if payload["generation"] > self.config.generations:
             raise CheckpointError(f"{self.directory} has run {payload['generation']} generations, more than "
                                   f"the {self.config.generations} asked")
@@ -212,13 +220,18 @@ class V3Evolution:
         if self.processes > 1:
             import multiprocessing
 
-            pool = multiprocessing.get_context("spawn").Pool(self.processes)
+            # the workers leave Ctrl-C to this process, which stops them (the last checkpoint stands)
+            pool = multiprocessing.get_context("spawn").Pool(self.processes, initializer=_ignore_interrupts)
         try:
             while self.generation < self.config.generations:
                 row = self.step(pool)
                 progress(f"generation {row['generation']}/{self.config.generations}: best {row['best']:.0f} W, "
                          f"mean {row['mean']:.0f} W, {row['crashes']} crashes, {row['returned']} back at "
                          f"min_length, {row['wall_seconds']:.0f} s")
+        except BaseException:
+            if pool is not None:
+                pool.terminate()
+            raise
         finally:
             if pool is not None:
                 pool.close()

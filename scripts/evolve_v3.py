@@ -23,32 +23,36 @@ import numpy as np
 
 from kite_mj.checkpoint import CheckpointError, atomic_write_text
 from kite_mj.controllers import load_controller
-from kite_mj.flightdata import cycle_files
+from kite_mj.flightdata import cycle_files, cycle_name
 from kite_mj.v3_evolution import V3Evolution, V3EvolutionConfig, assess
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("run")
-    r.add_argument("flightdata", type=pathlib.Path)
-    r.add_argument("--out", type=pathlib.Path, required=True)
+    r = sub.add_parser("run", help="evolve (resumable: rerun the same command)")
+    r.add_argument("flightdata", type=pathlib.Path, help="the folder of the flight's cycle files")
+    r.add_argument("--out", type=pathlib.Path, required=True, help="the run's folder (checkpoint, log, champion)")
     defaults = V3EvolutionConfig()
-    r.add_argument("--control", default=defaults.control)
+    r.add_argument("--control", default=defaults.control,
+                   help="residual: the network adds to the hand-written controller (from it); network: the "
+                        "network steers alone (from random)")
     r.add_argument("--seed", type=int, default=defaults.seed)
     r.add_argument("--generations", type=int, default=defaults.generations)
-    r.add_argument("--population", type=int, default=defaults.population)
-    r.add_argument("--sigma", type=float, default=defaults.sigma)
-    r.add_argument("--seconds", type=float, default=defaults.seconds)
+    r.add_argument("--population", type=int, default=defaults.population, help="CMA-ES candidates a generation")
+    r.add_argument("--sigma", type=float, default=defaults.sigma, help="CMA-ES's first step, in genes of [-1, 1]")
+    r.add_argument("--seconds", type=float, default=defaults.seconds,
+                   help="a trial's longest flight, s (it ends at the first return to the shortest tether)")
     r.add_argument("--depower-authority", type=float, default=defaults.depower_authority,
                    help="the network's depower range, +- this fraction of the tape (0: steering only)")
-    r.add_argument("--train", default=",".join(defaults.train_cycles))
-    r.add_argument("--processes", type=int, default=2)
-    a = sub.add_parser("assess")
-    a.add_argument("flightdata", type=pathlib.Path)
-    a.add_argument("run", type=pathlib.Path)
-    a.add_argument("--seconds", type=float, default=300.0)
-    a.add_argument("--processes", type=int, default=2)
+    r.add_argument("--train", default=",".join(defaults.train_cycles),
+                   help="the training cycles, by name, comma-separated: every candidate flies their starts")
+    r.add_argument("--processes", type=int, default=2, help="trials in parallel")
+    a = sub.add_parser("assess", help="fly the champion and the hand-written controller from the other cycles")
+    a.add_argument("flightdata", type=pathlib.Path, help="the folder of the flight's cycle files")
+    a.add_argument("run", type=pathlib.Path, help="a finished run's folder")
+    a.add_argument("--seconds", type=float, default=300.0, help="each flight's length, s")
+    a.add_argument("--processes", type=int, default=2, help="flights in parallel")
     args = p.parse_args(argv)
     try:
         return _run(args) if args.command == "run" else _assess(args)
@@ -65,7 +69,14 @@ def _run(args) -> int:
     evo = V3Evolution(config, args.out, args.flightdata, processes=args.processes)
     if evo.generation:
         print(f"resuming {args.out} at generation {evo.generation} of {config.generations}")
-    champion = evo.run(progress=lambda line: print(line, flush=True))
+    print(f"{config.population} candidates a generation, each flying the starts of {', '.join(config.train_cycles)} "
+          f"(about a minute a generation on 2 cores); Ctrl-C stops it, rerunning resumes", flush=True)
+    try:
+        champion = evo.run(progress=lambda line: print(line, flush=True))
+    except KeyboardInterrupt:
+        print(f"interrupted after generation {evo.generation} of {config.generations} (its checkpoint in "
+              f"{args.out}): rerun the same command to resume", file=sys.stderr)
+        return 130
     print(f"champion (the distribution mean) -> {champion}")
     return 0
 
@@ -77,10 +88,13 @@ def _median(values) -> float:
 
 
 def _assess(args) -> int:
+    for needed in ("run.json", "champion.json"):
+        if not (args.run / needed).is_file():
+            raise ValueError(f"{args.run} has no {needed}: give the folder of a finished `run`")
     run = json.loads((args.run / "run.json").read_text())
     config = V3EvolutionConfig.from_dict(run["config"])
     _, genome, _ = load_controller(args.run / "champion.json")
-    paths = [str(f) for f in cycle_files(args.flightdata) if f.name.split(".")[0] not in config.train_cycles]
+    paths = [str(f) for f in cycle_files(args.flightdata) if cycle_name(f) not in config.train_cycles]
     if not paths:
         raise ValueError(f"no cycle in {args.flightdata} outside the training cycles {config.train_cycles}")
     rows = assess(genome, config, paths, args.seconds, args.processes)

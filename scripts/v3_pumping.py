@@ -1,6 +1,7 @@
 """The V3 flying pumping cycles of its own (kite_mj.v3_pumping) against the measured flight, and its power curve.
 
     python scripts/v3_pumping.py cycles FLIGHTDATA --out results/v3/pumping [--seconds 450] [--processes 2]
+    python scripts/v3_pumping.py cycles FLIGHTDATA/20191008_0013.csv.gz --out DIR   # one cycle's start
     python scripts/v3_pumping.py curve FLIGHTDATA/20191008_0013.csv.gz --out results/v3/pumping [--speeds 5 6 ... 12]
     python scripts/v3_pumping.py curve FLIGHTDATA/20191008_0013.csv.gz --out results/v3/pumping-scaled \
         --reel-in-reference-wind 6.16
@@ -102,13 +103,23 @@ def _run(jobs, worker, out: pathlib.Path, name, processes, expect: dict):
         for (key, _), row in zip(todo, pool.map(worker, [job for _, job in todo])):
             atomic_write_text(out / f"{key}.json", json.dumps(row, indent=1))
             rows[key] = row
-            print(f"{key}: {row}", flush=True)
+            print(f"{key}: {_line(row)}", flush=True)
     table = [rows[key] for key, _ in jobs]
     with open(out / name, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(table[0]))
         writer.writeheader()
         writer.writerows(table)
     return table
+
+
+def _line(row: dict) -> str:
+    """A flight's numbers in words (its JSON holds them all)."""
+    kw = lambda w: "-" if not np.isfinite(w) else f"{w / 1e3:.2f} kW"
+    text = (f"{row['whole_cycles']} whole cycles, {kw(row['cycle_power_W'])} over them, reel-out "
+            f"{kw(row['reel_out_power_W'])}, reel-in {kw(row['reel_in_power_W'])}")
+    if "measured_cycle_power_W" in row:
+        text += f" (the measured cycle: {kw(row['measured_cycle_power_W'])}, reel-out {kw(row['measured_reel_out_power_W'])})"
+    return text + (f", crashed after {row['seconds_flown']:.0f} s" if row["crashed"] else "")
 
 
 def reel_in_stats(folder) -> dict:
@@ -127,20 +138,20 @@ def reel_in_stats(folder) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    c = sub.add_parser("cycles")
-    c.add_argument("folder")
-    k = sub.add_parser("curve")
-    k.add_argument("cycle")
-    k.add_argument("--speeds", type=float, nargs="+", default=[5, 6, 7, 8, 9, 10, 11, 12])
+    c = sub.add_parser("cycles", help="fly from each cycle's start, in its wind, beside the measured cycle")
+    c.add_argument("folder", help="a folder of the flight's cycle files, or one cycle file")
+    k = sub.add_parser("curve", help="the power curve: steady winds at 6 m from one cycle's start")
+    k.add_argument("cycle", help="the cycle file whose start state is flown")
+    k.add_argument("--speeds", type=float, nargs="+", default=[5, 6, 7, 8, 9, 10, 11, 12], help="winds at 6 m, m/s")
     k.add_argument("--reel-in-reference-wind", type=float,
                    help="scale the reel-in band by (wind / this)^2, m/s at 6 m (V3PumpingConfig; the flight's "
                    "median: 6.16); default: the fixed 950 N band")
-    r = sub.add_parser("reel-in-stats")
-    r.add_argument("folder")
+    r = sub.add_parser("reel-in-stats", help="the given cycles' 6 m wind and reel-in force")
+    r.add_argument("folder", help="a folder of the flight's cycle files")
     for p in (c, k):
-        p.add_argument("--out", required=True)
-        p.add_argument("--seconds", type=float, default=450.0)
-        p.add_argument("--processes", type=int, default=2)
+        p.add_argument("--out", required=True, help="the results folder (one JSON a flight; resumable)")
+        p.add_argument("--seconds", type=float, default=450.0, help="each flight's length, s")
+        p.add_argument("--processes", type=int, default=2, help="flights in parallel")
         p.add_argument("--controller", help="an evolved V3 controller (scripts/evolve_v3.py's champion.json); "
                        "default: the hand-written one")
     args = parser.parse_args(argv)
@@ -159,7 +170,9 @@ def main(argv=None) -> int:
         # the hand-written controller's JSONs carry no "controller": None, so neither folder takes the other's
         controller = {"controller": _controller_id(args.controller) if args.controller else None}
         if args.command == "cycles":
-            jobs = [(cycle_name(p), (str(p), args.seconds, args.controller)) for p in cycle_files(args.folder)]
+            one = pathlib.Path(args.folder)
+            files = [one] if one.is_file() else cycle_files(one)
+            jobs = [(cycle_name(p), (str(p), args.seconds, args.controller)) for p in files]
             table = _run(jobs, _one_cycle, out / "cycles", "summary.csv", args.processes,
                          {"model_hash": model_hash, "seconds_asked": args.seconds, **controller})
             flown = [r for r in table if not r["crashed"]]
