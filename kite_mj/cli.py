@@ -304,6 +304,9 @@ def _load_npz(path: str) -> dict:
         raise ValueError(f"{path} is not a readable flight record ({err})") from None
     missing = {"positions", "flying", "timestep", "aero_force", "line_force"} - set(record)
     if missing:
+        if "measured_ground_force" in record:
+            raise ValueError(f"{path} is a kite-mj replay's record of a V3 cycle, which plot, analyze and render do not "
+                             f"read: its figure and metrics are the .png and .json beside it (docs/v3.md)")
         raise ValueError(f"{path} is not a kite-mj flight (missing {', '.join(sorted(missing))})")
     return record
 

@@ -282,7 +282,11 @@ def load_controller(path: pathlib.Path | str) -> tuple[NetworkSpec, np.ndarray, 
         spec = NetworkSpec.from_dict(doc["controller"])
         genome = np.asarray(doc["genome"], dtype=float)
     except OSError as err:
-        raise ValueError(f"cannot read controller {path}: {err.strerror}") from None
+        hint = ""
+        if path.name == "champion.json" and (path.parent / "best.json").is_file():
+            hint = (f" (the run has not finished: {path.parent / 'best.json'} is its best so far; rerun its evolve "
+                    "command to finish it)")
+        raise ValueError(f"cannot read controller {path}: {err.strerror}{hint}") from None
     except UnicodeDecodeError:  # a binary file, often a flight record (.npz) given for its controller
         raise ValueError(f"{path} is not a kite_mj controller file: it is binary, not JSON text "
                          "(a controller is the .json that evolve writes; a flight record .npz is not one)") from None

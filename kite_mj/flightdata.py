@@ -162,8 +162,13 @@ def _numbers(values: list[str], name: str, path: pathlib.Path) -> np.ndarray:
 def load_cycle(path: str | pathlib.Path) -> FlightCycle:
     """Read one cycle file (.csv or .csv.gz); ValueError names a bad file or column."""
     path = pathlib.Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path} is a folder: give one cycle file, or replay a folder with --summary {path}")
     if not path.is_file():
         raise ValueError(f"no flight cycle file {path}")
+    if not path.name.endswith((".csv", ".csv.gz")):
+        raise ValueError(f"{path} is not a flight cycle file: give a .csv or .csv.gz of the flight data "
+                         "(20191008_NNNN.csv.gz)")
     cols = _read_columns(path)
     num = {c: _numbers(v, c, path) for c, v in cols.items() if c != "flight_phase"}
     if len(num["time"]) < 2:

@@ -337,3 +337,9 @@ def test_a_v3_controller_is_refused_with_the_command_that_flies_it(tmp_path, cap
     assert main([command, "--controller", str(v3), *out]) == 2
     err = capsys.readouterr().err
     assert "Kitepower V3" in err and "scripts/v3_pumping.py" in err and "Traceback" not in err
+
+
+def test_an_unfinished_runs_champion_points_to_its_best(tmp_path, capsys):
+    (tmp_path / "best.json").write_text("{}")
+    assert main(["fly", "--controller", str(tmp_path / "champion.json"), "--out", str(tmp_path / "x.npz")]) == 2
+    assert "best.json is its best so far" in capsys.readouterr().err

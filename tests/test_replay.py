@@ -75,6 +75,15 @@ def test_cli_replay_and_bad_input(tmp_path, capsys):
     assert main(["replay", str(tmp_path / "nope.csv"), "--out", str(tmp_path)]) == 2
     assert "no flight cycle file" in capsys.readouterr().err
     assert main(["replay", "--out", str(tmp_path)]) == 2
+    capsys.readouterr()
+    # what a user may give instead: a folder, a flight record; and a replay's record to plot
+    assert main(["replay", str(tmp_path), "--out", str(tmp_path)]) == 2
+    assert "--summary" in capsys.readouterr().err
+    record = tmp_path / "v3_20191008_0019_60-75s.npz"
+    assert main(["replay", str(record), "--out", str(tmp_path)]) == 2
+    assert "not a flight cycle file" in capsys.readouterr().err
+    assert main(["plot", str(record)]) == 2
+    assert "replay's record" in capsys.readouterr().err
 
 
 def test_airspeed_wind_option_flies_the_stretch(stretch, tmp_path):
