@@ -8,6 +8,9 @@
       flies DIR/champion.json and the hand-written controller from the start state and wind of every cycle in
       FLIGHTDATA that did not train it; writes DIR/assessment.json and prints a markdown table
 
+  python scripts/evolve_v3.py table DIR [DIR ...]
+      the assessed runs (one per seed) side by side, and the interval over the seeds
+
 FLIGHTDATA: the folder of measured cycles (20191008_NNNN.csv.gz; docs/v3.md, "Data and attribution").
 """
 
@@ -53,9 +56,11 @@ def main(argv=None) -> int:
     a.add_argument("run", type=pathlib.Path, help="a finished run's folder")
     a.add_argument("--seconds", type=float, default=300.0, help="each flight's length, s")
     a.add_argument("--processes", type=int, default=2, help="flights in parallel")
+    t = sub.add_parser("table", help="the seeds' assessments side by side, with the interval over the seeds")
+    t.add_argument("runs", type=pathlib.Path, nargs="+", help="assessed runs' folders (one per seed)")
     args = p.parse_args(argv)
     try:
-        return _run(args) if args.command == "run" else _assess(args)
+        return {"run": _run, "assess": _assess, "table": _table}[args.command](args)
     except (ValueError, CheckpointError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -118,6 +123,40 @@ def _assess(args) -> int:
         print(f"| {who} | {kw('whole_cycle_power')} | {kw('first_cycle_power')} | {kw('reel_out_power')} | "
               f"{kw('reel_in_power')} | {s['crashes']} | {s['whole_cycles']} |")
     print(f"champion / hand-written, first cycle, median: {summary['first_cycle_ratio_median']:.3f}")
+    return 0
+
+
+def _table(args) -> int:
+    """A markdown row per run (seed): its first cycle's median power against the hand-written controller's on
+    the same starts, the starts it beats, the median and least ratio, crashes; then the median ratio's mean
+    over the seeds with its 95 % t-interval, and each seed's Wilcoxon signed-rank p (first cycles, paired)."""
+    from scipy import stats
+
+    from kite_mj.stats import wilcoxon_signed_rank
+
+    ratios = []
+    print("| run | seed | first cycle (kW) | hand-written (kW) | starts better | median ratio | least ratio | "
+          "Wilcoxon p | crashes |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for run in args.runs:
+        if not (run / "assessment.json").is_file():
+            raise ValueError(f"{run} has no assessment.json: assess it first (`assess FLIGHTDATA {run}`)")
+        report = json.loads((run / "assessment.json").read_text())
+        seed = json.loads((run / "run.json").read_text())["config"]["seed"]
+        pairs = [(r["champion"]["first_cycle_power"], r["hand_written"]["first_cycle_power"]) for r in report["rows"]]
+        pairs = [(a, b) for a, b in pairs if math.isfinite(a) and math.isfinite(b)]
+        ratio = [a / b for a, b in pairs]
+        _, p_value, _ = wilcoxon_signed_rank([a for a, _ in pairs], [b for _, b in pairs])
+        s = report["summary"]
+        ratios.append(float(np.median(ratio)))
+        print(f"| {run} | {seed} | {s['champion']['first_cycle_power'] / 1e3:.2f} | "
+              f"{s['hand_written']['first_cycle_power'] / 1e3:.2f} | {sum(r > 1 for r in ratio)} of {len(report['rows'])} | "
+              f"{np.median(ratio):.3f} | {min(ratio):.3f} | {p_value:.2g} | {s['champion']['crashes']} |")
+    n = len(ratios)
+    if n >= 2:
+        mean, half = float(np.mean(ratios)), float(stats.t.ppf(0.975, n - 1) * np.std(ratios, ddof=1) / math.sqrt(n))
+        print(f"median ratio over the {n} seeds: mean {mean:.3f}, 95 % t-interval {mean - half:.3f}-{mean + half:.3f} "
+              f"(range {min(ratios):.3f}-{max(ratios):.3f})")
     return 0
 
 

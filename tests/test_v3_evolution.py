@@ -1,6 +1,7 @@
 """A network flying the V3's pumping cycles (kite_mj.v3_pumping's policy) and its evolution (kite_mj.v3_evolution)."""
 
 import csv
+import json
 import pathlib
 
 import numpy as np
@@ -100,3 +101,27 @@ def test_the_fitness_rules():
     parked = {**back, "cycle_starts": np.array([]), "energy": 300e3, "seconds_flown": 200.0,
               "final_length": station.min_length + 50.0}
     assert trial_fitness(parked, 200.0, 5000.0, station) == pytest.approx((300e3 - station.reel_in_force * 50.0) / 200.0)
+
+
+def test_the_seeds_table_pairs_each_start_and_gives_the_interval(tmp_path, capsys):
+    """scripts/evolve_v3.py table: per run the starts beaten and the median ratio of the first cycles, paired
+    by start; over the runs the mean median ratio with its t-interval."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("evolve_v3", pathlib.Path(__file__).parent.parent / "scripts" / "evolve_v3.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    for seed, gain in ((1, 1.1), (2, 1.3)):
+        run = tmp_path / f"seed{seed}"
+        run.mkdir()
+        (run / "run.json").write_text(json.dumps({"config": {"seed": seed}}))
+        rows = [{"champion": {"first_cycle_power": gain * w}, "hand_written": {"first_cycle_power": w}}
+                for w in (1000.0, 1500.0, 2000.0)]
+        rows[0]["champion"]["first_cycle_power"] = 900.0  # one start lost
+        summary = {who: {"first_cycle_power": 1.0, "crashes": 0} for who in ("champion", "hand_written")}
+        (run / "assessment.json").write_text(json.dumps({"rows": rows, "summary": summary}))
+    assert script.main(["table", str(tmp_path / "seed1"), str(tmp_path / "seed2")]) == 0
+    out = capsys.readouterr().out
+    assert "| 2 of 3 | 1.100 | 0.900 |" in out and "| 2 of 3 | 1.300 | 0.900 |" in out
+    assert "mean 1.200, 95 % t-interval -0.071-2.471" in out  # 1.2 +- 12.706 x 0.1
+    assert script.main(["table", str(tmp_path / "nowhere")]) == 2
