@@ -164,7 +164,7 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
         geometry: V3Geometry = V3Geometry(), profile: WindProfile = WindProfile(source="kite"),
         wind_speed: float | None = None, record_every: float = 0.1, observer=None, policy=None,
         control: str = "residual", control_every: int = 5, depower_authority: float = 0.2,
-        max_cycles: int | None = None) -> dict:
+        max_cycles: int | None = None, gusts=None, gust_seed: int = 0) -> dict:
     """Fly the module docstring's pumping cycles for `seconds` from `cycle`'s start, in its wind (its mean
     reference wind, `profile` carrying it over heights) or, given `wind_speed` (m/s at the profile's
     reference height), in that wind along +x. Returns samples every `record_every` s (time, phase,
@@ -179,7 +179,12 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     (1, n) (v3_readings); its outputs o in (-0.5, 0.5) are held in between. Steering: 2 o_0 x
     steering_limit, added to the tracker's command ('residual', the sum within the tracker's range) or
     alone ('network'). Depower: the phase's setting + 2 o_1 x depower_authority, within [0, 1] of the tape.
-    max_cycles: stop at that many returns to min_length (cycle_starts)."""
+    max_cycles: stop at that many returns to min_length (cycle_starts).
+
+    gusts: a kite_mj.wind.Wind of gust presets (e.g. parse_wind("gusty")), None for the steady wind: the
+    wind's speed at the reference height follows that wind's trace for `gust_seed`, made at its own base
+    speed and scaled to this wind (the same relative gusts and lulls at every wind: the gusty preset's
+    +-2.5 m/s of 8 m/s is +-31 %), its direction wander turning this wind's direction."""
     if not seconds > 0:
         raise ValueError(f"seconds must be > 0, got {seconds}")
     if control not in CONTROLS:
@@ -202,7 +207,7 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     qpos0, qvel0, length0 = start_state(kite, cycle, wind * profile.factor(cycle.position[0, 2]),
                                         ReplayConfig().start_alpha)
     # the per-step inputs replay_step reads: the controller below writes step i's just before it
-    inputs = {"wind_ref": np.tile(wind, (n_steps, 1)), "length": np.zeros(n_steps),
+    inputs = {"wind_ref": _gusty(wind, gusts, n_steps, dt, gust_seed), "length": np.zeros(n_steps),
               "depower": np.zeros(n_steps), "steering": np.zeros(n_steps), "target": np.zeros((n_steps, 3)),
               "los": np.zeros(n_steps),  # 0: the tracker aims at the target point
               "steering_offset": np.zeros(n_steps)}
@@ -308,5 +313,21 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
                phase_power={name: energy[k] / time_in[k] if time_in[k] > 0 else math.nan
                             for k, name in ((TRACTION, "traction"), (TRANSITION, "transition"), (REEL_IN, "reel_in"))},
                cycle_starts=np.asarray(cycle_starts) * dt, cycle_energy=np.asarray(cycle_energy), whole_cycles=whole,
-               energy=sum(energy.values()), final_length=length)
+               energy=sum(energy.values()), final_length=length, gusts=None if gusts is None else gusts.name)
     return out
+
+
+def _gusty(wind: np.ndarray, gusts, n_steps: int, dt: float, seed: int) -> np.ndarray:
+    """(n_steps, 3) reference wind: `wind` (3,) at every step, or with `gusts`' relative speed and turn (fly)."""
+    if gusts is None:
+        return np.tile(wind, (n_steps, 1))
+    if gusts.csv_path is not None or not gusts.phases:
+        raise ValueError(f"gusts must be a wind of gust presets (gusty, light, storm, phases of them), not a "
+                         f"recorded trace ({gusts.name})")
+    trace = gusts.trace(n_steps, dt, seed)
+    base = gusts.phases[0][0].base_speed
+    scale = np.hypot(trace[:, 0], trace[:, 1]) / base
+    turn = np.arctan2(trace[:, 1], trace[:, 0])
+    c, s = np.cos(turn), np.sin(turn)
+    return np.stack([scale * (c * wind[0] - s * wind[1]), scale * (s * wind[0] + c * wind[1]), np.zeros(n_steps)],
+                    axis=1)

@@ -2,6 +2,7 @@
 
     python scripts/v3_pumping.py cycles FLIGHTDATA --out results/v3/pumping [--seconds 450] [--processes 2]
     python scripts/v3_pumping.py cycles FLIGHTDATA/20191008_0013.csv.gz --out DIR   # one cycle's start
+    python scripts/v3_pumping.py cycles FLIGHTDATA --out DIR --gusts gusty   # the same winds with gusts
     python scripts/v3_pumping.py curve FLIGHTDATA/20191008_0013.csv.gz --out results/v3/pumping [--speeds 5 6 ... 12]
     python scripts/v3_pumping.py curve FLIGHTDATA/20191008_0013.csv.gz --out results/v3/pumping-scaled \
         --reel-in-reference-wind 6.16
@@ -28,11 +29,13 @@ import csv
 import json
 import pathlib
 import sys
+import zlib
 
 import numpy as np
 
 from kite_mj.checkpoint import atomic_write_text
 from kite_mj.flightdata import PHASE_CODES, cycle_files, cycle_name, load_cycle
+from kite_mj.wind import parse_wind
 from kite_mj.windprofile import WindProfile
 
 
@@ -60,13 +63,20 @@ def _controller_id(path) -> str:
     return hashlib.sha256(pathlib.Path(path).read_bytes()).hexdigest() if path else "hand-written"
 
 
+def _gust_seed(name: str, seed: int) -> int:
+    """The gust trace's seed of a cycle's flight: its own for every cycle, the same on every run."""
+    return seed + zlib.crc32(name.encode())
+
+
 def _one_cycle(job):
     from kite_mj.v3_evolution import fly_controller
 
-    path, seconds, controller = job
+    path, seconds, controller, gusts, gust_seed = job
     cycle = load_cycle(path)
+    wind = {} if gusts is None else {"gusts": parse_wind(gusts), "gust_seed": _gust_seed(cycle.name, gust_seed)}
     return {"cycle": cycle_name(path), "seconds_asked": seconds, **_measured(cycle),
-            **_flight_numbers(fly_controller(cycle, seconds, controller or None)),
+            **_flight_numbers(fly_controller(cycle, seconds, controller or None, **wind)),
+            **({"gusts": gusts, "gust_seed": gust_seed} if gusts is not None else {}),
             **({"controller": _controller_id(controller)} if controller else {})}
 
 
@@ -140,6 +150,9 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     c = sub.add_parser("cycles", help="fly from each cycle's start, in its wind, beside the measured cycle")
     c.add_argument("folder", help="a folder of the flight's cycle files, or one cycle file")
+    c.add_argument("--gusts", help="gusts on each cycle's wind: a gust preset of kite-mj's --wind (gusty, light, "
+                   "storm or phases of them), its relative speed scaled to the cycle's wind (v3_pumping.fly)")
+    c.add_argument("--gust-seed", type=int, default=0, help="with --gusts: added to each cycle's own gust seed")
     k = sub.add_parser("curve", help="the power curve: steady winds at 6 m from one cycle's start")
     k.add_argument("cycle", help="the cycle file whose start state is flown")
     k.add_argument("--speeds", type=float, nargs="+", default=[5, 6, 7, 8, 9, 10, 11, 12], help="winds at 6 m, m/s")
@@ -172,9 +185,13 @@ def main(argv=None) -> int:
         if args.command == "cycles":
             one = pathlib.Path(args.folder)
             files = [one] if one.is_file() else cycle_files(one)
-            jobs = [(cycle_name(p), (str(p), args.seconds, args.controller)) for p in files]
+            if args.gusts is not None:
+                parse_wind(args.gusts)  # a bad name: one line, before any process
+            jobs = [(cycle_name(p), (str(p), args.seconds, args.controller, args.gusts, args.gust_seed))
+                    for p in files]
+            gusts = {"gusts": args.gusts, "gust_seed": args.gust_seed} if args.gusts is not None else {"gusts": None}
             table = _run(jobs, _one_cycle, out / "cycles", "summary.csv", args.processes,
-                         {"model_hash": model_hash, "seconds_asked": args.seconds, **controller})
+                         {"model_hash": model_hash, "seconds_asked": args.seconds, **controller, **gusts})
             flown = [r for r in table if not r["crashed"]]
             ratio = [r["cycle_power_W"] / r["measured_cycle_power_W"] for r in flown if np.isfinite(r["cycle_power_W"])]
             print(f"{len(table)} cycles, {len(table) - len(flown)} crashed; whole-cycle power over the measured "

@@ -1,5 +1,7 @@
 """The V3 flying pumping cycles of its own (kite_mj.v3_pumping): its winch law, phases and bad input."""
 
+import dataclasses
+import math
 import pathlib
 
 import numpy as np
@@ -92,3 +94,27 @@ def test_a_results_folder_of_this_model_is_resumed(tmp_path):
                          capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert "-123.25" in (curve / "curve.csv").read_text() and "wind5:" not in run.stdout  # nothing flown
+
+
+def test_gusts_scale_the_cycles_wind_and_none_is_the_steady_flight():
+    """fly(gusts=...): the constant preset flies the steady wind to the last bit; the gusty preset's relative
+    speed and direction carry over to the cycle's wind (its speed ratio to the mean is the trace's to its
+    8 m/s base); a recorded trace is refused."""
+    from kite_mj.wind import parse_wind
+
+    cycle = load_cycle(DATA)
+    steady = v3_pumping.fly(cycle, 3.0, record_every=DT)
+    same = v3_pumping.fly(cycle, 3.0, record_every=DT, gusts=parse_wind("constant"))
+    np.testing.assert_array_equal(same["force"], steady["force"])
+    wind = np.array([6.0, 2.0, 0.0])
+    gusty = parse_wind("gusty", wander_deg=10.0)
+    trace = gusty.trace(20000, 0.002, 3)
+    made = v3_pumping._gusty(wind, gusty, 20000, 0.002, 3)
+    np.testing.assert_allclose(np.linalg.norm(made, axis=1), np.linalg.norm(trace, axis=1) / 8.0 * np.hypot(6.0, 2.0))
+    turn = np.arctan2(made[:, 1], made[:, 0]) - math.atan2(2.0, 6.0)
+    np.testing.assert_allclose(turn, np.arctan2(trace[:, 1], trace[:, 0]), atol=1e-12)
+    assert np.ptp(np.linalg.norm(made, axis=1)) > 1.0 and np.all(made[:, 2] == 0)
+    flown = v3_pumping.fly(cycle, 3.0, record_every=DT, gusts=gusty, gust_seed=3)
+    assert flown["gusts"] == gusty.name and not np.array_equal(flown["force"], steady["force"])
+    with pytest.raises(ValueError, match="not a recorded trace"):
+        v3_pumping._gusty(wind, dataclasses.replace(gusty, phases=(), csv_path="w.csv"), 10, 0.002, 0)
