@@ -556,6 +556,8 @@ def cmd_evolve(args) -> int:
 def cmd_view(args) -> int:
     import os
 
+    if getattr(args, "controller", None):
+        _load_controller(args.controller)  # a wrong file is said first: no screen would not help it
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise ValueError("the viewer needs a screen (no DISPLAY is set); "
                          "kite-mj fly, then kite-mj render, writes an offscreen MP4 video instead")
