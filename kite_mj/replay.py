@@ -366,20 +366,20 @@ def _replay_job(job):
     return replay_file(path, out_dir, config, geometry)
 
 
-def _finished(metrics_path: pathlib.Path, model_hash: str, config: dict) -> dict | None:
+def _earlier_metrics(path: pathlib.Path, model_hash: str, config: dict) -> dict | None:
     """A cycle's metrics already in a summary's folder, or None (none yet, or written before summaries
     resumed); an error if they were replayed otherwise (another model, other settings, part of the cycle):
     a folder holds one summary."""
-    if not metrics_path.exists():
+    if not path.exists():
         return None
-    m = json.loads(metrics_path.read_text())
+    m = json.loads(path.read_text())
     if "replay_config" not in m:  # written before summaries resumed (the committed results): replay it again
         return None
     differs = [what for what, ok in (("on another model", m.get("model_hash") == model_hash),
                                      ("with other replay settings", m.get("replay_config") == config),
                                      ("for part of its cycle only", m.get("whole_cycle") is True)) if not ok]
     if differs:
-        raise ValueError(f"{metrics_path} was replayed {' and '.join(differs)}, not as this summary asks: give "
+        raise ValueError(f"{path} was replayed {' and '.join(differs)}, not as this summary asks: give "
                          "another --out folder (a folder holds one summary), or delete the file to replay it")
     return m
 
@@ -404,7 +404,7 @@ def summarize(folder: str | pathlib.Path, out_dir: pathlib.Path, config: ReplayC
     if twice:
         raise ValueError(f"{folder} holds more than one file of cycle {', '.join(twice)} (.csv and .csv.gz?): "
                          "keep one of each, their outputs would overwrite each other")
-    metrics = {p: _finished(metrics_path(out_dir, cycle_name(p)), model_hash, settings) for p in files}
+    metrics = {p: _earlier_metrics(metrics_path(out_dir, cycle_name(p)), model_hash, settings) for p in files}
     jobs = [(p, out_dir, config, geometry) for p in files if metrics[p] is None]
     if processes > 1 and len(jobs) > 1:
         import multiprocessing
