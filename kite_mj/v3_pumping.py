@@ -169,8 +169,9 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     reference wind, `profile` carrying it over heights) or, given `wind_speed` (m/s at the profile's
     reference height), in that wind along +x. Returns samples every `record_every` s (time, phase,
     length, reel_speed, force, and the canopy's position, velocity and steering), each phase's time,
-    winch energy and mean power (phase_power: NaN for a phase not flown), the whole cycles (from the first return to min_length to the last: their number, time
-    and mean power), crashed, diverged; the record's depower is the power tape's setting (0..1).
+    winch energy and mean power (phase_power: NaN for a phase not flown), the whole cycles (from the
+    first return to min_length to the last: their number, time and mean power), crashed, diverged; the
+    record's depower is the power tape's setting (0..1).
     `observer`: as kite_mj.replay.replay's, with the tether's unstretched length per step
     (scripts/measure_v3_energy.py).
 
