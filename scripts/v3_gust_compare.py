@@ -1,0 +1,69 @@
+"""The V3's hand-written controller and an evolved one, steady wind against gusts, on the same cycle starts.
+
+    python scripts/v3_gust_compare.py results/v3/gusts results/v3/evolved-steering/assessment.json
+
+GUSTS: a folder with `hand-written/cycles/` and `CONTROLLER/cycles/` (scripts/v3_pumping.py cycles --gusts,
+one JSON a cycle start, 300 s; CONTROLLER: the other subfolder's name); ASSESSMENT: the evolved run's
+assessment.json (scripts/evolve_v3.py assess, the same starts in the steady wind, 300 s, both controllers).
+Over the assessment's starts (those the run did not train on) prints, per controller and wind, the crashes,
+the median whole-cycle power (over the flights that closed one) and reel-out power; then, in gusts, the
+evolved controller against the hand-written one start by start.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import sys
+
+import numpy as np
+
+
+def _median(values) -> float:
+    finite = [v for v in values if np.isfinite(v)]
+    return float(np.median(finite)) if finite else float("nan")
+
+
+def main(argv=None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 2:
+        print(__doc__, file=sys.stderr)
+        return 2
+    gusts, assessment = pathlib.Path(args[0]), pathlib.Path(args[1])
+    steady = {r["cycle"]: r for r in json.loads(assessment.read_text())["rows"]}
+    names = sorted(steady)
+    evolved = [d.name for d in sorted(gusts.iterdir()) if d.is_dir() and d.name != "hand-written"]
+    if len(evolved) != 1:
+        print(f"error: {gusts} must hold hand-written/ and one evolved controller's folder, got {evolved}",
+              file=sys.stderr)
+        return 2
+    gusty = {}
+    for who in ("hand-written", evolved[0]):
+        rows = {p.stem: json.loads(p.read_text()) for p in (gusts / who / "cycles").glob("*.json")}
+        missing = [n for n in names if n not in rows]
+        if missing:
+            print(f"error: {gusts / who} has no gusty flight from {', '.join(missing)}", file=sys.stderr)
+            return 2
+        gusty[who] = rows
+    print(f"{len(names)} cycle starts, 300 s each:")
+    print("| controller | wind | crashes | whole cycles (kW, median) | closed one | reel-out (kW, median) |")
+    print("|---|---|---|---|---|---|")
+    for who, key in (("hand-written", "hand_written"), (evolved[0], "champion")):
+        s = [steady[n][key] for n in names]
+        g = [gusty[who][n] for n in names]
+        print(f"| {who} | steady | {sum(r['crashed'] for r in s)} | {_median([r['whole_cycle_power'] for r in s]) / 1e3:.2f} | "
+              f"{sum(np.isfinite(r['whole_cycle_power']) for r in s)} | {_median([r['reel_out_power'] for r in s]) / 1e3:.2f} |")
+        print(f"| {who} | gusts | {sum(r['crashed'] for r in g)} | {_median([r['cycle_power_W'] for r in g]) / 1e3:.2f} | "
+              f"{sum(np.isfinite(r['cycle_power_W']) for r in g)} | {_median([r['reel_out_power_W'] for r in g]) / 1e3:.2f} |")
+    h, c = gusty["hand-written"], gusty[evolved[0]]
+    both = [n for n in names if np.isfinite(h[n]["cycle_power_W"]) and np.isfinite(c[n]["cycle_power_W"])]
+    whole = np.array([c[n]["cycle_power_W"] / h[n]["cycle_power_W"] for n in both])
+    reel_out = np.array([c[n]["reel_out_power_W"] / h[n]["reel_out_power_W"] for n in names])
+    print(f"in gusts, {evolved[0]} over the hand-written controller: whole cycles better on {(whole > 1).sum()} of the "
+          f"{len(both)} starts where both closed one (median ratio {np.median(whole):.3f}, {whole.min():.3f}-"
+          f"{whole.max():.3f}); reel-out better on {(reel_out > 1).sum()} of {len(names)} (median {np.median(reel_out):.3f})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
