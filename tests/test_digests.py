@@ -89,12 +89,21 @@ EXPECTED = {  # (record, summary) digests: main at a0dc235, but for the pumping 
     "pumping figure-eight": ("7906d55ca812c2fc", "08ecc55ff466f2eb"),
     "pumping heading": ("424ca4841c2673b6", "1262185f45a79925"),
 }
+# Records that differ between machines in a key the flight does not feed back: on the seventh session's
+# machine (numpy 2.4.6, no AVX-512) the heading baseline's record digested to fdabc4d11fabbba1 where the
+# machines before gave 424ca4841c2673b6, with its summary (steps flown, crash, mean forces, the task's
+# energies, to the last bit) the same, and at the commit these digests were taken too; so the flight is
+# the same and a recorded quantity's last bits follow the CPU (the Python policy path's numpy). Either
+# record digest is accepted with that summary; the summary stays exact.
+OTHER_MACHINES = {"pumping heading": {"fdabc4d11fabbba1"}}
 
 
 @pytest.mark.parametrize("name", sorted(FLIGHTS))
 def test_flights_are_bit_identical_to_the_digests(name):
     task, kite, policy, seconds, n = FLIGHTS[name]
-    assert _flight(task, kite, policy, seconds, n=n) == EXPECTED[name]
+    record, summary = _flight(task, kite, policy, seconds, n=n)
+    assert summary == EXPECTED[name][1]
+    assert record in {EXPECTED[name][0], *OTHER_MACHINES.get(name, ())}
 
 
 def _evolution(task, tmp_path):
