@@ -343,6 +343,13 @@ def _row(m: dict) -> dict:
             "crashed": bool(m["crashed"] or m["diverged"]), "wall_s": m["wall_seconds"]}
 
 
+def _median(values) -> float:
+    """The median of the finite values; NaN, without numpy's warning, when there are none (a folder of
+    stretches with no reel-in)."""
+    finite = [v for v in values if math.isfinite(v)]
+    return float(np.median(finite)) if finite else math.nan
+
+
 def headline(rows: list[dict]) -> dict:
     """The targets' measures over the rows (_row): shares within tolerance and medians."""
     share = lambda key, tol: float(np.mean([abs(r[key]) <= tol for r in rows]))
@@ -352,10 +359,10 @@ def headline(rows: list[dict]) -> dict:
         "reel_out_energy_within_10pct": share("reel_out_energy_err", TARGETS["reel_out_energy"]),
         "reel_in_energy_within_15pct": share("reel_in_energy_err", TARGETS["reel_in_energy"]),
         "reel_in_force_within_15pct": share("reel_in_force_err", 0.15),
-        "median_reel_out_correlation": float(np.nanmedian([r["reel_out_correlation"] for r in rows])),
-        "median_path_deg": float(np.nanmedian([r["path_deg"] for r in rows])),
-        "median_abs_reel_out_force_err": float(np.nanmedian([abs(r["reel_out_force_err"]) for r in rows])),
-        "median_abs_reel_in_force_err": float(np.nanmedian([abs(r["reel_in_force_err"]) for r in rows])),
+        "median_reel_out_correlation": _median([r["reel_out_correlation"] for r in rows]),
+        "median_path_deg": _median([r["path_deg"] for r in rows]),
+        "median_abs_reel_out_force_err": _median([abs(r["reel_out_force_err"]) for r in rows]),
+        "median_abs_reel_in_force_err": _median([abs(r["reel_in_force_err"]) for r in rows]),
         "crashed": int(sum(r["crashed"] for r in rows)),
         "median_wall_s": float(np.median([r["wall_s"] for r in rows])),
     }
