@@ -37,6 +37,7 @@ import numpy as np
 from kite_mj.checkpoint import atomic_write_text
 from kite_mj.flightdata import SAMPLE_TIME, FlightCycle, cycle_metrics, load_cycle
 from kite_mj.sim import KiteSim
+from kite_mj.stats import finite_median
 from kite_mj.tasks.replay import ReplayRun
 from kite_mj.v3 import V3Geometry, V3Kite
 from kite_mj.windprofile import WindProfile, reference_speed
@@ -343,13 +344,6 @@ def _row(m: dict) -> dict:
             "crashed": bool(m["crashed"] or m["diverged"]), "wall_s": m["wall_seconds"]}
 
 
-def _median(values) -> float:
-    """The median of the finite values; NaN, without numpy's warning, when there are none (a folder of
-    stretches with no reel-in)."""
-    finite = [v for v in values if math.isfinite(v)]
-    return float(np.median(finite)) if finite else math.nan
-
-
 def headline(rows: list[dict]) -> dict:
     """The targets' measures over the rows (_row): shares within tolerance and medians."""
     share = lambda key, tol: float(np.mean([abs(r[key]) <= tol for r in rows]))
@@ -359,10 +353,10 @@ def headline(rows: list[dict]) -> dict:
         "reel_out_energy_within_10pct": share("reel_out_energy_err", TARGETS["reel_out_energy"]),
         "reel_in_energy_within_15pct": share("reel_in_energy_err", TARGETS["reel_in_energy"]),
         "reel_in_force_within_15pct": share("reel_in_force_err", 0.15),
-        "median_reel_out_correlation": _median([r["reel_out_correlation"] for r in rows]),
-        "median_path_deg": _median([r["path_deg"] for r in rows]),
-        "median_abs_reel_out_force_err": _median([abs(r["reel_out_force_err"]) for r in rows]),
-        "median_abs_reel_in_force_err": _median([abs(r["reel_in_force_err"]) for r in rows]),
+        "median_reel_out_correlation": finite_median([r["reel_out_correlation"] for r in rows]),
+        "median_path_deg": finite_median([r["path_deg"] for r in rows]),
+        "median_abs_reel_out_force_err": finite_median([abs(r["reel_out_force_err"]) for r in rows]),
+        "median_abs_reel_in_force_err": finite_median([abs(r["reel_in_force_err"]) for r in rows]),
         "crashed": int(sum(r["crashed"] for r in rows)),
         "median_wall_s": float(np.median([r["wall_s"] for r in rows])),
     }

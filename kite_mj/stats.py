@@ -24,6 +24,13 @@ from scipy import stats
 EXACT_SPLITS = 200_000  # 10 + 10 runs have 184,756 splits, 10 pairs 1,024 sign flips: both exact
 
 
+def finite_median(values) -> float:
+    """The median of the finite values; NaN, without numpy's warning, when there are none (every flight
+    crashed, or no cycle had that phase)."""
+    finite = [v for v in values if math.isfinite(v)]
+    return float(np.median(finite)) if finite else math.nan
+
+
 def wilson_interval(successes: int, n: int) -> tuple[float, float]:
     """95 % Wilson score interval of a binomial rate (E. B. Wilson, 1927)."""
     if n <= 0:

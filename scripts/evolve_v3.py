@@ -27,6 +27,7 @@ import numpy as np
 from kite_mj.checkpoint import CheckpointError, atomic_write_text
 from kite_mj.controllers import load_controller
 from kite_mj.flightdata import cycle_files, cycle_name
+from kite_mj.stats import finite_median
 from kite_mj.v3_evolution import V3Evolution, V3EvolutionConfig, assess
 
 
@@ -86,12 +87,6 @@ def _run(args) -> int:
     return 0
 
 
-def _median(values) -> float:
-    """The median of the finite values; NaN (no warning) when there are none, as when every flight crashed."""
-    finite = [v for v in values if math.isfinite(v)]
-    return float(np.median(finite)) if finite else math.nan
-
-
 def _assess(args) -> int:
     for needed in ("run.json", "champion.json"):
         if not (args.run / needed).is_file():
@@ -106,11 +101,11 @@ def _assess(args) -> int:
     keys = ("whole_cycle_power", "first_cycle_power", "reel_out_power", "reel_in_power")
     summary = {}
     for who in ("champion", "hand_written"):
-        summary[who] = {k: _median([r[who][k] for r in rows]) for k in keys}
+        summary[who] = {k: finite_median([r[who][k] for r in rows]) for k in keys}
         summary[who]["crashes"] = int(sum(r[who]["crashed"] for r in rows))
         summary[who]["whole_cycles"] = int(sum(r[who]["whole_cycles"] for r in rows))
     ratio = [r["champion"]["first_cycle_power"] / r["hand_written"]["first_cycle_power"] for r in rows]
-    summary["first_cycle_ratio_median"] = _median(ratio)
+    summary["first_cycle_ratio_median"] = finite_median(ratio)
     report = {"cycles": len(rows), "seconds": args.seconds, "summary": summary, "rows": rows,
               "command": f"python scripts/evolve_v3.py assess FLIGHTDATA {args.run} --seconds {args.seconds:g}"}
     atomic_write_text(args.run / "assessment.json", json.dumps(report, indent=1) + "\n")

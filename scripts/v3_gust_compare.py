@@ -18,10 +18,7 @@ import sys
 
 import numpy as np
 
-
-def _median(values) -> float:
-    finite = [v for v in values if np.isfinite(v)]
-    return float(np.median(finite)) if finite else float("nan")
+from kite_mj.stats import finite_median
 
 
 def main(argv=None) -> int:
@@ -51,10 +48,10 @@ def main(argv=None) -> int:
     for who, key in (("hand-written", "hand_written"), (evolved[0], "champion")):
         s = [steady[n][key] for n in names]
         g = [gusty[who][n] for n in names]
-        print(f"| {who} | steady | {sum(r['crashed'] for r in s)} | {_median([r['whole_cycle_power'] for r in s]) / 1e3:.2f} | "
-              f"{sum(np.isfinite(r['whole_cycle_power']) for r in s)} | {_median([r['reel_out_power'] for r in s]) / 1e3:.2f} |")
-        print(f"| {who} | gusts | {sum(r['crashed'] for r in g)} | {_median([r['cycle_power_W'] for r in g]) / 1e3:.2f} | "
-              f"{sum(np.isfinite(r['cycle_power_W']) for r in g)} | {_median([r['reel_out_power_W'] for r in g]) / 1e3:.2f} |")
+        print(f"| {who} | steady | {sum(r['crashed'] for r in s)} | {finite_median([r['whole_cycle_power'] for r in s]) / 1e3:.2f} | "
+              f"{sum(np.isfinite(r['whole_cycle_power']) for r in s)} | {finite_median([r['reel_out_power'] for r in s]) / 1e3:.2f} |")
+        print(f"| {who} | gusts | {sum(r['crashed'] for r in g)} | {finite_median([r['cycle_power_W'] for r in g]) / 1e3:.2f} | "
+              f"{sum(np.isfinite(r['cycle_power_W']) for r in g)} | {finite_median([r['reel_out_power_W'] for r in g]) / 1e3:.2f} |")
     h, c = gusty["hand-written"], gusty[evolved[0]]
     both = [n for n in names if np.isfinite(h[n]["cycle_power_W"]) and np.isfinite(c[n]["cycle_power_W"])]
     whole = np.array([c[n]["cycle_power_W"] / h[n]["cycle_power_W"] for n in both])
