@@ -244,7 +244,8 @@ def cmd_fly(args) -> int:
     from kite_mj.sim import steps
 
     out = _out_path(args.out, "flight.npz", (".npz",))
-    if out.exists() and not args.force:
+    replacing = out.exists()
+    if replacing and not args.force:
         try:
             _load_npz(str(out))
         except ValueError:
@@ -263,7 +264,8 @@ def cmd_fly(args) -> int:
     record = dict(flight.record, wind_name=np.array(wind.name), steering=np.array(what), seed=np.array(args.seed),
                   task=np.array(task.name))
     np.savez_compressed(out, **record)
-    print(f"{what}, task {task.name}, wind {wind.name}, seed {args.seed}: wrote {out}")
+    print(f"{what}, task {task.name}, wind {wind.name}, seed {args.seed}: wrote {out}"
+          + (" (it replaced the file there)" if replacing else ""))
     for line in _analysis_lines(record):
         print("  " + line)
     residual = float(record.get("ledger_residual_fraction", np.zeros(1))[0])

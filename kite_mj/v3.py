@@ -125,8 +125,11 @@ class V3Geometry:
     # 0.75, 0.875, (0.19, 0.75) gave the smallest sum of the reel-out and reel-in force errors on cycles 13
     # and 43 (docs/v3.md, "What was fitted"). The 27 other cycles did not.
     rig_trim: float = 0.19
-    # Tether: 10 mm Dyneema SK78, 724 kg/m^3, E = 0.85 GPa (flight data README; EKF-AWE). Damping per unit
-    # length: KiteModels.jl's 473 N s for its 4 mm tether, scaled by the cross-section (10/4)^2.
+    # Tether: 10 mm Dyneema SK78, 724 kg/m^3, E = 0.85 GPa (flight data README; EKF-AWE's as-flown
+    # configuration). The flight's own stretch says stiffer (EA above about 170 kN, not 66.8), but the
+    # rig trim and the load drag were fitted on this one, and a stiffer tether without a refit fits
+    # worse (docs/v3.md, "The force's swings"): kept until a refit. Damping per unit length:
+    # KiteModels.jl's 473 N s for its 4 mm tether, scaled by the cross-section (10/4)^2.
     # CD 0.958 (KiteModels.jl's cd_tether).
     tether_diameter: float = 0.010
     tether_density: float = 724.0

@@ -169,7 +169,9 @@ def test_outputs_go_where_asked_and_no_user_file_is_overwritten(tmp_path, capsys
     assert main(["fly", "--duration", "0.2", "--out", "new/"]) == 0
     assert "wrote new/flight.npz" in capsys.readouterr().out and (tmp_path / "new" / "flight.npz").is_file()
     assert main(["fly", "--duration", "0.2", "--out", "new"]) == 0  # an existing folder: flight.npz in it
+    capsys.readouterr()
     assert main(["fly", "--duration", "0.2", "--out", "new/flight.npz"]) == 0  # a flight record is replaced
+    assert "wrote new/flight.npz (it replaced the file there)" in capsys.readouterr().out
     (tmp_path / "mine.npz").write_text("mine")
     assert main(["fly", "--duration", "0.2", "--out", "mine.npz"]) == 2
     assert (tmp_path / "mine.npz").read_text() == "mine"
