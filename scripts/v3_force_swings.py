@@ -14,8 +14,12 @@ so the cycle's trends drop out and the figure-eights' swings stay):
    the measured and with the replayed velocity) with the vertical speed, the tangential speed, the radial
    speed, the elevation and the absolute azimuth; the lag at which the airspeed best follows the sink
    rate (-vz); and the force's correlation with the measured reel speed.
+3. The replayed kite's speed damping, on the first cycle given: the replay flown to --kick-at s (mid
+   reel-out), there every particle but the tether's nodes (the canopy and the KCU) is given 2 m/s more
+   along the canopy's velocity, and the speed's excess over the same replay unkicked is printed every
+   0.1 s: how fast the model's speed along its path settles.
 
-Run: python scripts/v3_force_swings.py FLIGHTDATA [--cycles 13,52,70]
+Run: python scripts/v3_force_swings.py FLIGHTDATA [--cycles 13,52,70] [--kick-at 40]
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ import numpy as np
 
 from kite_mj.flightdata import REEL_OUT, cycle_files, load_cycle
 from kite_mj.replay import ReplayConfig, replay
-from kite_mj.v3 import V3Geometry
+from kite_mj.v3 import V3Geometry, V3Kite
 
 WINDOW = 200  # samples: 20 s at 10 Hz
 
@@ -105,10 +109,44 @@ def swing_study(cycle) -> None:
         print(f"  the {who} airspeed follows the sink rate best {lag:+.1f} s later (correlation {c:+.2f})")
 
 
+class Kick:
+    """A replay observer that adds `dv` m/s along the canopy's velocity to the canopy's and the KCU's
+    particles before step `step` (kite_mj.replay.replay's observer)."""
+
+    def __init__(self, sim, run, members: list[int], step: int, dv: float):
+        self.sim, self.run, self.members, self.step, self.dv = sim, run, members, step, dv
+
+    def before(self, i: int) -> None:
+        if i == self.step:
+            _, velocity = self.run.canopy()
+            push = self.dv * velocity / np.linalg.norm(velocity)
+            for k in self.members:
+                self.sim.qvel[0, 3 * k:3 * k + 3] += push
+
+    def after(self, i: int) -> None:
+        pass
+
+
+def kick_study(cycle, at: float, dv: float = 2.0, seconds: float = 2.5) -> np.ndarray:
+    """(n,) m/s: the kicked replay's canopy speed less the unkicked one's, every 0.1 s from the kick (part 3)."""
+    geometry = V3Geometry()
+    nodes = {int(k) for k in V3Kite.build(geometry).chain_nodes[1:-1]}
+    members = [k for k in range(geometry.n_particles) if k not in nodes]
+    step = int(round(at / geometry.timestep)) + 1  # just after the sample at `at`
+    speeds = []
+    for push in (0.0, dv):
+        rec = replay(cycle, ReplayConfig(), geometry, seconds=at + seconds + 0.2,
+                     observer=lambda sim, run, length: Kick(sim, run, members, step, push)).samples
+        speeds.append(np.linalg.norm(rec["velocity"], axis=1))
+    first = int(round(at / 0.1)) + 1
+    return (speeds[1] - speeds[0])[first:first + int(round(seconds / 0.1))]
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("flightdata", help="the folder of the flight's cycle files")
     p.add_argument("--cycles", default="13,52,70", help="the cycles to replay for part 2, by number")
+    p.add_argument("--kick-at", type=float, default=40.0, help="part 3's kick, s from the first cycle's start")
     args = p.parse_args()
     model_ea = V3Geometry().tether_stiffness
     files = cycle_files(args.flightdata)
@@ -126,11 +164,13 @@ def main() -> None:
     print(f"median EA {np.nanmedian(ea) / 1e3:.0f} kN ({np.sum(np.isnan(ea))} cycles with no positive slope); "
           f"the measured swings are {ratio.min():.2f}-{ratio.max():.2f} of the stretch the model's EA gives")
     print("\n2. The kinematics (high-passed correlations over the reel-out)")
-    wanted = {int(c) for c in args.cycles.split(",")}
-    for path in files:
-        cycle = load_cycle(path)
-        if int(cycle.name.split("_")[-1]) in wanted:
-            swing_study(cycle)
+    wanted = [int(c) for c in args.cycles.split(",")]
+    chosen = [load_cycle(p) for p in files if int(load_cycle(p).name.split("_")[-1]) in wanted]
+    for cycle in chosen:
+        swing_study(cycle)
+    excess = kick_study(chosen[0], args.kick_at)
+    print(f"\n3. {chosen[0].name}, kicked +2 m/s at {args.kick_at:g} s: the speed's excess every 0.1 s after, m/s")
+    print("  " + " ".join(f"{x:+.2f}" for x in excess))
 
 
 if __name__ == "__main__":
