@@ -17,7 +17,8 @@ so the cycle's trends drop out and the figure-eights' swings stay):
 3. The replayed kite's speed damping, on the first cycle given: the replay flown to --kick-at s (mid
    reel-out), there every particle but the tether's nodes (the canopy and the KCU) is given 2 m/s more
    along the canopy's velocity, and the speed's excess over the same replay unkicked is printed every
-   0.1 s: how fast the model's speed along its path settles.
+   0.1 s (how fast the model's speed along its path settles), with the change of the applied forces along
+   the kick on the canopy and on the KCU 10 ms after it (what slows them).
 
 Run: python scripts/v3_force_swings.py FLIGHTDATA [--cycles 13,52,70] [--kick-at 40]
 """
@@ -111,35 +112,49 @@ def swing_study(cycle) -> None:
 
 class Kick:
     """A replay observer that adds `dv` m/s along the canopy's velocity to the canopy's and the KCU's
-    particles before step `step` (kite_mj.replay.replay's observer)."""
+    particles before step `step` (kite_mj.replay.replay's observer), and keeps the applied forces (aero,
+    drags, tether) along that direction on the canopy and on the KCU `probe` steps later."""
 
-    def __init__(self, sim, run, members: list[int], step: int, dv: float):
-        self.sim, self.run, self.members, self.step, self.dv = sim, run, members, step, dv
+    def __init__(self, sim, run, members: list[int], kcu: int, step: int, dv: float, probe: int = 5):
+        self.sim, self.run, self.members, self.kcu, self.step, self.dv = sim, run, members, kcu, step, dv
+        self.probe, self.along, self.forces = probe, None, None
 
     def before(self, i: int) -> None:
         if i == self.step:
             _, velocity = self.run.canopy()
-            push = self.dv * velocity / np.linalg.norm(velocity)
+            self.along = velocity / np.linalg.norm(velocity)
             for k in self.members:
-                self.sim.qvel[0, 3 * k:3 * k + 3] += push
+                self.sim.qvel[0, 3 * k:3 * k + 3] += self.dv * self.along
+        elif i == self.step + self.probe:
+            f = self.sim.applied[0].reshape(-1, 3) @ self.along
+            self.forces = (float(sum(f[k] for k in self.members if k != self.kcu)), float(f[self.kcu]))
 
     def after(self, i: int) -> None:
         pass
 
 
-def kick_study(cycle, at: float, dv: float = 2.0, seconds: float = 2.5) -> np.ndarray:
-    """(n,) m/s: the kicked replay's canopy speed less the unkicked one's, every 0.1 s from the kick (part 3)."""
+def kick_study(cycle, at: float, dv: float = 2.0, seconds: float = 2.5) -> tuple[np.ndarray, tuple]:
+    """Part 3: ((n,) m/s, the kicked replay's canopy speed less the unkicked one's every 0.1 s from the kick;
+    (canopy, KCU) N, the change of the applied force along the kick 10 ms after it)."""
     geometry = V3Geometry()
-    nodes = {int(k) for k in V3Kite.build(geometry).chain_nodes[1:-1]}
+    chain = V3Kite.build(geometry).chain_nodes
+    nodes, kcu = {int(k) for k in chain[1:-1]}, int(chain[-1])
     members = [k for k in range(geometry.n_particles) if k not in nodes]
     step = int(round(at / geometry.timestep)) + 1  # just after the sample at `at`
-    speeds = []
+    speeds, forces = [], []
     for push in (0.0, dv):
-        rec = replay(cycle, ReplayConfig(), geometry, seconds=at + seconds + 0.2,
-                     observer=lambda sim, run, length: Kick(sim, run, members, step, push)).samples
+        kicks = []
+
+        def observer(sim, run, length):
+            kicks.append(Kick(sim, run, members, kcu, step, push))
+            return kicks[-1]
+
+        rec = replay(cycle, ReplayConfig(), geometry, seconds=at + seconds + 0.2, observer=observer).samples
         speeds.append(np.linalg.norm(rec["velocity"], axis=1))
+        forces.append(kicks[-1].forces)
     first = int(round(at / 0.1)) + 1
-    return (speeds[1] - speeds[0])[first:first + int(round(seconds / 0.1))]
+    change = tuple(b - a for a, b in zip(*forces))
+    return (speeds[1] - speeds[0])[first:first + int(round(seconds / 0.1))], change
 
 
 def main() -> None:
@@ -168,10 +183,11 @@ def main() -> None:
     chosen = [load_cycle(p) for p in files if int(load_cycle(p).name.split("_")[-1]) in wanted]
     for cycle in chosen:
         swing_study(cycle)
-    excess = kick_study(chosen[0], args.kick_at)
+    excess, (canopy, kcu) = kick_study(chosen[0], args.kick_at)
     print(f"\n3. {chosen[0].name}, kicked +2 m/s at {args.kick_at:g} s: the speed's excess every 0.1 s after, m/s")
     print("  " + " ".join(f"{x:+.2f}" for x in excess))
-
+    print(f"  10 ms after the kick the applied force along it changed by {canopy:+.0f} N on the canopy, "
+          f"{kcu:+.0f} N on the KCU")
 
 if __name__ == "__main__":
     main()
