@@ -87,6 +87,9 @@ def swing_study(cycle) -> None:
     """Part 2 for one cycle, printed."""
     result = replay(cycle, ReplayConfig())
     s, rec = reel_out(cycle), result.samples
+    if not np.isfinite(rec["ground_force"][s]).all():
+        print(f"\n{cycle.name}: the replay crashed or diverged before the reel-out's end: no swings to compare")
+        return
     wind = rec["wind"][s]
     measured = kinematics(cycle.position[s], cycle.velocity[s], wind)
     replayed = kinematics(rec["position"][s], rec["velocity"][s], wind)
