@@ -6,7 +6,8 @@ so the cycle's trends drop out and the figure-eights' swings stay):
 1. The tether's stretch, from the data alone, every cycle of FLIGHTDATA: the kite's distance from the
    ground station less the reeled-out length (the reel speed integrated from the cycle's start, so up to a
    constant) is the tether's stretch plus its sag, the bridle and the sensors' errors. Its swings are
-   regressed on tension x distance: a tether of axial stiffness EA stretches by T L / EA. Printed: the
+   regressed on tension x length: a tether of axial stiffness EA stretches by T L / EA, L the unstretched
+   length, distance / (1 + T / EA). Printed: the
    slope as an EA, the correlation, the swings' standard deviation and what the model's EA would make of
    the measured tension alone.
 2. The kinematics, on the cycles given (replayed on the default model, `kite-mj replay`'s settings): the
@@ -56,8 +57,11 @@ def stretch_study(cycle, model_ea: float) -> dict:
     reeled = np.concatenate([[0.0], np.cumsum(cycle.reel_speed[:-1] * np.diff(cycle.time))])
     s = reel_out(cycle)
     residual = high_pass((cycle.distance - reeled)[s])
-    load = high_pass((cycle.ground_force * cycle.distance)[s])  # N m
-    slope = float(np.dot(load, residual) / np.dot(load, load))  # m per N m = 1 / EA
+    tension, distance = cycle.ground_force[s], cycle.distance[s]
+    slope = 0.0  # m per N m = 1 / EA; the unstretched length is distance / (1 + T / EA): a few rounds
+    for _ in range(4):
+        load = high_pass(tension * distance / (1.0 + tension * max(slope, 0.0)))  # T L, N m
+        slope = float(np.dot(load, residual) / np.dot(load, load))
     return {"ea_N": 1.0 / slope if slope > 0 else float("nan"), "correlation": float(np.corrcoef(load, residual)[0, 1]),
             "residual_std_m": float(residual.std()), "model_stretch_std_m": float(load.std() / model_ea)}
 

@@ -1,6 +1,7 @@
 """The V3 model (kite_mj.v3), its tether chain (kite_mj.tether_chain) and wind profile (kite_mj.windprofile)."""
 
 import math
+import pathlib
 
 import numpy as np
 import pytest
@@ -228,3 +229,30 @@ def test_v3_default_model_is_the_one_the_committed_results_flew():
     assert tuple(undamped.model.tendon_solref_lim[rear]) == V3Geometry().solref
     assert undamped.model_hash != default.model_hash
     assert V3Kite.build(V3Geometry(timestep=0.004)).model_hash != default.model_hash
+
+
+def test_the_stretch_study_recovers_a_known_tether_stiffness():
+    """scripts/v3_force_swings.py part 1 on a synthetic reel-out: the kite's distance is the reeled-out length
+    plus the stretch T L / EA; the regression of its swings on T x L gives EA back, and the stretch the
+    model's EA would make of the same tension is what it says."""
+    import dataclasses
+    import importlib.util
+
+    path = pathlib.Path(__file__).parent.parent / "scripts" / "v3_force_swings.py"
+    spec = importlib.util.spec_from_file_location("v3_force_swings", path)
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    cycle, _, _ = _gusty_cycle()
+    t = cycle.time
+    reel = 1.0 + 0.2 * np.sin(2 * math.pi * t / 10.0)
+    tension = 3000.0 + 800.0 * np.sin(2 * math.pi * t / 10.0 + 0.7) + 300.0 * np.sin(2 * math.pi * t / 4.0)
+    reeled = 240.0 + np.concatenate([[0.0], np.cumsum(reel[:-1] * np.diff(t))])
+    for ea in (66.8e3, 400e3):
+        distance = reeled * (1.0 + tension / ea)
+        direction = cycle.position / np.linalg.norm(cycle.position, axis=1, keepdims=True)
+        c = dataclasses.replace(cycle, position=direction * distance[:, None], ground_force=tension, reel_speed=reel)
+        r = script.stretch_study(c, 66.8e3)
+        assert r["ea_N"] == pytest.approx(ea, rel=0.03) and r["correlation"] > 0.99
+        assert r["model_stretch_std_m"] == pytest.approx(r["residual_std_m"] * ea / 66.8e3, rel=0.05)
+    ramp = np.linspace(0.0, 50.0, 1000)
+    assert np.abs(script.high_pass(ramp)[200:-200]).max() < ramp[1] - ramp[0]  # a trend drops out (to half a sample)
