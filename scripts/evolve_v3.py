@@ -124,7 +124,9 @@ def _assess(args) -> int:
 def _table(args) -> int:
     """A markdown row per run (seed): its first cycle's median power against the hand-written controller's on
     the same starts, the starts it beats, the median and least ratio, crashes; then the median ratio's mean
-    over the seeds with its 95 % t-interval, and each seed's Wilcoxon signed-rank p (first cycles, paired)."""
+    over the seeds with its 95 % t-interval, and each seed's Wilcoxon signed-rank p (first cycles, paired).
+    A start on which a controller finished no first cycle (it crashed, or did not return in the time flown)
+    scores 0 W there: a crash is a loss, not a start left out."""
     from scipy import stats
 
     from kite_mj.stats import wilcoxon_signed_rank
@@ -138,14 +140,15 @@ def _table(args) -> int:
             raise ValueError(f"{run} has no assessment.json: assess it first (`assess FLIGHTDATA {run}`)")
         report = json.loads((run / "assessment.json").read_text())
         seed = json.loads((run / "run.json").read_text())["config"]["seed"]
-        pairs = [(r["champion"]["first_cycle_power"], r["hand_written"]["first_cycle_power"]) for r in report["rows"]]
-        pairs = [(a, b) for a, b in pairs if math.isfinite(a) and math.isfinite(b)]
-        ratio = [a / b for a, b in pairs]
+        made = lambda flight: flight["first_cycle_power"] if math.isfinite(flight["first_cycle_power"]) else 0.0
+        pairs = [(made(r["champion"]), made(r["hand_written"])) for r in report["rows"]]
+        pairs = [(a, b) for a, b in pairs if a > 0 or b > 0]  # neither finished one: no comparison
+        ratio = [a / b if b > 0 else math.inf for a, b in pairs]
         _, p_value, _ = wilcoxon_signed_rank([a for a, _ in pairs], [b for _, b in pairs])
         s = report["summary"]
         ratios.append(float(np.median(ratio)))
-        print(f"| {run} | {seed} | {s['champion']['first_cycle_power'] / 1e3:.2f} | "
-              f"{s['hand_written']['first_cycle_power'] / 1e3:.2f} | {sum(r > 1 for r in ratio)} of {len(report['rows'])} | "
+        print(f"| {run} | {seed} | {np.median([a for a, _ in pairs]) / 1e3:.2f} | "
+              f"{np.median([b for _, b in pairs]) / 1e3:.2f} | {sum(r > 1 for r in ratio)} of {len(report['rows'])} | "
               f"{np.median(ratio):.3f} | {min(ratio):.3f} | {p_value:.2g} | {s['champion']['crashes']} |")
     n = len(ratios)
     if n >= 2:

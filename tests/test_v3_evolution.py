@@ -105,7 +105,7 @@ def test_the_fitness_rules():
 
 def test_the_seeds_table_pairs_each_start_and_gives_the_interval(tmp_path, capsys):
     """scripts/evolve_v3.py table: per run the starts beaten and the median ratio of the first cycles, paired
-    by start; over the runs the mean median ratio with its t-interval."""
+    by start, a crash scoring 0 W; over the runs the mean median ratio with its t-interval."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("evolve_v3", pathlib.Path(__file__).parent.parent / "scripts" / "evolve_v3.py")
@@ -124,4 +124,9 @@ def test_the_seeds_table_pairs_each_start_and_gives_the_interval(tmp_path, capsy
     out = capsys.readouterr().out
     assert "| 2 of 3 | 1.100 | 0.900 |" in out and "| 2 of 3 | 1.300 | 0.900 |" in out
     assert "mean 1.200, 95 % t-interval -0.071-2.471" in out  # 1.2 +- 12.706 x 0.1
+    report = json.loads((tmp_path / "seed2" / "assessment.json").read_text())
+    report["rows"][2]["champion"]["first_cycle_power"] = float("nan")  # crashed before its first cycle ended
+    (tmp_path / "seed2" / "assessment.json").write_text(json.dumps(report))
+    assert script.main(["table", str(tmp_path / "seed2")]) == 0
+    assert "| 1 of 3 | 0.900 | 0.000 |" in capsys.readouterr().out  # the crash is a loss, not a start left out
     assert script.main(["table", str(tmp_path / "nowhere")]) == 2
