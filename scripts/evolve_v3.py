@@ -104,12 +104,13 @@ def _assess(args) -> int:
         summary[who] = {k: finite_median([r[who][k] for r in rows]) for k in keys}
         summary[who]["crashes"] = int(sum(r[who]["crashed"] for r in rows))
         summary[who]["whole_cycles"] = int(sum(r[who]["whole_cycles"] for r in rows))
-    ratio = [r["champion"]["first_cycle_power"] / r["hand_written"]["first_cycle_power"] for r in rows]
-    summary["first_cycle_ratio_median"] = finite_median(ratio)
+    summary["first_cycle_ratio_median"] = float(np.median([a / b if b > 0 else math.inf
+                                                          for a, b in first_cycle_pairs(rows)]))
     report = {"cycles": len(rows), "seconds": args.seconds, "summary": summary, "rows": rows,
               "command": f"python scripts/evolve_v3.py assess FLIGHTDATA {args.run} --seconds {args.seconds:g}"}
     atomic_write_text(args.run / "assessment.json", json.dumps(report, indent=1) + "\n")
-    print(f"{len(rows)} cycle starts not trained on, {args.seconds:g} s each; medians over the flights:")
+    print(f"{len(rows)} cycle starts not trained on, {args.seconds:g} s each; medians over the flights that made "
+          "each (the crashes and the whole cycles closed are counted beside them):")
     print("| controller | whole-cycle power (kW) | first cycle (kW) | reel-out (kW) | reel-in (kW) | crashes | whole cycles |")
     print("|---|---|---|---|---|---|---|")
     for who in ("champion", "hand_written"):
@@ -117,8 +118,18 @@ def _assess(args) -> int:
         kw = lambda k: "-" if math.isnan(s[k]) else f"{s[k] / 1000:.2f}"
         print(f"| {who} | {kw('whole_cycle_power')} | {kw('first_cycle_power')} | {kw('reel_out_power')} | "
               f"{kw('reel_in_power')} | {s['crashes']} | {s['whole_cycles']} |")
-    print(f"champion / hand-written, first cycle, median: {summary['first_cycle_ratio_median']:.3f}")
+    print(f"champion / hand-written, first cycle, median over the starts (a crash 0 W): "
+          f"{summary['first_cycle_ratio_median']:.3f}")
     return 0
+
+
+def first_cycle_pairs(rows: list[dict]) -> list[tuple[float, float]]:
+    """(champion, hand-written) first-cycle power per start, W. A flight that finished no first cycle (it
+    crashed, or did not return in the time flown) made 0 W there: a crash is a loss, not a start left out.
+    Starts where neither finished one are left out."""
+    made = lambda flight: flight["first_cycle_power"] if math.isfinite(flight["first_cycle_power"]) else 0.0
+    pairs = [(made(r["champion"]), made(r["hand_written"])) for r in rows]
+    return [(a, b) for a, b in pairs if a > 0 or b > 0]
 
 
 def _table(args) -> int:
@@ -140,9 +151,7 @@ def _table(args) -> int:
             raise ValueError(f"{run} has no assessment.json: assess it first (`assess FLIGHTDATA {run}`)")
         report = json.loads((run / "assessment.json").read_text())
         seed = json.loads((run / "run.json").read_text())["config"]["seed"]
-        made = lambda flight: flight["first_cycle_power"] if math.isfinite(flight["first_cycle_power"]) else 0.0
-        pairs = [(made(r["champion"]), made(r["hand_written"])) for r in report["rows"]]
-        pairs = [(a, b) for a, b in pairs if a > 0 or b > 0]  # neither finished one: no comparison
+        pairs = first_cycle_pairs(report["rows"])
         ratio = [a / b if b > 0 else math.inf for a, b in pairs]
         _, p_value, _ = wilcoxon_signed_rank([a for a, _ in pairs], [b for _, b in pairs])
         s = report["summary"]
