@@ -11,7 +11,9 @@ interval, a percentile bootstrap for a difference of medians, and Holm's
 correction for a family of tests.
 
 Each test returns NaN where it cannot say anything (an empty sample, or a
-sample of one where the test needs two).
+sample of one where the test needs two). Past EXACT_SPLITS (e.g. 27 pairs:
+2^27 sign flips) scipy samples the permutations instead: with a fixed seed
+here, so a p printed twice is the same p.
 """
 
 from __future__ import annotations
@@ -22,6 +24,11 @@ import numpy as np
 from scipy import stats
 
 EXACT_SPLITS = 200_000  # 10 + 10 runs have 184,756 splits, 10 pairs 1,024 sign flips: both exact
+
+
+def _permutations() -> stats.PermutationMethod:
+    """scipy's permutation method: exact up to EXACT_SPLITS, a seeded sample of that many beyond."""
+    return stats.PermutationMethod(n_resamples=EXACT_SPLITS, random_state=np.random.default_rng(0))
 
 
 def finite_median(values) -> float:
@@ -58,7 +65,7 @@ def mann_whitney(x, y) -> tuple[float, float]:
     elif min(len(x), len(y)) < 2:  # scipy's permutation needs two a side; count the splits here
         return _mann_whitney_one(x, y)
     else:  # scipy's "exact" ignores ties; the permutation distribution is exact once exhaustive
-        r = stats.mannwhitneyu(x, y, method=stats.PermutationMethod(n_resamples=EXACT_SPLITS))
+        r = stats.mannwhitneyu(x, y, method=_permutations())
     return (float(r.statistic), float(r.pvalue))
 
 
@@ -91,7 +98,7 @@ def wilcoxon_signed_rank(x, y) -> tuple[float, float, int]:
         return (math.nan, math.nan, 0)
     if len(d) == 1:  # two sign flips, each as extreme: p = 1
         return (0.0, 1.0, 1)
-    r = stats.wilcoxon(d, method=stats.PermutationMethod(n_resamples=EXACT_SPLITS))
+    r = stats.wilcoxon(d, method=_permutations())
     return (float(r.statistic), float(r.pvalue), int(len(d)))
 
 

@@ -78,3 +78,15 @@ def test_holm_adjustment_known_values():
     assert holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
     assert holm([0.5, 0.9]) == pytest.approx([1.0, 1.0])  # capped
     assert holm([0.02]) == [0.02] and holm([]) == []
+
+
+def test_a_sampled_permutation_p_is_the_same_each_time(monkeypatch):
+    """Past EXACT_SPLITS scipy samples the sign flips; the seed fixes them, so a table printed twice agrees
+    (2,000 samples here for speed; 27 pairs have 2^27 sign flips)."""
+    import kite_mj.stats
+
+    monkeypatch.setattr(kite_mj.stats, "EXACT_SPLITS", 2000)
+    x = np.random.default_rng(3).normal(1.0, 0.3, 27)
+    y = x - np.random.default_rng(4).normal(0.05, 0.2, 27)
+    first, second = wilcoxon_signed_rank(x, y), wilcoxon_signed_rank(x, y)
+    assert first == second and 0 < first[1] < 1 and first[2] == 27
