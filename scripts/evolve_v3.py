@@ -104,8 +104,7 @@ def _assess(args) -> int:
         summary[who] = {k: finite_median([r[who][k] for r in rows]) for k in keys}
         summary[who]["crashes"] = int(sum(r[who]["crashed"] for r in rows))
         summary[who]["whole_cycles"] = int(sum(r[who]["whole_cycles"] for r in rows))
-    summary["first_cycle_ratio_median"] = float(np.median([a / b if b > 0 else math.inf
-                                                          for a, b in first_cycle_pairs(rows)]))
+    summary["first_cycle_ratio_median"] = float(np.median(first_cycle_ratios(first_cycle_pairs(rows))))
     report = {"cycles": len(rows), "seconds": args.seconds, "summary": summary, "rows": rows,
               "command": f"python scripts/evolve_v3.py assess FLIGHTDATA {args.run} --seconds {args.seconds:g}"}
     atomic_write_text(args.run / "assessment.json", json.dumps(report, indent=1) + "\n")
@@ -132,6 +131,11 @@ def first_cycle_pairs(rows: list[dict]) -> list[tuple[float, float]]:
     return [(a, b) for a, b in pairs if a > 0 or b > 0]
 
 
+def first_cycle_ratios(pairs: list[tuple[float, float]]) -> list[float]:
+    """Champion over hand-written per start (first_cycle_pairs); inf where only the champion made one."""
+    return [a / b if b > 0 else math.inf for a, b in pairs]
+
+
 def _table(args) -> int:
     """A markdown row per run (seed): its first cycle's median power against the hand-written controller's on
     the same starts, the starts it beats, the median and least ratio, crashes; then the median ratio's mean
@@ -152,7 +156,7 @@ def _table(args) -> int:
         report = json.loads((run / "assessment.json").read_text())
         seed = json.loads((run / "run.json").read_text())["config"]["seed"]
         pairs = first_cycle_pairs(report["rows"])
-        ratio = [a / b if b > 0 else math.inf for a, b in pairs]
+        ratio = first_cycle_ratios(pairs)
         _, p_value, _ = wilcoxon_signed_rank([a for a, _ in pairs], [b for _, b in pairs])
         s = report["summary"]
         ratios.append(float(np.median(ratio)))

@@ -30,7 +30,7 @@ import argparse
 
 import numpy as np
 
-from kite_mj.flightdata import REEL_OUT, cycle_files, load_cycle
+from kite_mj.flightdata import REEL_OUT, cycle_files, cycle_name, load_cycle
 from kite_mj.replay import ReplayConfig, replay
 from kite_mj.v3 import V3Geometry, V3Kite
 
@@ -187,7 +187,7 @@ def main() -> None:
           f"the measured swings are {ratio.min():.2f}-{ratio.max():.2f} of the stretch the model's EA gives")
     print("\n2. The kinematics (high-passed correlations over the reel-out)")
     wanted = [int(c) for c in args.cycles.split(",")]
-    chosen = [load_cycle(p) for p in files if int(load_cycle(p).name.split("_")[-1]) in wanted]
+    chosen = [load_cycle(p) for p in files if int(cycle_name(p).split("_")[-1]) in wanted]
     for cycle in chosen:
         swing_study(cycle)
     excess, (canopy, kcu) = kick_study(chosen[0], args.kick_at)
