@@ -131,14 +131,14 @@ def _task(args):
     return make_task(name or "figure8", {**options, **_task_options(getattr(args, "task_option", []))})
 
 
-def _task_options(pairs: list[str]) -> dict:
+def _task_options(pairs: list[str], flag: str = "--task-option") -> dict:
     """--task-option KEY=VALUE pairs as task options: a number where VALUE reads as one, true/false
     as a bool, else the text (make_task checks each against its field)."""
     options = {}
     for pair in pairs:
         key, sep, text = pair.partition("=")
         if not sep or not key.strip() or not text.strip():
-            raise ValueError(f"--task-option must be KEY=VALUE, got {pair!r}")
+            raise ValueError(f"{flag} must be KEY=VALUE, got {pair!r}")
         text = text.strip()
         if text.lower() in ("true", "false"):
             value = text.lower() == "true"
@@ -645,6 +645,25 @@ class _Parser(argparse.ArgumentParser):
         raise _UsageError(f"{self.prog}: error: {message} (see {self.prog} --help)")
 
 
+def _v3_geometry(pairs: list[str]):
+    """The V3 model with --v3-option KEY=VALUE overrides of its numeric fields (V3Geometry checks the values)."""
+    import dataclasses
+
+    from kite_mj.v3 import V3Geometry
+
+    kinds = {f.name: float if f.type in ("float", float) else int
+             for f in dataclasses.fields(V3Geometry) if f.type in ("float", "int", float, int)}
+    options = _task_options(pairs, "--v3-option")
+    for key, value in options.items():
+        if key not in kinds:
+            raise ValueError(f"--v3-option {key}: not a numeric field of the V3 model; allowed: "
+                             f"{', '.join(sorted(kinds))}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or (kinds[key] is int and value != int(value)):
+            raise ValueError(f"--v3-option {key}={value}: the value must be {'an integer' if kinds[key] is int else 'a number'}")
+        options[key] = kinds[key](value)  # 2 and 2.0 are one model (and one model hash)
+    return V3Geometry(**options)
+
+
 def cmd_replay(args) -> int:
     """kite-mj replay: fly measured V3 pumping cycles (kite_mj.replay); issue 19."""
     from kite_mj.replay import ReplayConfig, replay_file, summarize
@@ -652,9 +671,10 @@ def cmd_replay(args) -> int:
 
     config = ReplayConfig(steer=args.steer, guidance=args.guidance,
                           profile=WindProfile(source=args.wind, smoothing=args.wind_smoothing))
+    geometry = _v3_geometry(args.v3_option)
     out = pathlib.Path(args.out)
     if args.summary:
-        result = summarize(args.summary, out, config, processes=args.processes)
+        result = summarize(args.summary, out, config, geometry, processes=args.processes)
         for key, value in result["headline"].items():
             print(f"{key}: {value:.3f}" if isinstance(value, float) else f"{key}: {value}")
         print(f"wrote {out / 'summary.csv'} and the cycles' records, figures and metrics ({result['replayed_now']} "
@@ -662,7 +682,7 @@ def cmd_replay(args) -> int:
         return 0
     if not args.cycle:
         raise ValueError("give a cycle file (CYCLE.csv or CYCLE.csv.gz) or --summary DIR")
-    m = replay_file(args.cycle, out, config)
+    m = replay_file(args.cycle, out, config, geometry)
     for phase, e in m["phases"].items():
         print(f"{phase:15s} force {e['force_mean_sim_N']:7.0f} N (measured {e['force_mean_measured_N']:7.0f}, "
               f"{e['force_mean_rel_error']:+.1%}), energy {e['energy_rel_error']:+.1%}, "
@@ -802,13 +822,17 @@ def parser() -> argparse.ArgumentParser:
                    help="the tracker's wanted course: point (towards the measured kite 1 s ahead, default), los "
                    "(line of sight: the measured course plus a cross-track correction) or retraction (los over "
                    "the measured transition-out and reel-in, point elsewhere)")
-    p.add_argument("--wind", choices=("kite", "airspeed", "6m"), default="kite",
-                   help="wind at the kite: kite (one wind per cycle from its airspeed and velocity, default), "
-                   "airspeed (reconstructed per sample from them: gusts) or 6m (the ground anemometer with the "
-                   "cited log profile)")
+    p.add_argument("--wind", choices=("kite", "airspeed", "6m", "kite-profile"), default="kite",
+                   help="wind at the kite: kite (one wind per cycle from its airspeed and velocity over the "
+                   "reel-out, carried over heights by the cited log profile; default), airspeed (reconstructed "
+                   "per sample from them: gusts), 6m (the ground anemometer with the cited log profile) or "
+                   "kite-profile (the cycle's own wind profile, measured by the kite in bands of height)")
     p.add_argument("--wind-smoothing", type=float, metavar="SECONDS",
                    help="running mean of the airspeed or 6m wind (default 2 s for airspeed, 30 s for 6m)")
     p.add_argument("--processes", type=int, default=2, help="parallel replays with --summary (default 2)")
+    p.add_argument("--v3-option", action="append", default=[], metavar="KEY=VALUE",
+                   help="a V3 model setting (a numeric V3Geometry field, kite_mj/v3.py) over the default's; "
+                   "repeatable, e.g. --v3-option depowered_drag_area=2 (another model: its own model hash)")
     p.set_defaults(func=cmd_replay)
     return top
 

@@ -5,7 +5,8 @@ between the 10 Hz samples):
   - reel speed: the tether's unstretched length L(t) = L(0) + integral of the measured reel-out speed;
   - depower: the power tape (kite_mj.v3.V3Kite.set_bridle);
   - wind: a profile's reference wind (kite_mj.windprofile.reference_speed): from the kite's airspeed (one
-    wind per cycle, or per sample: `airspeed`) or the 6 m anemometer;
+    wind per cycle, or per sample: `airspeed`), the 6 m anemometer, or the cycle's own profile measured by
+    the kite (`kite-profile`, made per cycle by kite_mj.windprofile.kite_profile);
   - steering: closed loop on the measured flight path (default), or the measured steering open loop.
 Path tracking (`steer='track'`): the target is the measured kite's direction `lookahead` seconds ahead; the
 command turns the simulated kite's course (its velocity in the tangent plane) towards it:
@@ -40,7 +41,7 @@ from kite_mj.sim import KiteSim
 from kite_mj.stats import finite_median
 from kite_mj.tasks.replay import ReplayRun
 from kite_mj.v3 import V3Geometry, V3Kite
-from kite_mj.windprofile import WindProfile, reference_speed
+from kite_mj.windprofile import WindProfile, reference_speed, resolved
 
 TURN_SIGN = -1.0  # measured: tests/test_replay.py::test_turn_sign
 GUIDANCE = ("point", "los", "retraction")  # ReplayConfig.guidance
@@ -162,6 +163,8 @@ def replay(cycle: FlightCycle, config: ReplayConfig = ReplayConfig(), geometry: 
     n_steps = (n_samples - 1) * per_sample + 1
     t_steps = np.arange(n_steps) * dt
     interp = lambda x: np.interp(t_steps, cycle.time, x)
+    # a kite-profile is the cycle's own: made here, flown by every part of the replay (the tether's drag too)
+    requested, config = config, dataclasses.replace(config, profile=resolved(config.profile, cycle))
     ref = reference_speed(config.profile, cycle)
     wind_ref = np.stack([interp(ref[:, 0]), interp(ref[:, 1]), np.zeros(n_steps)], axis=1)
     target_t = np.minimum(t_steps + config.lookahead, cycle.time[-1])
@@ -221,10 +224,14 @@ def replay(cycle: FlightCycle, config: ReplayConfig = ReplayConfig(), geometry: 
     position = np.where(flown[:, None], rec["position"], last)
     metrics = cycle_metrics(short, force, position)
     metrics.update(crashed=crashed, diverged=diverged, seconds_flown=float(flown.sum() * SAMPLE_TIME),
-                   wall_seconds=wall, model_hash=kite.model_hash, replay_config=config_record(config),
+                   wall_seconds=wall, model_hash=kite.model_hash, replay_config=config_record(requested),
                    whole_cycle=seconds is None, steer=config.steer, guidance=config.guidance,
                    wind_profile=config.profile.describe(), tether_segments=g.tether_segments,
                    wind_at_kite_mean=float(np.nanmean(np.linalg.norm(rec["wind"], axis=1))))
+    if config.profile.law == "table":  # the cycle's own profile: what the kite measured, to read back
+        w6 = float(np.linalg.norm(ref[0]))
+        metrics["wind_profile_table"] = {"height_m": list(config.profile.heights),
+                                         "wind_m_s": [w6 * f for f in config.profile.factors]}
     rec["time"] = short.time
     return Replay(short, rec, metrics, wall, kite.model_hash)
 

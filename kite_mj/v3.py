@@ -93,6 +93,13 @@ class V3Geometry:
     # 0.22 in traction and 0.30 in reel-in); at and above it the KCU has its own drag only. Measured
     # ungated, it took the reel-in force error from +11 % to +36 % (median of the cycles flown).
     load_drag_depower: float = 0.26
+    # Drag area (m^2) added at the KCU while depowered (depower at or above load_drag_depower): a lumped
+    # correction of the depowered soft wing's drag, as the load drag is of the powered one's. 0: off (the
+    # default). Why one is wanted: in the kite's own measured wind (windprofile 'kite-profile') the
+    # replayed reel-in flies at 19-23 m/s of airspeed where the real kite flies at 16-17 m/s, with less
+    # force per dynamic pressure: the rigid model's depowered glide ratio is too high (docs/v3.md, "The wind
+    # the kite measured"). Not fitted into the default.
+    depowered_drag_area: float = 0.0
     bridle_line_length: float = 79.5
     bridle_line_diameter: float = 0.00285
     # Bridle attachments: columns (indices into `ribs`) of the front lines (leading edge) and of the rear
@@ -177,10 +184,11 @@ class V3Geometry:
             if not getattr(self, name) > 0:
                 problems.append(f"{name} must be > 0, got {getattr(self, name)}")
         if not (self.load_drag_area >= 0 and self.load_drag_onset >= 0 and self.load_drag_time > 0
-                and 0 <= self.load_drag_depower <= 1):
-            problems.append("need load_drag_area >= 0 m^2/kN, load_drag_onset >= 0 N, load_drag_time > 0 s and "
-                            f"load_drag_depower in [0, 1], got {self.load_drag_area}, {self.load_drag_onset}, "
-                            f"{self.load_drag_time}, {self.load_drag_depower}")
+                and 0 <= self.load_drag_depower <= 1 and self.depowered_drag_area >= 0):
+            problems.append("need load_drag_area >= 0 m^2/kN, load_drag_onset >= 0 N, load_drag_time > 0 s, "
+                            "load_drag_depower in [0, 1] and depowered_drag_area >= 0 m^2, got "
+                            f"{self.load_drag_area}, {self.load_drag_onset}, {self.load_drag_time}, "
+                            f"{self.load_drag_depower}, {self.depowered_drag_area}")
         cols = len(self.ribs)
         for name in ("front_columns", "rear_left_columns", "rear_right_columns"):
             if any(not 0 <= c < cols for c in getattr(self, name)):
@@ -368,6 +376,8 @@ class V3Kite:
                        g.steering_tape_range, g.design_depower, g.rig_trim, g.steering_mode)).encode())
         if g.load_drag_area:  # (without it, the hash of the models before it existed)
             h.update(repr((g.load_drag_area, g.load_drag_onset, g.load_drag_time, g.load_drag_depower)).encode())
+        if g.depowered_drag_area:  # (likewise)
+            h.update(repr(("depowered_drag_area", g.depowered_drag_area)).encode())
         return h.hexdigest()
 
     @property

@@ -7,6 +7,8 @@ Shapes:
   log    f(z) = ln(z / z0) / ln(z_ref / z0), z >= z0 (0 below): the neutral surface layer (Monin-Obukhov
          with no stability correction; Stull, "An Introduction to Boundary Layer Meteorology", 1988, ch. 9).
   power  f(z) = (z / z_ref)^alpha (Hellmann).
+  table  f(z) interpolated linearly in a table of heights, constant above its top: one cycle's measured
+         profile (source 'kite-profile').
 Values:
   CITED: z0 = 0.03 m, Wieringa's class "open flat terrain; grass, few isolated obstacles" (J. Wieringa,
     "Representative roughness parameters for homogeneous terrain", Boundary-Layer Meteorology 63, 1993,
@@ -36,6 +38,16 @@ Sources of v_ref(t), `reference_speed`:
           between their neighbours; then a centred running mean of `smoothing` s (default 2 s) and the
           profile from the measured height down to the reference height. It gives the replay the gusts the
           Pitot saw, but a force test with it is partly a test GIVEN the airspeed (docs/v3.md).
+  'kite-profile' the cycle's own wind profile, measured by the kite (`kite_profile`): the 'kite' source's
+          direction; the speed in each PROFILE_BIN m band of height that the kite flew through for at least
+          PROFILE_MIN_SAMPLES samples, in any phase, the one speed W for which |W d - v_k| best matches the
+          Pitot there (least squares); at 6 m the anemometer's mean over the cycle; at 0 m none; linear in
+          between, constant above the top band. Why: over these cycles the wind the kite measures rises
+          steeply with height (from about 5 m/s at 100-130 m to 9-11 m/s at 250-280 m, docs/v3.md), far more
+          than the log law from its reel-out fit carries up, and the reel-in flies 90 m higher than the
+          reel-out. Reconstructing the wind profile from the kite's flow measurement is how the flight's
+          authors use these data (Schelbergen 2024, PhD thesis, TU Delft; the data's README). One profile a
+          cycle, held over it: no gusts. An input measured by an in-flight sensor, not a fit to the force.
 """
 
 from __future__ import annotations
@@ -47,29 +59,39 @@ import numpy as np
 
 REFERENCE_HEIGHT = 6.0  # m, the ground station's anemometer (the data's README)
 CITED_ROUGHNESS = 0.03  # m, Wieringa 1993: open flat terrain (module docstring)
-SOURCES = ("6m", "kite", "airspeed")
+SOURCES = ("6m", "kite", "airspeed", "kite-profile")
 # s, the centred running mean of each source's reference speed when WindProfile.smoothing is None: 30 s for
 # the 6 m anemometer (a gust at 6 m is not the gust at the kite), 2 s for the per-sample airspeed wind (the
 # data's 10 Hz samples scatter: the module docstring); the 'kite' source is one wind per cycle.
-DEFAULT_SMOOTHING = {"6m": 30.0, "kite": 0.0, "airspeed": 2.0}
+DEFAULT_SMOOTHING = {"6m": 30.0, "kite": 0.0, "airspeed": 2.0, "kite-profile": 0.0}
+PROFILE_BIN = 25.0  # m, the height band of one point of a kite-profile (about 3 s of a climb at 8 m/s)
+PROFILE_MIN_SAMPLES = 50  # a band needs 5 s of data at 10 Hz: fewer leave the speed ill-determined
 
 
 @dataclasses.dataclass(frozen=True)
 class WindProfile:
     """The profile's shape and where its reference speed comes from."""
 
-    law: str = "log"  # 'log' or 'power'
+    law: str = "log"  # 'log', 'power' or 'table'
     roughness: float = CITED_ROUGHNESS  # z0, m (log)
     exponent: float = 1.0 / 7.0  # alpha (power)
     reference_height: float = REFERENCE_HEIGHT
     source: str = "6m"  # '6m', 'kite' or 'airspeed' (module docstring)
     smoothing: float | None = None  # s, centred running mean of the reference speed; None: DEFAULT_SMOOTHING
     fitted: bool = False  # True when a parameter was fitted to flight data (tuning): say so in results
+    heights: tuple[float, ...] = ()  # m, increasing from 0 (table)
+    factors: tuple[float, ...] = ()  # f at those heights (table)
 
     def __post_init__(self):
         problems = []
-        if self.law not in ("log", "power"):
-            problems.append(f"law must be 'log' or 'power', got {self.law!r}")
+        if self.law not in ("log", "power", "table"):
+            problems.append(f"law must be 'log', 'power' or 'table', got {self.law!r}")
+        if self.law == "table":
+            h, f = np.asarray(self.heights, dtype=float), np.asarray(self.factors, dtype=float)
+            if (len(h) < 2 or len(h) != len(f) or h[0] != 0 or not np.all(np.diff(h) > 0)
+                    or not np.all(np.isfinite(f)) or not np.all(f >= 0)):
+                problems.append("a table needs two or more increasing heights from 0 m and as many finite "
+                                f"factors >= 0, got heights {self.heights} and factors {self.factors}")
         if not 0 < self.roughness < self.reference_height:
             problems.append(f"roughness must be in (0, {self.reference_height}) m, got {self.roughness}")
         if not 0 <= self.exponent < 1:
@@ -92,12 +114,17 @@ class WindProfile:
         if self.law == "log":
             zc = np.maximum(z, self.roughness)
             return np.log(zc / self.roughness) / math.log(self.reference_height / self.roughness)
+        if self.law == "table":
+            return np.interp(z, self.heights, self.factors)
         return (np.maximum(z, 0.0) / self.reference_height) ** self.exponent
 
     def describe(self) -> str:
         shape = (f"log law, z0 = {self.roughness:g} m" if self.law == "log"
                  else f"power law, alpha = {self.exponent:g}")
         how = "FITTED to flight data (tuning)" if self.fitted else "cited"
+        if self.source == "kite-profile":  # the same words before and after `kite_profile`: a replay rebuilds it
+            return (f"the cycle's own profile, measured by the kite in {PROFILE_BIN:g} m bands of height from its "
+                    "airspeed, the 6 m anemometer below them")
         if self.source == "kite":
             return f"{shape} ({how}), the wind at the kite fitted to its airspeed over the reel-out"
         if self.source == "airspeed":
@@ -174,6 +201,71 @@ def airspeed_wind(velocity: np.ndarray, airspeed: np.ndarray, direction: np.ndar
     return running_mean(w, window_samples), solved
 
 
+def _reel_out(cycle) -> np.ndarray:
+    """The samples the 'kite' source fits over: the reel-out phase, the whole cycle if it has under 5 s."""
+    use = cycle.phase == 1  # kite_mj.flightdata.REEL_OUT (not imported: no upward import)
+    return use if use.sum() >= 50 else np.ones(cycle.n, bool)
+
+
+def _kite_direction(cycle) -> np.ndarray:
+    """(2,) unit: the horizontal direction of the one wind fitted over the reel-out (`fitted_kite_wind`)."""
+    use = _reel_out(cycle)
+    w = fitted_kite_wind(cycle.velocity[use], cycle.airspeed[use])
+    return w / np.linalg.norm(w)
+
+
+def profile_reference_wind(cycle) -> np.ndarray:
+    """(2,) m/s: a kite-profile's wind at 6 m, the anemometer's mean speed along the kite's direction."""
+    return float(np.mean(cycle.wind_speed_6m)) * _kite_direction(cycle)
+
+
+def band_speed(velocity: np.ndarray, airspeed: np.ndarray, direction: np.ndarray, iterations: int = 30) -> float:
+    """m/s: the one wind speed W along `direction` (2,) unit for which |W d - v_k| best matches the Pitot
+    airspeed over the samples given, in least squares (Gauss-Newton from the samples' mean airspeed)."""
+    w = float(np.mean(airspeed))
+    d3 = np.array([direction[0], direction[1], 0.0])
+    for _ in range(iterations):
+        rel = w * d3[None, :] - velocity
+        norm = np.linalg.norm(rel, axis=1)
+        slope = rel @ d3 / norm
+        step = float(np.dot(slope, airspeed - norm) / max(np.dot(slope, slope), 1e-12))
+        w += step
+        if abs(step) < 1e-5:
+            break
+    return w
+
+
+def kite_profile(cycle) -> WindProfile:
+    """The cycle's own wind profile (the module docstring's 'kite-profile'): a 'table' WindProfile whose
+    f(z) is the wind the kite measured at height z over the anemometer's mean at 6 m. Raises ValueError
+    when the kite's data hold no band of PROFILE_MIN_SAMPLES samples or the anemometer read no wind."""
+    w6 = float(np.mean(cycle.wind_speed_6m))
+    if not w6 > 0:
+        raise ValueError(f"a kite-profile needs the 6 m anemometer's wind; it read a mean of {w6} m/s")
+    d = _kite_direction(cycle)
+    z = cycle.position[:, 2]
+    ok = np.isfinite(cycle.airspeed) & np.all(np.isfinite(cycle.velocity), axis=1) & np.isfinite(z)
+    band = np.floor(z / PROFILE_BIN).astype(np.int64)
+    heights, speeds = [0.0, REFERENCE_HEIGHT], [0.0, w6]
+    for b in range(max(int(REFERENCE_HEIGHT // PROFILE_BIN) + 1, int(band[ok].min())), int(band[ok].max()) + 1):
+        m = ok & (band == b)
+        if m.sum() >= PROFILE_MIN_SAMPLES:
+            heights.append(float(np.mean(z[m])))
+            speeds.append(max(band_speed(cycle.velocity[m], cycle.airspeed[m], d), 0.0))
+    if len(heights) == 2:
+        raise ValueError(f"a kite-profile needs {PROFILE_MIN_SAMPLES} samples in one {PROFILE_BIN:g} m band of "
+                         "height above the anemometer; this cycle has none")
+    return WindProfile(law="table", source="kite-profile", heights=tuple(heights),
+                       factors=tuple(s / w6 for s in speeds))
+
+
+def resolved(profile: WindProfile, cycle) -> WindProfile:
+    """The profile a replay of `cycle` flies: a kite-profile request made into the cycle's own table."""
+    if profile.source == "kite-profile" and profile.law != "table":
+        return kite_profile(cycle)
+    return profile
+
+
 def reference_speed(profile: WindProfile, cycle, sample_time: float = 0.1) -> np.ndarray:
     """(n, 2) m/s: the horizontal wind (x, y) at the reference height at each sample of a FlightCycle.
 
@@ -189,9 +281,9 @@ def reference_speed(profile: WindProfile, cycle, sample_time: float = 0.1) -> np
         d = np.unwrap(cycle.wind_direction_6m)
         d = np.arctan2(running_mean(np.sin(d), n), running_mean(np.cos(d), n))
         return np.stack([speed * np.cos(d), speed * np.sin(d)], axis=1)
-    use = cycle.phase == 1  # kite_mj.flightdata.REEL_OUT (not imported: no upward import)
-    if use.sum() < 50:
-        use = np.ones(cycle.n, bool)
+    if profile.source == "kite-profile":
+        return np.tile(profile_reference_wind(cycle), (cycle.n, 1))
+    use = _reel_out(cycle)
     w = fitted_kite_wind(cycle.velocity[use], cycle.airspeed[use])
     w = w / float(profile.factor(np.median(cycle.position[use, 2])))
     if profile.source == "kite":

@@ -172,7 +172,7 @@ def test_the_load_dependent_drag_follows_the_load_and_acts_only_while_powered():
     """V3Geometry.load_drag_area: an onset below the stretch's load (about 3 kN) adds drag at the KCU and
     takes force; one far above it takes the KCU's drag away and adds force; with the depower gate at 0 the
     law never acts and the replay is the one without it, to the last bit."""
-    from kite_mj.v3 import V3Geometry
+    from kite_mj.v3 import V3Geometry, V3Kite
 
     cycle = load_cycle(DATA)
     plain = dataclasses.replace(V3Geometry(), load_drag_area=0.0)
@@ -220,3 +220,43 @@ def test_a_summary_replays_again_what_an_earlier_version_wrote(tmp_path):
     del old["replay_config"], old["whole_cycle"]
     path.write_text(json.dumps(old))
     assert summarize(data, tmp_path / "out", processes=1)["replayed_now"] == 1
+
+
+def test_depowered_drag_acts_at_the_kcu_only_while_depowered(stretch):
+    """V3Geometry.depowered_drag_area (off in the default) is drag area at the KCU while the depower is at or
+    above the load drag's gate: 4 s of the stretch flown at 30 % depower with 0.5 m^2 of it fly as a KCU
+    with 0.5 m^2 more frontal area does (CD 1), to rounding; at the flight's 22 % the extra drag is off."""
+    from kite_mj.v3 import V3Geometry, V3Kite
+
+    cycle, _ = stretch
+    depowered = dataclasses.replace(cycle, depower=np.full(cycle.n, 0.30))
+    fly = lambda c, **kw: replay(c, geometry=V3Geometry(**kw), seconds=4.0).samples["ground_force"]
+    base = V3Geometry()
+    with_drag = fly(depowered, depowered_drag_area=0.5)
+    assert np.allclose(with_drag, fly(depowered, kcu_area=base.kcu_area + 0.5), rtol=1e-9, atol=1e-6)
+    assert np.max(np.abs(with_drag - fly(depowered))) > 1.0  # N: it does something
+    assert np.array_equal(fly(cycle, depowered_drag_area=0.5), fly(cycle))  # powered: off
+    assert V3Kite.build(V3Geometry(depowered_drag_area=0.5)).model_hash != V3Kite.build(base).model_hash
+
+
+def test_replay_flies_a_v3_variant_and_the_measured_wind_profile(tmp_path, capsys):
+    """`kite-mj replay --v3-option KEY=VALUE` flies another V3 model (its own hash in the metrics) and
+    `--wind kite-profile` the cycle's own profile (its table in the metrics); bad options are one-line errors
+    that name what is allowed."""
+    from kite_mj.v3 import V3Geometry, V3Kite
+
+    out = tmp_path / "variant"
+    assert main(["replay", str(DATA), "--out", str(out), "--wind", "kite-profile",
+                 "--v3-option", "depowered_drag_area=2", "--v3-option", "rig_trim=0.2"]) == 0
+    m = json.loads((out / "v3_20191008_0019_60-75s.json").read_text())
+    assert m["model_hash"] == V3Kite.build(V3Geometry(depowered_drag_area=2.0, rig_trim=0.2)).model_hash
+    assert m["wind_profile"] == WindProfile(source="kite-profile").describe()
+    table = m["wind_profile_table"]
+    assert table["height_m"][:2] == [0.0, 6.0] and len(table["height_m"]) == len(table["wind_m_s"]) >= 3
+    capsys.readouterr()
+    assert main(["replay", str(DATA), "--out", str(out), "--v3-option", "rig_trimm=0.2"]) == 2
+    assert "not a numeric field of the V3 model; allowed: air_density" in capsys.readouterr().err
+    assert main(["replay", str(DATA), "--out", str(out), "--v3-option", "steering_mode=rear"]) == 2
+    assert "not a numeric field" in capsys.readouterr().err
+    assert main(["replay", str(DATA), "--out", str(out), "--v3-option", "rig_trim"]) == 2
+    assert "--v3-option must be KEY=VALUE" in capsys.readouterr().err

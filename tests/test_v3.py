@@ -199,10 +199,67 @@ def test_airspeed_wind_recovers_a_known_gusty_wind():
     assert np.median(np.abs(const - w_ref)) > 2 * np.median(np.abs(err))
 
 
+def _climbing_cycle(wind_at, n=2400):
+    """A synthetic FlightCycle (10 Hz) flying figure-eights while it climbs from 100 to 300 m, in a steady wind
+    veered 10 deg whose speed at height z is wind_at(z), with the airspeed the kite would measure."""
+    from kite_mj.flightdata import FlightCycle
+
+    t = np.arange(n) * 0.1
+    d = np.array([math.cos(math.radians(10)), math.sin(math.radians(10))])
+    z = 100.0 + 200.0 * t / t[-1] + 15.0 * np.sin(2 * math.pi * t / 6.0)
+    v = np.stack([1.0 + 11.0 * np.sin(2 * math.pi * t / 6.0), 18.0 * np.sin(2 * math.pi * t / 12.0),
+                  np.gradient(z, t)], axis=1)
+    wind = np.concatenate([wind_at(z)[:, None] * d[None, :], np.zeros((n, 1))], axis=1)
+    ones = np.ones(n)
+    return FlightCycle(name="climbing", time=t, position=np.stack([250 * ones, 0 * ones, z], axis=1), velocity=v,
+                       ground_force=3000 * ones, reel_speed=ones, mech_power=3000 * ones, wind_speed_6m=6 * ones,
+                       wind_direction_6m=0 * ones, upwind_direction=0.0, depower=0.22 * ones, steering=0 * ones,
+                       course=0 * ones, heading=0 * ones, airspeed=np.linalg.norm(wind - v, axis=1),
+                       angle_of_attack=0.2 * ones, phase=np.ones(n, dtype=np.int64)), d
+
+
+def test_kite_profile_recovers_a_known_sheared_wind():
+    """The 'kite-profile' source on a synthetic cycle whose wind is 5 m/s up to 130 m and then rises by
+    0.03 m/s per m (no log or power law has that shape): each band's speed near the wind at its mean height, the 6 m point the anemometer's, and the replay's reference wind along the fitted
+    direction; a profile carried up by the log law from one fitted wind misses the top by metres a second."""
+    from kite_mj.windprofile import kite_profile, reference_speed, resolved
+
+    def wind_at(z):
+        return 5.0 + 0.03 * np.maximum(np.asarray(z) - 130.0, 0.0)
+
+    cycle, d = _climbing_cycle(wind_at)
+    request = WindProfile(source="kite-profile")
+    profile = resolved(request, cycle)
+    assert profile == kite_profile(cycle) and profile.law == "table" and resolved(profile, cycle) is profile
+    h, f = np.array(profile.heights), np.array(profile.factors)
+    assert h[0] == 0 and h[1] == 6.0 and f[0] == 0 and f[1] == 1.0 and len(h) >= 9
+    # a band the climb crosses whole is its mean height's wind; the top ones, reached at the eights' crests
+    # only, weight the samples unevenly (within 0.35 m/s)
+    assert np.allclose(6.0 * f[2:-2], wind_at(h[2:-2]), atol=0.05)
+    assert np.allclose(6.0 * f[-2:], wind_at(h[-2:]), atol=0.35)
+    assert np.isclose(6.0 * profile.factor(1000.0), 6.0 * f[-1])  # constant above the top band
+    ref = reference_speed(request, cycle)  # the anemometer's speed along the one wind's direction: 1 deg off here
+    assert np.allclose(np.linalg.norm(ref, axis=1), 6.0) and np.all(ref @ d / 6.0 > math.cos(math.radians(1)))
+    assert request.describe() == profile.describe()  # a replay's JSON names it the same before and after
+    log = WindProfile(source="kite")
+    at_top = np.linalg.norm(reference_speed(log, cycle)[0]) * log.factor(h[-1])
+    assert abs(at_top - wind_at(h[-1])) > 1.0
+
+
+def test_kite_profile_errors_name_what_is_missing():
+    from kite_mj.windprofile import kite_profile
+
+    cycle, _ = _climbing_cycle(lambda z: 6.0 + 0 * z, n=40)  # 4 s: no band has 5 s of data
+    with pytest.raises(ValueError, match="needs 50 samples in one 25 m band"):
+        kite_profile(cycle)
+    with pytest.raises(ValueError, match="a table needs two or more increasing heights from 0 m"):
+        WindProfile(law="table", heights=(0.0, 10.0, 5.0), factors=(0.0, 1.0, 1.0))
+
+
 def test_wind_profile_sources_and_smoothing_named_in_errors():
     assert WindProfile(source="airspeed").window == 2.0 and WindProfile().window == 30.0
     assert WindProfile(source="6m", smoothing=10).window == 10.0
-    with pytest.raises(ValueError, match="source must be one of 6m, kite, airspeed, got 'pitot'"):
+    with pytest.raises(ValueError, match="source must be one of 6m, kite, airspeed, kite-profile, got 'pitot'"):
         WindProfile(source="pitot")
     with pytest.raises(ValueError, match="smoothing must be >= 0 s, got -1"):
         WindProfile(source="airspeed", smoothing=-1)

@@ -117,10 +117,10 @@ def replay_step(i, state, lines, aero, chain, bridle, tracker, inputs, kite_wind
     push(state, lines, aero, kite_wind)
     rest[0] = length[i]
     # the load-dependent drag (V3Geometry.load_drag_area): from the last step's top tension, low-passed,
-    # while powered (depower below the gate)
-    per_newton, onset, share, gate, tension_filtered = load
+    # while powered (depower below the gate); depowered, the fixed V3Geometry.depowered_drag_area
+    per_newton, onset, share, gate, tension_filtered, depowered_cda = load
     tension_filtered[0] += share * (tension[0, tension.shape[1] - 1] - tension_filtered[0])
-    cda = kcu_cda
+    cda = kcu_cda + depowered_cda
     if depower[i] < gate:
         cda = max(0.0, kcu_cda + per_newton * (tension_filtered[0] - onset))
     chain_forces(qpos, qvel, reference, nodes, rest, stiffness, damping, wind_ref[i:i + 1], profile, dz,
@@ -148,7 +148,7 @@ class ReplayRun:
                       float(g.air_density), g.tether_drag_coefficient, g.tether_diameter, g.kcu_index,
                       g.kcu_drag_area, self.tension, float(config.profile_step), self.profile,
                       (g.load_drag_area / 1000.0, g.load_drag_onset, min(1.0, kite.timestep / g.load_drag_time),
-                       g.load_drag_depower, self.tension_filtered))
+                       g.load_drag_depower, self.tension_filtered, float(g.depowered_drag_area)))
         groups = tuple(np.ascontiguousarray(a, dtype=np.int64) for a in kite.bridle_groups)
         self.bridle = (kite.bridle_rest_lengths, groups,
                        (g.design_depower, g.depower_tape_range, g.depower_pulley_ratio, g.rig_trim,
