@@ -266,7 +266,7 @@ def test_wind_profile_sources_and_smoothing_named_in_errors():
 
 
 def test_v3_default_model_is_the_one_the_committed_results_flew():
-    """results/v3's kite-wind, 6m-wind and the V3's own pumping cycles and curves were flown on this model hash;
+    """results/v3's kite-wind, 6m-wind, kite-profile and the V3's own pumping cycles and curves were flown on this model hash;
     the bridle's solref and the timestep change the model (and its hash): the default's bridle is damped
     (ratio 4), its step 2 ms."""
     import csv
@@ -275,7 +275,7 @@ def test_v3_default_model_is_the_one_the_committed_results_flew():
 
     results = pathlib.Path(__file__).parent.parent / "results" / "v3"
     default = V3Kite.build()
-    for folder in ("kite-wind", "6m-wind"):
+    for folder in ("kite-wind", "6m-wind", "kite-profile"):
         assert default.model_hash == json.loads((results / folder / "summary.json").read_text())["model_hash"]
     for table in ("pumping/cycles/summary.csv", "pumping/curve/curve.csv", "pumping-scaled/curve/curve.csv"):
         with open(results / table) as f:
