@@ -296,6 +296,11 @@ def controller_flight(path) -> dict:
     return {"policy": policy, "control": doc["control"], "depower_authority": float(doc["depower_authority"])}
 
 
+# The shipped V3 controller's check flight (scripts/ship_v3_champion.py's figure, tests/test_shipped_controller.py):
+# from the committed stretch's mid-traction start (cycle 19 at 60 s) to its second return to the shortest tether.
+CHECK_SECONDS, CHECK_CYCLES = 300.0, 2
+
+
 def fly_controller(cycle, seconds: float, path=None, **kwargs) -> dict:
     """kite_mj.v3_pumping.fly from `cycle`'s start with a V3 controller file as it was evolved, or (path None)
     the hand-written controller; kwargs go to fly."""

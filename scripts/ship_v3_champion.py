@@ -26,18 +26,17 @@ from kite_mj.checkpoint import atomic_write_text
 from kite_mj.flightdata import load_cycle
 from kite_mj.plots import plot_v3_cycles, plot_v3_power_curve
 from kite_mj.v3 import V3Geometry, V3Kite
-from kite_mj.v3_evolution import fly_controller
+from kite_mj.v3_evolution import CHECK_CYCLES, CHECK_SECONDS, fly_controller
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 STRETCH = ROOT / "tests" / "data" / "v3_20191008_0019_60-75s.csv.gz"
-SECONDS = 300.0  # long enough for two returns to the shortest tether from the stretch's mid-traction start
 HAND_WRITTEN_CURVE = ROOT / "results" / "v3" / "pumping-scaled" / "curve" / "curve.csv"
 
 
 def fly_from_stretch(path=None) -> dict:
     """The shipped test's flight: a V3 controller file (or, None, the hand-written controller) from the
     committed stretch's start, until its second return to the shortest tether."""
-    return fly_controller(load_cycle(STRETCH), SECONDS, path, max_cycles=2, record_every=0.2)
+    return fly_controller(load_cycle(STRETCH), CHECK_SECONDS, path, max_cycles=CHECK_CYCLES, record_every=0.2)
 
 
 def _numbers(flight: dict) -> str:

@@ -103,13 +103,14 @@ def test_v3_champion_beats_the_hand_written_controller_and_the_flight(path):
     import multiprocessing
 
     from kite_mj.flightdata import load_cycle
-    from kite_mj.v3_evolution import fly_controller
+    from kite_mj.v3_evolution import CHECK_CYCLES, CHECK_SECONDS, fly_controller
 
     cycle = load_cycle(STRETCH)
     # the two flights side by side (a V3 flight is one kite in a Python loop): half the test's wall time
     with concurrent.futures.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
-        champion, hand_written = pool.map(functools.partial(fly_controller, cycle, 300.0, max_cycles=2,
-                                                            record_every=10.0), (path, None))
+        champion, hand_written = pool.map(functools.partial(fly_controller, cycle, CHECK_SECONDS,
+                                                            max_cycles=CHECK_CYCLES, record_every=10.0),
+                                          (path, None))
     for flight in (champion, hand_written):
         assert not flight["crashed"] and not flight["diverged"]
         assert flight["whole_cycles"] is not None and flight["whole_cycles"]["cycles"] == 1
