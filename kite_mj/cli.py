@@ -658,9 +658,11 @@ def _v3_geometry(pairs: list[str]):
         if key not in kinds:
             raise ValueError(f"--v3-option {key}: not a numeric field of the V3 model; allowed: "
                              f"{', '.join(sorted(kinds))}")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or (kinds[key] is int and value != int(value)):
-            raise ValueError(f"--v3-option {key}={value}: the value must be {'an integer' if kinds[key] is int else 'a number'}")
-        options[key] = kinds[key](value)  # 2 and 2.0 are one model (and one model hash)
+        whole = kinds[key] is int
+        if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
+                or (whole and value != int(value))):
+            raise ValueError(f"--v3-option {key}={value}: the value must be {'an integer' if whole else 'a finite number'}")
+        options[key] = kinds[key](value)
     return V3Geometry(**options)
 
 
@@ -671,6 +673,8 @@ def cmd_replay(args) -> int:
 
     config = ReplayConfig(steer=args.steer, guidance=args.guidance,
                           profile=WindProfile(source=args.wind, smoothing=args.wind_smoothing))
+    if args.wind_smoothing is not None and args.wind not in ("airspeed", "6m"):
+        raise ValueError(f"--wind-smoothing applies to --wind airspeed and 6m; --wind {args.wind} is one wind a cycle")
     geometry = _v3_geometry(args.v3_option)
     out = pathlib.Path(args.out)
     if args.summary:

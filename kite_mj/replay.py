@@ -88,7 +88,19 @@ class ReplayConfig:
 def config_record(config: ReplayConfig) -> dict:
     """The replay's settings as JSON values (a cycle's metrics carry them: a summary resumes only replays
     flown as it asks)."""
-    return json.loads(json.dumps(dataclasses.asdict(config)))
+    record = json.loads(json.dumps(dataclasses.asdict(config)))
+    for key in ("heights", "factors"):  # a table's fields, empty unless resolved: the records before them lack them
+        if not record["profile"][key]:
+            del record["profile"][key]
+    return record
+
+
+def geometry_changes(geometry: V3Geometry) -> dict:
+    """The V3 model's settings that differ from the default's, as JSON values (a replay's metrics name them
+    beside the model hash, which identifies the model but cannot be read back)."""
+    default = V3Geometry()
+    return json.loads(json.dumps({f.name: getattr(geometry, f.name) for f in dataclasses.fields(V3Geometry)
+                                  if getattr(geometry, f.name) != getattr(default, f.name)}))
 
 
 def _unit(v):
@@ -227,6 +239,7 @@ def replay(cycle: FlightCycle, config: ReplayConfig = ReplayConfig(), geometry: 
                    wall_seconds=wall, model_hash=kite.model_hash, replay_config=config_record(requested),
                    whole_cycle=seconds is None, steer=config.steer, guidance=config.guidance,
                    wind_profile=config.profile.describe(), tether_segments=g.tether_segments,
+                   model_changes=geometry_changes(g),
                    wind_at_kite_mean=float(np.nanmean(np.linalg.norm(rec["wind"], axis=1))))
     if config.profile.law == "table":  # the cycle's own profile: what the kite measured, to read back
         w6 = float(np.linalg.norm(ref[0]))
@@ -428,6 +441,7 @@ def summarize(folder: str | pathlib.Path, out_dir: pathlib.Path, config: ReplayC
     atomic_write_text(out_dir / "summary.csv", "\n".join(lines) + "\n")
     result = {"headline": headline(rows), "targets": TARGETS, "rows": rows, "steer": config.steer,
               "guidance": config.guidance, "wind_profile": config.profile.describe(), "model_hash": model_hash,
+              "model_changes": geometry_changes(geometry),
               "replayed_now": len(jobs), "read_back": len(files) - len(jobs)}
     atomic_write_text(out_dir / "summary.json", json.dumps(result, indent=1) + "\n")
     return result

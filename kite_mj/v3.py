@@ -170,6 +170,10 @@ class V3Geometry:
     polar: str = str(POLAR_FILE)
 
     def __post_init__(self):
+        for f in dataclasses.fields(self):  # 2 and 2.0 are one model, and one model hash
+            value = getattr(self, f.name)
+            if f.type in ("float", float) and isinstance(value, int) and not isinstance(value, bool):
+                object.__setattr__(self, f.name, float(value))
         problems = []
         if len(self.ribs) < 3:
             problems.append("need at least 3 rib columns")
@@ -184,9 +188,9 @@ class V3Geometry:
             if not getattr(self, name) > 0:
                 problems.append(f"{name} must be > 0, got {getattr(self, name)}")
         if not (self.load_drag_area >= 0 and self.load_drag_onset >= 0 and self.load_drag_time > 0
-                and 0 <= self.load_drag_depower <= 1 and self.depowered_drag_area >= 0):
+                and 0 <= self.load_drag_depower <= 1 and 0 <= self.depowered_drag_area < math.inf):
             problems.append("need load_drag_area >= 0 m^2/kN, load_drag_onset >= 0 N, load_drag_time > 0 s, "
-                            "load_drag_depower in [0, 1] and depowered_drag_area >= 0 m^2, got "
+                            "load_drag_depower in [0, 1] and a finite depowered_drag_area >= 0 m^2, got "
                             f"{self.load_drag_area}, {self.load_drag_onset}, {self.load_drag_time}, "
                             f"{self.load_drag_depower}, {self.depowered_drag_area}")
         cols = len(self.ribs)
@@ -376,8 +380,9 @@ class V3Kite:
                        g.steering_tape_range, g.design_depower, g.rig_trim, g.steering_mode)).encode())
         if g.load_drag_area:  # (without it, the hash of the models before it existed)
             h.update(repr((g.load_drag_area, g.load_drag_onset, g.load_drag_time, g.load_drag_depower)).encode())
-        if g.depowered_drag_area:  # (likewise)
-            h.update(repr(("depowered_drag_area", g.depowered_drag_area)).encode())
+        if g.depowered_drag_area:  # (likewise; its gate is load_drag_depower, hashed above when the load drag is on)
+            h.update(repr(("depowered_drag_area", g.depowered_drag_area)
+                          + (() if g.load_drag_area else (g.load_drag_depower,))).encode())
         return h.hexdigest()
 
     @property

@@ -43,7 +43,7 @@ Sources of v_ref(t), `reference_speed`:
           PROFILE_MIN_SAMPLES samples, in any phase, the one speed W for which |W d - v_k| best matches the
           Pitot there (least squares); at 6 m the anemometer's mean over the cycle; at 0 m none; linear in
           between, constant above the top band. Why: over these cycles the wind the kite measures rises
-          steeply with height (from about 5 m/s at 100-130 m to 9-11 m/s at 250-280 m, docs/v3.md), far more
+          steeply with height (from 2.8-7.3 m/s at about 140 m to 7.7-11.4 m/s in its top band, docs/v3.md), far more
           than the log law from its reel-out fit carries up, and the reel-in flies 90 m higher than the
           reel-out. Reconstructing the wind profile from the kite's flow measurement is how the flight's
           authors use these data (Schelbergen 2024, PhD thesis, TU Delft; the data's README). One profile a
@@ -76,7 +76,7 @@ class WindProfile:
     roughness: float = CITED_ROUGHNESS  # z0, m (log)
     exponent: float = 1.0 / 7.0  # alpha (power)
     reference_height: float = REFERENCE_HEIGHT
-    source: str = "6m"  # '6m', 'kite' or 'airspeed' (module docstring)
+    source: str = "6m"  # '6m', 'kite', 'airspeed' or 'kite-profile' (module docstring)
     smoothing: float | None = None  # s, centred running mean of the reference speed; None: DEFAULT_SMOOTHING
     fitted: bool = False  # True when a parameter was fitted to flight data (tuning): say so in results
     heights: tuple[float, ...] = ()  # m, increasing from 0 (table)
@@ -119,8 +119,8 @@ class WindProfile:
         return (np.maximum(z, 0.0) / self.reference_height) ** self.exponent
 
     def describe(self) -> str:
-        shape = (f"log law, z0 = {self.roughness:g} m" if self.law == "log"
-                 else f"power law, alpha = {self.exponent:g}")
+        shape = {"log": f"log law, z0 = {self.roughness:g} m", "power": f"power law, alpha = {self.exponent:g}",
+                 "table": f"a table of {len(self.heights)} heights"}[self.law]
         how = "FITTED to flight data (tuning)" if self.fitted else "cited"
         if self.source == "kite-profile":  # the same words before and after `kite_profile`: a replay rebuilds it
             return (f"the cycle's own profile, measured by the kite in {PROFILE_BIN:g} m bands of height from its "
@@ -201,10 +201,13 @@ def airspeed_wind(velocity: np.ndarray, airspeed: np.ndarray, direction: np.ndar
     return running_mean(w, window_samples), solved
 
 
+MIN_REEL_OUT_SAMPLES = 50  # 5 s at 10 Hz: a cycle with less reel-out is fitted over all its samples
+
+
 def _reel_out(cycle) -> np.ndarray:
     """The samples the 'kite' source fits over: the reel-out phase, the whole cycle if it has under 5 s."""
     use = cycle.phase == 1  # kite_mj.flightdata.REEL_OUT (not imported: no upward import)
-    return use if use.sum() >= 50 else np.ones(cycle.n, bool)
+    return use if use.sum() >= MIN_REEL_OUT_SAMPLES else np.ones(cycle.n, bool)
 
 
 def _kite_direction(cycle) -> np.ndarray:
@@ -216,7 +219,15 @@ def _kite_direction(cycle) -> np.ndarray:
 
 def profile_reference_wind(cycle) -> np.ndarray:
     """(2,) m/s: a kite-profile's wind at 6 m, the anemometer's mean speed along the kite's direction."""
-    return float(np.mean(cycle.wind_speed_6m)) * _kite_direction(cycle)
+    return _anemometer_mean(cycle) * _kite_direction(cycle)
+
+
+def _anemometer_mean(cycle) -> float:
+    """m/s, the 6 m anemometer's mean over the cycle (its missing samples left out); ValueError if none."""
+    w6 = float(np.nanmean(cycle.wind_speed_6m)) if np.isfinite(cycle.wind_speed_6m).any() else math.nan
+    if not w6 > 0:
+        raise ValueError(f"a kite-profile needs the 6 m anemometer's wind; it read a mean of {w6} m/s")
+    return w6
 
 
 def band_speed(velocity: np.ndarray, airspeed: np.ndarray, direction: np.ndarray, iterations: int = 30) -> float:
@@ -226,7 +237,7 @@ def band_speed(velocity: np.ndarray, airspeed: np.ndarray, direction: np.ndarray
     d3 = np.array([direction[0], direction[1], 0.0])
     for _ in range(iterations):
         rel = w * d3[None, :] - velocity
-        norm = np.linalg.norm(rel, axis=1)
+        norm = np.maximum(np.linalg.norm(rel, axis=1), 1e-9)  # (a sample moving with the air: no slope)
         slope = rel @ d3 / norm
         step = float(np.dot(slope, airspeed - norm) / max(np.dot(slope, slope), 1e-12))
         w += step
@@ -239,18 +250,19 @@ def kite_profile(cycle) -> WindProfile:
     """The cycle's own wind profile (the module docstring's 'kite-profile'): a 'table' WindProfile whose
     f(z) is the wind the kite measured at height z over the anemometer's mean at 6 m. Raises ValueError
     when the kite's data hold no band of PROFILE_MIN_SAMPLES samples or the anemometer read no wind."""
-    w6 = float(np.mean(cycle.wind_speed_6m))
-    if not w6 > 0:
-        raise ValueError(f"a kite-profile needs the 6 m anemometer's wind; it read a mean of {w6} m/s")
+    w6 = _anemometer_mean(cycle)
     d = _kite_direction(cycle)
     z = cycle.position[:, 2]
+    # (kite_mj.flightdata.load_cycle interpolates the data's dropouts; a FlightCycle made otherwise may hold NaN)
     ok = np.isfinite(cycle.airspeed) & np.all(np.isfinite(cycle.velocity), axis=1) & np.isfinite(z)
-    band = np.floor(z / PROFILE_BIN).astype(np.int64)
+    band = np.floor(np.where(ok, z, 0.0) / PROFILE_BIN).astype(np.int64)
     heights, speeds = [0.0, REFERENCE_HEIGHT], [0.0, w6]
-    for b in range(max(int(REFERENCE_HEIGHT // PROFILE_BIN) + 1, int(band[ok].min())), int(band[ok].max()) + 1):
+    bands = np.unique(band[ok])
+    for b in bands[bands > REFERENCE_HEIGHT // PROFILE_BIN]:  # increasing, above the anemometer's band
         m = ok & (band == b)
         if m.sum() >= PROFILE_MIN_SAMPLES:
             heights.append(float(np.mean(z[m])))
+            # (a speed below zero, a wind against the fitted direction, is taken as calm)
             speeds.append(max(band_speed(cycle.velocity[m], cycle.airspeed[m], d), 0.0))
     if len(heights) == 2:
         raise ValueError(f"a kite-profile needs {PROFILE_MIN_SAMPLES} samples in one {PROFILE_BIN:g} m band of "
@@ -260,10 +272,9 @@ def kite_profile(cycle) -> WindProfile:
 
 
 def resolved(profile: WindProfile, cycle) -> WindProfile:
-    """The profile a replay of `cycle` flies: a kite-profile request made into the cycle's own table."""
-    if profile.source == "kite-profile" and profile.law != "table":
-        return kite_profile(cycle)
-    return profile
+    """The profile a replay of `cycle` flies: a kite-profile made from `cycle` (always: a table made from
+    another cycle is relative to that cycle's anemometer)."""
+    return kite_profile(cycle) if profile.source == "kite-profile" else profile
 
 
 def reference_speed(profile: WindProfile, cycle, sample_time: float = 0.1) -> np.ndarray:

@@ -24,6 +24,7 @@ import pathlib
 import numpy as np
 
 from kite_mj.flightdata import REEL_IN, REEL_OUT, cycle_files, cycle_name, load_cycle
+from kite_mj.replay import metrics_path
 from kite_mj.windprofile import WindProfile, kite_profile, reference_speed
 
 
@@ -45,7 +46,7 @@ def main(argv=None) -> int:
         cycle, name = load_cycle(path), cycle_name(path)
         ro, ri = cycle.mask(REEL_OUT), cycle.mask(REEL_IN)
         table = kite_profile(cycle)
-        w6 = float(np.mean(cycle.wind_speed_6m))
+        w6 = float(np.linalg.norm(reference_speed(table, cycle)[0]))  # the table's speed at 6 m
         bands = " ".join(f"{h:.0f}:{w6 * f:.1f}" for h, f in zip(table.heights[2:], table.factors[2:]))
         measured = float(np.mean(cycle.airspeed[ri]))
         by_log = airspeed_given(log, cycle, ri)
@@ -55,7 +56,7 @@ def main(argv=None) -> int:
                 f"reel-in airspeed measured {measured:.1f}, by the 'kite' wind {by_log:.1f}, by the kite-profile "
                 f"{by_profile:.1f} m/s")
         if args.summary:
-            m = json.loads((args.summary / f"{name}.json").read_text())
+            m = json.loads(metrics_path(args.summary, name).read_text())
             err = m["phases"]["reel-in"]["force_mean_rel_error"]
             line += f"; replayed reel-in force {err:+.0%}" + (" (crashed)" if m["crashed"] else "")
             if not m["crashed"]:

@@ -250,6 +250,7 @@ def test_replay_flies_a_v3_variant_and_the_measured_wind_profile(tmp_path, capsy
                  "--v3-option", "depowered_drag_area=2", "--v3-option", "rig_trim=0.2"]) == 0
     m = json.loads((out / "v3_20191008_0019_60-75s.json").read_text())
     assert m["model_hash"] == V3Kite.build(V3Geometry(depowered_drag_area=2.0, rig_trim=0.2)).model_hash
+    assert m["model_changes"] == {"depowered_drag_area": 2.0, "rig_trim": 0.2}
     assert m["wind_profile"] == WindProfile(source="kite-profile").describe()
     table = m["wind_profile_table"]
     assert table["height_m"][:2] == [0.0, 6.0] and len(table["height_m"]) == len(table["wind_m_s"]) >= 3
@@ -260,3 +261,27 @@ def test_replay_flies_a_v3_variant_and_the_measured_wind_profile(tmp_path, capsy
     assert "not a numeric field" in capsys.readouterr().err
     assert main(["replay", str(DATA), "--out", str(out), "--v3-option", "rig_trim"]) == 2
     assert "--v3-option must be KEY=VALUE" in capsys.readouterr().err
+    assert main(["replay", str(DATA), "--out", str(out), "--v3-option", "tether_segments=inf"]) == 2
+    assert "tether_segments=inf: the value must be an integer" in capsys.readouterr().err
+    assert main(["replay", str(DATA), "--out", str(out), "--wind", "kite-profile", "--wind-smoothing", "5"]) == 2
+    assert "--wind-smoothing applies to --wind airspeed and 6m" in capsys.readouterr().err
+
+
+def test_a_kite_profile_summary_resumes_and_so_do_the_committed_ones(tmp_path):
+    """A summary in the kite-profile wind reads its replays back when run again (its metrics record the
+    request, not the cycle's table); the default's settings are recorded as the committed results' were, so
+    their folders resume too."""
+    import shutil
+
+    from kite_mj.replay import config_record, summarize
+
+    folder = tmp_path / "cycles"
+    folder.mkdir()
+    shutil.copy(DATA, folder)
+    config = ReplayConfig(profile=WindProfile(source="kite-profile"))
+    first = summarize(folder, tmp_path / "out", config, processes=1)
+    again = summarize(folder, tmp_path / "out", config, processes=1)
+    assert (first["replayed_now"], again["replayed_now"], again["read_back"]) == (1, 0, 1)
+    assert json.dumps(again["rows"]) == json.dumps(first["rows"])  # (NaN for the stretch's missing reel-in)
+    committed = pathlib.Path(__file__).parent.parent / "results" / "v3" / "tether-5GPa" / "20191008_0013.json"
+    assert json.loads(committed.read_text())["replay_config"] == config_record(ReplayConfig())

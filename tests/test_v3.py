@@ -230,7 +230,7 @@ def test_kite_profile_recovers_a_known_sheared_wind():
     cycle, d = _climbing_cycle(wind_at)
     request = WindProfile(source="kite-profile")
     profile = resolved(request, cycle)
-    assert profile == kite_profile(cycle) and profile.law == "table" and resolved(profile, cycle) is profile
+    assert profile == kite_profile(cycle) and profile.law == "table" and resolved(profile, cycle) == profile
     h, f = np.array(profile.heights), np.array(profile.factors)
     assert h[0] == 0 and h[1] == 6.0 and f[0] == 0 and f[1] == 1.0 and len(h) >= 9
     # a band the climb crosses whole is its mean height's wind; the top ones, reached at the eights' crests
@@ -252,6 +252,11 @@ def test_kite_profile_errors_name_what_is_missing():
     cycle, _ = _climbing_cycle(lambda z: 6.0 + 0 * z, n=40)  # 4 s: no band has 5 s of data
     with pytest.raises(ValueError, match="needs 50 samples in one 25 m band"):
         kite_profile(cycle)
+    import dataclasses
+
+    calm = dataclasses.replace(_climbing_cycle(lambda z: 6.0 + 0 * z)[0], wind_speed_6m=np.full(2400, np.nan))
+    with pytest.raises(ValueError, match="needs the 6 m anemometer's wind; it read a mean of nan"):
+        kite_profile(calm)
     with pytest.raises(ValueError, match="a table needs two or more increasing heights from 0 m"):
         WindProfile(law="table", heights=(0.0, 10.0, 5.0), factors=(0.0, 1.0, 1.0))
 
@@ -263,6 +268,15 @@ def test_wind_profile_sources_and_smoothing_named_in_errors():
         WindProfile(source="pitot")
     with pytest.raises(ValueError, match="smoothing must be >= 0 s, got -1"):
         WindProfile(source="airspeed", smoothing=-1)
+
+
+def test_v3_model_hash_is_the_values_not_their_spelling():
+    """An int where a float is meant is the same model: V3Geometry stores floats, so 2 and 2.0 hash alike."""
+    assert V3Geometry(depowered_drag_area=2).depowered_drag_area == 2.0
+    assert (V3Kite.build(V3Geometry(depowered_drag_area=2)).model_hash
+            == V3Kite.build(V3Geometry(depowered_drag_area=2.0)).model_hash != V3Kite.build().model_hash)
+    with pytest.raises(ValueError, match="a finite depowered_drag_area >= 0 m"):
+        V3Geometry(depowered_drag_area=math.inf)
 
 
 def test_v3_default_model_is_the_one_the_committed_results_flew():
