@@ -41,7 +41,7 @@ from kite_mj.sim import KiteSim
 from kite_mj.tasks.pumping import reel_out_law
 from kite_mj.tasks.replay import ReplayRun
 from kite_mj.v3 import V3Geometry, V3Kite
-from kite_mj.windprofile import WindProfile, reference_speed
+from kite_mj.windprofile import WindProfile, reference_speed, resolved
 
 TRACTION, TRANSITION, REEL_IN = 0, 1, 2
 
@@ -197,6 +197,7 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     if wind_speed is not None and not wind_speed > 0:
         raise ValueError(f"wind_speed must be > 0 m/s, got {wind_speed}")
     c = config
+    profile = resolved(profile, cycle)  # a kite-profile: the cycle's own (with wind_speed, its shape at that wind)
     kite = V3Kite.build(geometry)
     dt = kite.timestep
     n_steps = int(round(seconds / dt))
@@ -217,7 +218,8 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     sim.qvel[:] = qvel0
     sim.batch.forward()
     steer = "measured" if policy is not None and control == "network" else "track"
-    run = ReplayRun(sim, inputs, dataclasses.replace(ReplayConfig(), limit=c.steering_limit, steer=steer),
+    run = ReplayRun(sim, inputs, dataclasses.replace(ReplayConfig(), limit=c.steering_limit, steer=steer,
+                                                     profile=profile),
                     TURN_SIGN, float(cycle.ground_force[0]))
     _, length_in, depower_in, steering_in, target_in, _, offset_in = run.inputs
     if policy is not None:

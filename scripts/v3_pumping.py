@@ -3,6 +3,7 @@
     python scripts/v3_pumping.py cycles FLIGHTDATA --out results/v3/pumping [--seconds 450] [--processes 2]
     python scripts/v3_pumping.py cycles FLIGHTDATA/20191008_0013.csv.gz --out DIR   # one cycle's start
     python scripts/v3_pumping.py cycles FLIGHTDATA --out DIR --gusts gusty   # the same winds with gusts
+    python scripts/v3_pumping.py cycles FLIGHTDATA --out DIR --wind kite-profile   # in the wind the kite measured
     python scripts/v3_pumping.py curve FLIGHTDATA/20191008_0013.csv.gz --out results/v3/pumping [--speeds 5 6 ... 12]
     python scripts/v3_pumping.py curve FLIGHTDATA/20191008_0013.csv.gz --out results/v3/pumping-scaled \
         --reel-in-reference-wind 6.16
@@ -71,12 +72,14 @@ def _gust_seed(name: str, seed: int) -> int:
 def _one_cycle(job):
     from kite_mj.v3_evolution import fly_controller
 
-    path, seconds, controller, gusts, gust_seed = job
+    path, seconds, controller, gusts, gust_seed, source = job
     cycle = load_cycle(path)
     wind = {} if gusts is None else {"gusts": parse_wind(gusts), "gust_seed": _gust_seed(cycle.name, gust_seed)}
     return {"cycle": cycle_name(path), "seconds_asked": seconds, **_measured(cycle),
-            **_flight_numbers(fly_controller(cycle, seconds, controller or None, **wind)),
+            **_flight_numbers(fly_controller(cycle, seconds, controller or None, profile=WindProfile(source=source),
+                                             **wind)),
             **({"gusts": gusts, "gust_seed": gust_seed} if gusts is not None else {}),
+            **({"wind": source} if source != "kite" else {}),
             **({"controller": _controller_id(controller)} if controller else {})}
 
 
@@ -153,6 +156,10 @@ def main(argv=None) -> int:
     c.add_argument("--gusts", help="gusts on each cycle's wind: a gust preset of kite-mj's --wind (gusty, light, "
                    "storm or phases of them), its relative speed scaled to the cycle's wind (v3_pumping.fly)")
     c.add_argument("--gust-seed", type=int, default=0, help="with --gusts: added to each cycle's own gust seed")
+    c.add_argument("--wind", choices=("kite", "kite-profile"), default="kite",
+                   help="each cycle's wind: kite (one wind fitted to its airspeed over the reel-out, the cited log "
+                   "law over heights; default) or kite-profile (the cycle's own profile measured by the kite, "
+                   "kite-mj replay's --wind kite-profile)")
     k = sub.add_parser("curve", help="the power curve: steady winds at 6 m from one cycle's start")
     k.add_argument("cycle", help="the cycle file whose start state is flown")
     k.add_argument("--speeds", type=float, nargs="+", default=[5, 6, 7, 8, 9, 10, 11, 12], help="winds at 6 m, m/s")
@@ -187,11 +194,13 @@ def main(argv=None) -> int:
             files = [one] if one.is_file() else cycle_files(one)
             if args.gusts is not None:
                 parse_wind(args.gusts)  # a bad name: one line, before any process
-            jobs = [(cycle_name(p), (str(p), args.seconds, args.controller, args.gusts, args.gust_seed))
+            jobs = [(cycle_name(p), (str(p), args.seconds, args.controller, args.gusts, args.gust_seed, args.wind))
                     for p in files]
             gusts = {"gusts": args.gusts, "gust_seed": args.gust_seed} if args.gusts is not None else {"gusts": None}
             table = _run(jobs, _one_cycle, out / "cycles", "summary.csv", args.processes,
-                         {"model_hash": model_hash, "seconds_asked": args.seconds, **controller, **gusts})
+                         {"model_hash": model_hash, "seconds_asked": args.seconds, **controller, **gusts,
+                          # the default wind's JSONs carry no "wind" (the committed folders predate it)
+                          "wind": None if args.wind == "kite" else args.wind})
             flown = [r for r in table if not r["crashed"]]
             ratio = [r["cycle_power_W"] / r["measured_cycle_power_W"] for r in flown if np.isfinite(r["cycle_power_W"])]
             print(f"{len(table)} cycles, {len(table) - len(flown)} crashed; whole-cycle power over the measured "
