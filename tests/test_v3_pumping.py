@@ -118,3 +118,29 @@ def test_gusts_scale_the_cycles_wind_and_none_is_the_steady_flight():
     assert flown["gusts"] == gusty.name and not np.array_equal(flown["force"], steady["force"])
     with pytest.raises(ValueError, match="not a recorded trace"):
         v3_pumping._gusty(wind, dataclasses.replace(gusty, phases=(), csv_path="w.csv"), 10, 0.002, 0)
+
+
+def test_the_kites_measured_wind_flies_and_is_kept_apart(tmp_path):
+    """fly(profile=kite-profile) flies the cycle's own profile: its force differs from the default's one wind
+    with the log law; scripts/v3_pumping.py cycles --wind kite-profile records it, and a folder of the default
+    wind refuses it (one folder, one wind)."""
+    import json
+    import subprocess
+    import sys
+
+    from kite_mj.windprofile import WindProfile
+
+    cycle = load_cycle(DATA)
+    default = v3_pumping.fly(cycle, 2.0, record_every=DT)
+    measured = v3_pumping.fly(cycle, 2.0, record_every=DT, profile=WindProfile(source="kite-profile"))
+    assert not measured["crashed"] and np.max(np.abs(measured["force"] - default["force"])) > 10.0  # N
+    script = pathlib.Path(__file__).parent.parent / "scripts" / "v3_pumping.py"
+    fly = lambda out, *extra: subprocess.run([sys.executable, str(script), "cycles", str(DATA), "--out", str(out),
+                                              "--seconds", "1", "--processes", "1", *extra],
+                                             capture_output=True, text=True)
+    run = fly(tmp_path / "a", "--wind", "kite-profile")
+    assert run.returncode == 0, run.stderr
+    row = json.loads(next((tmp_path / "a" / "cycles").glob("*.json")).read_text())
+    assert row["wind"] == "kite-profile"
+    refused = fly(tmp_path / "a")
+    assert refused.returncode == 2 and "'wind': 'kite-profile'" in refused.stderr
