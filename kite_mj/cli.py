@@ -662,7 +662,8 @@ def _v3_geometry(pairs: list[str]):
         if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
                 or (whole and value != int(value))):
             raise ValueError(f"--v3-option {key}={value}: the value must be {'an integer' if whole else 'a finite number'}")
-        options[key] = kinds[key](value)
+        if whole:
+            options[key] = int(value)  # (V3Geometry itself makes an int given for a float a float)
     return V3Geometry(**options)
 
 
