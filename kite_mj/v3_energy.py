@@ -62,29 +62,12 @@ class EnergyBooks:
         self.pending = None  # the springs' energy after the last step, at its rest length
         model = kite.model
         names = list(self.g.bridle())
-        self.bridle_tendons = np.array([model.tendon(n).id for n in names])
         self.bridle_sensors = np.array([model.sensor_adr[model.sensor(f"tension_{n}").id] for n in names])
         self.bridle_particles = np.array([self.g.particle_index(*rc) for rc in self.g.bridle().values()])
-        self.last_limits = None  # the length limits of the last step (the first step's set-up is not work)
-        # a scratch copy of the model, to solve a step's constraints again with the last step's limits
-        self._model = copy.copy(model)
-        self._data = mujoco.MjData(self._model)
+        self.tapes = TapeMeter(sim, run)
 
     def masses(self) -> np.ndarray:
         return self.run.dof_masses()
-
-    def limit_forces(self, limits: np.ndarray) -> np.ndarray:
-        """The bridle lines' limit forces (N) MuJoCo solves in this step's state with these length limits."""
-        m, d, sim = self._model, self._data, self.sim
-        m.tendon_range[:] = sim.tendon_range[0]
-        m.tendon_range[self.bridle_tendons, 1] = limits
-        masses = self.run.body_masses()
-        if not np.array_equal(m.body_mass, masses):  # the tether's length changed them
-            m.body_mass[:] = masses
-            mujoco.mj_setConst(m, d)
-        d.qpos[:], d.qvel[:], d.qfrc_applied[:] = self.q0, self.v0, self.applied
-        mujoco.mj_forward(m, d)
-        return d.sensordata[self.bridle_sensors].copy()
 
     def elastic(self, qpos, rest) -> float:
         pos = self.reference + qpos.reshape(-1, 3)
@@ -132,10 +115,7 @@ class EnergyBooks:
         self.ke0 = float(0.5 * (m * self.v0 * self.v0).sum())
         self.pe0 = self.potential(self.q0, m)
         self.force0 = self.run.ground_force
-        self.limits = sim.tendon_range[0, self.bridle_tendons, 1].copy()
-        if self.last_limits is None:
-            self.last_limits = self.limits
-        self.tension_before = self.limit_forces(self.last_limits) if np.any(self.limits != self.last_limits) else None
+        self.tapes.before(i)
         pos = self.reference + self.q0.reshape(-1, 3)
         r = pos[self.bridle_particles] - pos[self.g.kcu_index]
         self.bridle_u = r / np.linalg.norm(r, axis=1, keepdims=True)
@@ -156,9 +136,7 @@ class EnergyBooks:
         vel = v_avg.reshape(-1, 3)
         rate = np.einsum("ij,ij->i", self.bridle_u, vel[self.bridle_particles] - vel[self.g.kcu_index])
         bridle = -dt * float(tension @ rate)  # the limits' work on the particles
-        mean = tension if self.tension_before is None else 0.5 * (self.tension_before + tension)
-        tapes = -float(mean @ (self.limits - self.last_limits))  # the tapes' pull: + when reeling in taut lines
-        self.last_limits = self.limits
+        tapes = self.tapes.after(i)  # the tapes' pull: + when reeling in taut lines
         b["links"] += work(constraint) - bridle
         b["bridle_limits"] += bridle - tapes
         b["tapes"] += tapes
@@ -178,6 +156,74 @@ class EnergyBooks:
         b["residual"] = stored - inflow
         b["ground_winch"] = self.ground_winch
         return b
+
+
+class TapeMeter:
+    """The KCU's tapes' work on the kite (J), the books' `tapes` term (module docstring), split by motor:
+    the depower motor moves both rear groups by the same length dd, its work -(T_rear_left + T_rear_right) dd;
+    the steering motor does the rest. `net` is their sum; `motors` counts each motor's positive work only
+    (what the motor must deliver: one that a taut line pulls back is not credited as regenerating).
+    kite_mj.v3_pumping.fly keeps one on every flight: before(i) after the step's inputs are written,
+    after(i) after MuJoCo's step (one more constraint solve a step when a limit moved)."""
+
+    def __init__(self, sim, run):
+        self.sim, self.run = sim, run
+        kite = sim.kite
+        model = kite.model
+        names = list(kite.geometry.bridle())
+        self.tendons = np.array([model.tendon(n).id for n in names])
+        self.sensors = np.array([model.sensor_adr[model.sensor(f"tension_{n}").id] for n in names])
+        rear_left, rear_right = (np.isin(self.tendons, kite.bridle_tendon_ids[k]) for k in ("rear_left", "rear_right"))
+        self.rear = rear_left | rear_right
+        # one line of each rear group: depower moves both by dd, steering them apart by +-ds
+        self.left_one, self.right_one = int(np.flatnonzero(rear_left)[0]), int(np.flatnonzero(rear_right)[0])
+        self.last_limits = None  # the length limits of the last step (the first step's set-up is not work)
+        self.limits = self.tension_before = None
+        self.net = self.depower = self.steering = 0.0
+        # a scratch copy of the model, to solve a step's constraints again with the last step's limits
+        self._model = copy.copy(model)
+        self._data = mujoco.MjData(self._model)
+
+    def limit_forces(self, limits: np.ndarray, qpos, qvel, applied) -> np.ndarray:
+        """The bridle lines' limit forces (N) MuJoCo solves in this state (the step's start, its applied
+        forces) with these length limits."""
+        m, d, sim = self._model, self._data, self.sim
+        m.tendon_range[:] = sim.tendon_range[0]
+        m.tendon_range[self.tendons, 1] = limits
+        masses = self.run.body_masses()
+        if not np.array_equal(m.body_mass, masses):  # the tether's length changed them
+            m.body_mass[:] = masses
+            mujoco.mj_setConst(m, d)
+        d.qpos[:], d.qvel[:], d.qfrc_applied[:] = qpos, qvel, applied
+        mujoco.mj_forward(m, d)
+        return d.sensordata[self.sensors].copy()
+
+    def before(self, i: int) -> None:
+        self.limits = self.sim.tendon_range[0, self.tendons, 1].copy()
+        if self.last_limits is None:
+            self.last_limits = self.limits
+        moved = np.any(self.limits != self.last_limits)
+        sim = self.sim
+        self.tension_before = self.limit_forces(self.last_limits, sim.qpos[0], sim.qvel[0], sim.applied[0]) \
+            if moved else None
+
+    def after(self, i: int) -> float:
+        """The step's work (J), added to the sums."""
+        tension = self.sim.sensordata[0, self.sensors]  # the step's limit forces, at its start (>= 0)
+        mean = tension if self.tension_before is None else 0.5 * (self.tension_before + tension)
+        move = self.limits - self.last_limits
+        self.last_limits = self.limits
+        work = -float(mean @ move)  # + when reeling in taut lines
+        depower = -float(mean[self.rear].sum()) * 0.5 * (move[self.left_one] + move[self.right_one])
+        self.net += work
+        self.depower += max(depower, 0.0)
+        self.steering += max(work - depower, 0.0)
+        return work
+
+    @property
+    def motors(self) -> float:
+        """J: the two motors' positive work."""
+        return self.depower + self.steering
 
 
 class Recorder:

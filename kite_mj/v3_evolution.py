@@ -2,8 +2,12 @@
 
 A trial flies one measured cycle's start state in that cycle's wind (kite_mj.v3_pumping.fly) with the
 candidate network, until the kite is back at the tether's shortest length (one whole cycle from the start),
-a crash, or `seconds`. Its fitness, W:
-  - back at min_length: the winch's energy (force x reel speed) over that first cycle / its time;
+a crash, or `seconds`. Its energy is the winch's (force x reel speed) less, with tape_cost 'motors' (the
+default), the KCU's motors' work (kite_mj.v3_energy.TapeMeter: each motor's positive work, nothing credited
+for a line pulling a motor back): issue 20 asks for net power with the actuators' work included, and a
+network that steered harder could otherwise buy winch energy with tape work. tape_cost 'none' is the winch
+alone (every run before the tenth session). Its fitness, W:
+  - back at min_length: that energy over the first cycle / its time;
   - not back by `seconds`: (energy - owed) / seconds, owed the reel-in force x the line still out (what
     taking it in would cost at least), so parking with line out does not pay;
   - crashed or diverged: the energy / `seconds` (the time asked, not the time flown: a short dive at full
@@ -40,6 +44,7 @@ from kite_mj.optimizers import CMAES
 from kite_mj.v3 import V3Geometry
 from kite_mj.v3_pumping import CONTROLS, V3_INPUT_NAMES, V3_INPUT_SCALE, V3PumpingConfig, fly
 
+TAPE_COSTS = ("motors", "none")
 LOG_FIELDS = ("generation", "best", "mean", "median", "worst", "crashes", "returned", "wall_seconds")
 TIMESTEP = V3Geometry().timestep  # the network steps with the physics (held over control_every steps)
 
@@ -60,9 +65,12 @@ class V3EvolutionConfig:
     crash_cost: float = 5000.0  # W, above any power difference between two surviving trials
     n_neurons: int = 7  # the paper's
     depower_authority: float = 0.2  # the network's depower range, +- this fraction of the tape
+    tape_cost: str = "motors"  # the KCU's motors' work charged to the fitness (module docstring)
 
     def __post_init__(self):
         problems = []
+        if self.tape_cost not in TAPE_COSTS:
+            problems.append(f"tape_cost must be one of {', '.join(TAPE_COSTS)}, got {self.tape_cost!r}")
         if self.control not in CONTROLS:
             problems.append(f"control must be one of {', '.join(CONTROLS)}, got {self.control!r}")
         if not self.train_cycles:
@@ -93,7 +101,13 @@ class V3EvolutionConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> "V3EvolutionConfig":
-        return cls(**{**d, "train_cycles": tuple(d["train_cycles"])})
+        return cls(**{**held_config(d), "train_cycles": tuple(d["train_cycles"])})
+
+
+def held_config(d: dict) -> dict:
+    """A recorded config (run.json's, a checkpoint's) with what runs before a field had: a run recorded
+    before tape_cost charged nothing."""
+    return {"tape_cost": "none", **d}
 
 
 def _policy(genome, n_neurons: int) -> NetworkPolicy:
@@ -108,27 +122,31 @@ def _cycle(path: str):
 
 
 def trial(genome, cycle_path: str, control: str, seconds: float, crash_cost: float, depower_authority: float,
-          n_neurons: int = 7) -> dict:
+          n_neurons: int = 7, tape_cost: str = "motors") -> dict:
     """One trial (module docstring): its fitness (W) and what it did."""
     station = V3PumpingConfig()
     out = fly(_cycle(cycle_path), seconds, policy=_policy(genome, n_neurons), control=control, depower_authority=depower_authority,
               max_cycles=1, record_every=seconds)
     crashed = out["crashed"] or out["diverged"]
     reel_out = out["phase_power"]["traction"]
-    return {"fitness": trial_fitness(out, seconds, crash_cost, station), "crashed": bool(crashed),
+    return {"fitness": trial_fitness(out, seconds, crash_cost, station, tape_cost), "crashed": bool(crashed),
             "returned": len(out["cycle_starts"]) > 0 and not crashed, "seconds": out["seconds_flown"],
             "reel_out_power": reel_out if math.isfinite(reel_out) else 0.0}
 
 
-def trial_fitness(out: dict, seconds: float, crash_cost: float, station: V3PumpingConfig) -> float:
+def trial_fitness(out: dict, seconds: float, crash_cost: float, station: V3PumpingConfig,
+                  tape_cost: str = "motors") -> float:
     """The module docstring's fitness (W) of a flight `out` (kite_mj.v3_pumping.fly's, max_cycles=1) asked to
     fly `seconds`."""
+    charged = tape_cost == "motors"
+    energy = out["energy"] - (out["tapes"]["motors"] if charged else 0.0)
     if out["crashed"] or out["diverged"]:
-        return out["energy"] / seconds - crash_cost
+        return energy / seconds - crash_cost
     if len(out["cycle_starts"]):
-        return float(out["cycle_energy"][0] / out["cycle_starts"][0])
+        first = out["cycle_energy"][0] - (out["cycle_tapes"][0] if charged else 0.0)
+        return float(first / out["cycle_starts"][0])
     owed = station.reel_in_force * (out["final_length"] - station.min_length)
-    return (out["energy"] - owed) / out["seconds_flown"]
+    return (energy - owed) / out["seconds_flown"]
 
 
 def _ignore_interrupts() -> None:
@@ -170,7 +188,7 @@ class V3Evolution:
 
     def _load(self, path: pathlib.Path) -> None:
         payload = read_checkpoint(path)
-        held, asked = payload["config"], self.config.to_dict()
+        held, asked = held_config(payload["config"]), self.config.to_dict()
         differs = [f"{k} {held.get(k)!r} (asked: {asked.get(k)!r})" for k in sorted(set(held) | set(asked))
                    if k != "generations" and held.get(k) != asked.get(k)]  # a run may be extended
         if differs:
@@ -197,7 +215,7 @@ class V3Evolution:
         c = self.config
         t0 = time.perf_counter()
         genomes = self.cma.ask(self.rng).reshape(c.population, -1)
-        jobs = [(g.tolist(), path, c.control, c.seconds, c.crash_cost, c.depower_authority, c.n_neurons)
+        jobs = [(g.tolist(), path, c.control, c.seconds, c.crash_cost, c.depower_authority, c.n_neurons, c.tape_cost)
                 for g in genomes for path in self.paths]
         results = pool.map(_trial_job, jobs, chunksize=1) if pool is not None else [_trial_job(j) for j in jobs]
         fitness = np.array([r["fitness"] for r in results]).reshape(c.population, len(self.paths)).mean(axis=1)
@@ -253,8 +271,9 @@ def _model_hash() -> str:
 
 def assess(genome, config: V3EvolutionConfig, cycle_paths: list[str], seconds: float, processes: int = 2) -> list[dict]:
     """Per cycle start: the genome's and the hand-written controller's (zero network, 'residual') flights of
-    `seconds`: whole-cycle power (first return to min_length to the last), the first cycle's power, reel-out
-    power, crashed. The champion flies as it was evolved (its control)."""
+    `seconds`: whole-cycle power (first return to min_length to the last), the first cycle's power, each
+    also net of the KCU's motors' work (`..._net_power`, tape_cost 'motors'), reel-out power, crashed. The
+    champion flies as it was evolved (its control)."""
     zero = np.zeros(config.spec.genome_size)
     pair = ((list(map(float, genome)), config.control), (zero.tolist(), "residual"))
     jobs = [(g, path, ctl, seconds, config.depower_authority, config.n_neurons)
@@ -278,10 +297,13 @@ def _assess_job(job):
     out = fly(_cycle(path), seconds, policy=_policy(genome, n_neurons), control=control, depower_authority=authority,
               record_every=seconds)
     whole = out["whole_cycles"]
-    first = (float(out["cycle_energy"][0] / out["cycle_starts"][0])
-             if len(out["cycle_starts"]) and not (out["crashed"] or out["diverged"]) else math.nan)
+    closed = len(out["cycle_starts"]) and not (out["crashed"] or out["diverged"])
+    first = float(out["cycle_energy"][0] / out["cycle_starts"][0]) if closed else math.nan
+    first_net = float((out["cycle_energy"][0] - out["cycle_tapes"][0]) / out["cycle_starts"][0]) if closed else math.nan
     return {"whole_cycle_power": whole["power"] if whole else math.nan, "whole_cycles": whole["cycles"] if whole else 0,
-            "first_cycle_power": first, "crashed": bool(out["crashed"] or out["diverged"]),
+            "whole_cycle_net_power": whole["power"] - whole["tape_power"] if whole else math.nan,
+            "first_cycle_power": first, "first_cycle_net_power": first_net,
+            "crashed": bool(out["crashed"] or out["diverged"]),
             "reel_out_power": out["phase_power"]["traction"], "reel_in_power": out["phase_power"]["reel_in"]}
 
 

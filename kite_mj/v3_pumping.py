@@ -24,8 +24,9 @@ station):
     adds its outputs to the above (steering to the tracker's command, depower to the phase's setting:
     a network of zero outputs flies the hand-written controller exactly); 'network' steers alone (the
     tracker off) and adds to the depower as 'residual' does.
-Power is the winch's, F times the reel speed: the KCU's actuators draw on the kite's own battery and are
-not charged to the winch (the energy books, kite_mj.v3_energy, count them as `tapes`).
+Power is the winch's, F times the reel speed. The KCU's motors draw on the kite's own battery: their work
+is returned beside it (`tapes`, kite_mj.v3_energy.TapeMeter; the energy books count it as `tapes`), and an
+evolution's fitness charges it (kite_mj.v3_evolution).
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from kite_mj.sim import KiteSim
 from kite_mj.tasks.pumping import reel_out_law
 from kite_mj.tasks.replay import ReplayRun
 from kite_mj.v3 import V3Geometry, V3Kite
+from kite_mj.v3_energy import TapeMeter
 from kite_mj.windprofile import WindProfile, reference_speed, resolved
 
 TRACTION, TRANSITION, REEL_IN = 0, 1, 2
@@ -170,8 +172,10 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     reference height), in that wind along +x. Returns samples every `record_every` s (time, phase,
     length, reel_speed, force, and the canopy's position, velocity and steering), each phase's time,
     winch energy and mean power (phase_power: NaN for a phase not flown), the whole cycles (from the
-    first return to min_length to the last: their number, time and mean power), crashed, diverged; the
-    record's depower is the power tape's setting (0..1).
+    first return to min_length to the last: their number, time, mean power and the motors' mean power),
+    crashed, diverged; `tapes`, the KCU's motors' work (J: each motor's positive work, their sum `motors`,
+    and `net`), and `cycle_tapes`, the motors' work at each cycle start; the record's depower is the power
+    tape's setting (0..1).
     `observer`: as kite_mj.replay.replay's, with the tether's unstretched length per step
     (scripts/measure_v3_energy.py).
 
@@ -226,13 +230,15 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
         policy.reset(1)
     steer_out, depower_out = 0.0, 0.0
     watch = observer(sim, run, length_in) if observer is not None else None
+    tapes = TapeMeter(sim, run)
     every = max(1, int(round(record_every / dt)))
     rec = {k: [] for k in ("time", "phase", "length", "reel_speed", "force", "position", "steering", "velocity",
                            "depower")}
     phase, side, length, speed = TRACTION, 1.0, max(length0, c.min_length), 0.0
     energy = {TRACTION: 0.0, TRANSITION: 0.0, REEL_IN: 0.0}
     time_in = {TRACTION: 0.0, TRANSITION: 0.0, REEL_IN: 0.0}
-    cycle_starts, cycle_energy = [], []  # the steps at which traction began again, and the energy then
+    # the steps at which traction began again, and the winch's energy and the motors' work then
+    cycle_starts, cycle_energy, cycle_tapes = [], [], []
     force = float(cycle.ground_force[0])
     band = c.reel_in_force if c.reel_in_reference_wind is None else \
         c.reel_in_force * (float(np.linalg.norm(wind)) / c.reel_in_reference_wind) ** 2
@@ -251,6 +257,7 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
             side = 1.0 if azimuth >= 0.0 else -1.0  # towards the kite's own side, unless past the switch
             cycle_starts.append(i)
             cycle_energy.append(sum(energy.values()))
+            cycle_tapes.append(tapes.motors)
         if policy is not None and i % control_every == 0:
             o = policy(i * dt, v3_readings(p, v, force, phase, length - c.min_length, speed)[None])
             steer_out, depower_out = float(o[0, 0]), float(o[0, 1])
@@ -280,11 +287,13 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
         length += speed * dt
         length_in[i] = length
         run.step(i)
+        tapes.before(i)
         if watch is not None:
             watch.before(i)
         stopped = sim.advance()
         if watch is not None:
             watch.after(i)
+        tapes.after(i)
         force = run.ground_force
         energy[phase] += force * speed * dt
         time_in[phase] += dt
@@ -306,7 +315,8 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
     if len(cycle_starts) >= 2:  # whole cycles: from the first return to min_length to the last
         a, b = cycle_starts[0], cycle_starts[-1]
         whole = {"cycles": len(cycle_starts) - 1, "seconds": (b - a) * dt,
-                 "power": (cycle_energy[-1] - cycle_energy[0]) / ((b - a) * dt)}
+                 "power": (cycle_energy[-1] - cycle_energy[0]) / ((b - a) * dt),
+                 "tape_power": (cycle_tapes[-1] - cycle_tapes[0]) / ((b - a) * dt)}
     out.update(crashed=bool(sim.crashed[0]), diverged=bool(sim.diverged[0]), seconds_flown=flown,
                wind_reference=float(np.linalg.norm(wind)), model_hash=kite.model_hash,
                phase_energy={name: energy[k] for k, name in ((TRACTION, "traction"), (TRANSITION, "transition"),
@@ -316,6 +326,8 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
                phase_power={name: energy[k] / time_in[k] if time_in[k] > 0 else math.nan
                             for k, name in ((TRACTION, "traction"), (TRANSITION, "transition"), (REEL_IN, "reel_in"))},
                cycle_starts=np.asarray(cycle_starts) * dt, cycle_energy=np.asarray(cycle_energy), whole_cycles=whole,
+               cycle_tapes=np.asarray(cycle_tapes),
+               tapes={"motors": tapes.motors, "depower": tapes.depower, "steering": tapes.steering, "net": tapes.net},
                energy=sum(energy.values()), final_length=length, gusts=None if gusts is None else gusts.name)
     return out
 

@@ -49,6 +49,9 @@ def main(argv=None) -> int:
                    help="a trial's longest flight, s (it ends at the first return to the shortest tether)")
     r.add_argument("--depower-authority", type=float, default=defaults.depower_authority,
                    help="the network's depower range, +- this fraction of the tape (0: steering only)")
+    r.add_argument("--tape-cost", default=defaults.tape_cost,
+                   help="motors: the fitness is the winch's energy less the KCU's motors' work (their positive "
+                        "work); none: the winch's alone (the runs before the tenth session)")
     r.add_argument("--train", default=",".join(defaults.train_cycles),
                    help="the training cycles, by name, comma-separated: every candidate flies their starts")
     r.add_argument("--processes", type=int, default=2, help="trials in parallel")
@@ -59,6 +62,8 @@ def main(argv=None) -> int:
     a.add_argument("--processes", type=int, default=2, help="flights in parallel")
     t = sub.add_parser("table", help="the seeds' assessments side by side, with the interval over the seeds")
     t.add_argument("runs", type=pathlib.Path, nargs="+", help="assessed runs' folders (one per seed)")
+    t.add_argument("--net", action="store_true",
+                   help="compare the first cycles net of the KCU's motors' work (assessments since the tenth session)")
     args = p.parse_args(argv)
     try:
         return {"run": _run, "assess": _assess, "table": _table}[args.command](args)
@@ -70,7 +75,7 @@ def main(argv=None) -> int:
 def _run(args) -> int:
     config = V3EvolutionConfig(control=args.control, seed=args.seed, generations=args.generations,
                                population=args.population, sigma=args.sigma, seconds=args.seconds,
-                               depower_authority=args.depower_authority,
+                               depower_authority=args.depower_authority, tape_cost=args.tape_cost,
                                train_cycles=tuple(t.strip() for t in args.train.split(",") if t.strip()))
     evo = V3Evolution(config, args.out, args.flightdata, processes=args.processes)
     if evo.generation:
@@ -98,35 +103,43 @@ def _assess(args) -> int:
     if not paths:
         raise ValueError(f"no cycle in {args.flightdata} outside the training cycles {config.train_cycles}")
     rows = assess(genome, config, paths, args.seconds, args.processes)
-    keys = ("whole_cycle_power", "first_cycle_power", "reel_out_power", "reel_in_power")
+    keys = ("whole_cycle_power", "first_cycle_power", "whole_cycle_net_power", "first_cycle_net_power",
+            "reel_out_power", "reel_in_power")
     summary = {}
     for who in ("champion", "hand_written"):
         summary[who] = {k: finite_median([r[who][k] for r in rows]) for k in keys}
         summary[who]["crashes"] = int(sum(r[who]["crashed"] for r in rows))
         summary[who]["whole_cycles"] = int(sum(r[who]["whole_cycles"] for r in rows))
     summary["first_cycle_ratio_median"] = float(np.median(first_cycle_ratios(first_cycle_pairs(rows))))
+    summary["first_cycle_net_ratio_median"] = float(np.median(first_cycle_ratios(first_cycle_pairs(rows, NET))))
     report = {"cycles": len(rows), "seconds": args.seconds, "summary": summary, "rows": rows,
               "command": f"python scripts/evolve_v3.py assess FLIGHTDATA {args.run} --seconds {args.seconds:g}"}
     atomic_write_text(args.run / "assessment.json", json.dumps(report, indent=1) + "\n")
     print(f"{len(rows)} cycle starts not trained on, {args.seconds:g} s each; medians over the flights that made "
           "each (the crashes and the whole cycles closed are counted beside them):")
-    print("| controller | whole-cycle power (kW) | first cycle (kW) | reel-out (kW) | reel-in (kW) | crashes | whole cycles |")
-    print("|---|---|---|---|---|---|---|")
+    print("| controller | whole-cycle power (kW) | net of the motors | first cycle (kW) | net of the motors | "
+          "reel-out (kW) | reel-in (kW) | crashes | whole cycles |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for who in ("champion", "hand_written"):
         s = summary[who]
         kw = lambda k: "-" if math.isnan(s[k]) else f"{s[k] / 1000:.2f}"
-        print(f"| {who} | {kw('whole_cycle_power')} | {kw('first_cycle_power')} | {kw('reel_out_power')} | "
-              f"{kw('reel_in_power')} | {s['crashes']} | {s['whole_cycles']} |")
+        print(f"| {who} | {kw('whole_cycle_power')} | {kw('whole_cycle_net_power')} | {kw('first_cycle_power')} | "
+              f"{kw('first_cycle_net_power')} | {kw('reel_out_power')} | {kw('reel_in_power')} | {s['crashes']} | "
+              f"{s['whole_cycles']} |")
     print(f"champion / hand-written, first cycle, median over the starts (a crash 0 W): "
-          f"{summary['first_cycle_ratio_median']:.3f}")
+          f"{summary['first_cycle_ratio_median']:.3f}; net of the motors' work "
+          f"{summary['first_cycle_net_ratio_median']:.3f}")
     return 0
 
 
-def first_cycle_pairs(rows: list[dict]) -> list[tuple[float, float]]:
-    """(champion, hand-written) first-cycle power per start, W. A flight that finished no first cycle (it
-    crashed, or did not return in the time flown) made 0 W there: a crash is a loss, not a start left out.
-    Starts where neither finished one are left out."""
-    made = lambda flight: flight["first_cycle_power"] if math.isfinite(flight["first_cycle_power"]) else 0.0
+NET = "first_cycle_net_power"  # the first cycle's winch energy less the motors' work, over its time
+
+
+def first_cycle_pairs(rows: list[dict], key: str = "first_cycle_power") -> list[tuple[float, float]]:
+    """(champion, hand-written) first-cycle power per start, W (`key`: the winch's, or NET). A flight that
+    finished no first cycle (it crashed, or did not return in the time flown) made 0 W there: a crash is a
+    loss, not a start left out. Starts where neither finished one are left out."""
+    made = lambda flight: flight[key] if math.isfinite(flight[key]) else 0.0
     pairs = [(made(r["champion"]), made(r["hand_written"])) for r in rows]
     return [(a, b) for a, b in pairs if a > 0 or b > 0]
 
@@ -141,7 +154,7 @@ def _table(args) -> int:
     the same starts, the starts it beats, the median and least ratio, crashes; then the median ratio's mean
     over the seeds with its 95 % t-interval, and each seed's Wilcoxon signed-rank p (first cycles, paired).
     A start on which a controller finished no first cycle (it crashed, or did not return in the time flown)
-    scores 0 W there: a crash is a loss, not a start left out."""
+    scores 0 W there: a crash is a loss, not a start left out. --net: the first cycles less the motors' work."""
     from scipy import stats
 
     from kite_mj.stats import wilcoxon_signed_rank
@@ -155,7 +168,10 @@ def _table(args) -> int:
             raise ValueError(f"{run} has no assessment.json: assess it first (`assess FLIGHTDATA {run}`)")
         report = json.loads((run / "assessment.json").read_text())
         seed = json.loads((run / "run.json").read_text())["config"]["seed"]
-        pairs = first_cycle_pairs(report["rows"])
+        key = NET if args.net else "first_cycle_power"
+        if key not in report["rows"][0]["champion"]:
+            raise ValueError(f"{run}/assessment.json has no {key}: assess it again with this version")
+        pairs = first_cycle_pairs(report["rows"], key)
         ratio = first_cycle_ratios(pairs)
         _, p_value, _ = wilcoxon_signed_rank([a for a, _ in pairs], [b for _, b in pairs])
         s = report["summary"]

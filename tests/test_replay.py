@@ -148,8 +148,9 @@ def test_energy_books_close_and_watching_changes_nothing():
     assert b["winch_springs"] == pytest.approx(-b["ground_winch"], rel=0.05)  # the springs' loss is the winch's gain
     assert b["links"] < 0  # the canopy's links dissipate
     # the scratch solve behind the tapes' T_before gives, with the step's own limits, the simulator's forces
-    np.testing.assert_allclose(books.limit_forces(books.limits), books.sim.sensordata[0, books.bridle_sensors],
-                               atol=1e-6)
+    tapes = books.tapes  # the last step's: its start state and limits, the forces MuJoCo solved there
+    np.testing.assert_allclose(tapes.limit_forces(tapes.limits, books.q0, books.v0, books.applied),
+                               books.sim.sensordata[0, tapes.sensors], atol=1e-6)
 
 
 def test_the_default_bridle_makes_no_energy():

@@ -1,6 +1,7 @@
 """A network flying the V3's pumping cycles (kite_mj.v3_pumping's policy) and its evolution (kite_mj.v3_evolution)."""
 
 import csv
+import dataclasses
 import json
 import pathlib
 
@@ -91,8 +92,10 @@ def test_an_evolution_resumes_exactly_and_refuses_other_settings(tmp_path):
 
 def test_the_fitness_rules():
     station = v3_pumping.V3PumpingConfig()
+    free = {"motors": 0.0, "net": 0.0}
     back = {"crashed": False, "diverged": False, "cycle_starts": np.array([120.0]), "cycle_energy": np.array([240e3]),
-            "energy": 240e3, "seconds_flown": 120.0, "final_length": station.min_length}
+            "cycle_tapes": np.array([0.0]), "tapes": free, "energy": 240e3, "seconds_flown": 120.0,
+            "final_length": station.min_length}
     assert trial_fitness(back, 200.0, 5000.0, station) == pytest.approx(2000.0)  # the first cycle's power
     # a 10 s dive at 30 kW into the ground: its energy over the time asked, less the cost, far below any survivor
     dive = {**back, "crashed": True, "cycle_starts": np.array([]), "energy": 300e3, "seconds_flown": 10.0}
@@ -101,6 +104,40 @@ def test_the_fitness_rules():
     parked = {**back, "cycle_starts": np.array([]), "energy": 300e3, "seconds_flown": 200.0,
               "final_length": station.min_length + 50.0}
     assert trial_fitness(parked, 200.0, 5000.0, station) == pytest.approx((300e3 - station.reel_in_force * 50.0) / 200.0)
+    # the KCU's motors' work is charged (by default) up to the first cycle's end, or over the whole flight
+    worked = {**back, "cycle_tapes": np.array([12e3]), "tapes": {"motors": 20e3, "net": 9e3}}
+    assert trial_fitness(worked, 200.0, 5000.0, station) == pytest.approx((240e3 - 12e3) / 120.0)
+    assert trial_fitness(worked, 200.0, 5000.0, station, "none") == pytest.approx(2000.0)
+    worked_dive = {**dive, "tapes": {"motors": 20e3, "net": 9e3}}
+    assert trial_fitness(worked_dive, 200.0, 5000.0, station) == pytest.approx((300e3 - 20e3) / 200.0 - 5000.0)
+
+
+def test_a_run_recorded_before_the_tape_cost_resumes_as_it_was_evolved(tmp_path):
+    """Checkpoints and run.json files written before tape_cost existed charged no tape work: they read as
+    tape_cost 'none', and resuming one with today's default (motors) is refused with the setting named."""
+    from kite_mj.v3_evolution import held_config
+
+    old = {k: v for k, v in V3EvolutionConfig(tape_cost="none").to_dict().items() if k != "tape_cost"}
+    assert V3EvolutionConfig.from_dict(old).tape_cost == "none"
+    assert held_config(old)["tape_cost"] == "none"
+    assert V3EvolutionConfig.from_dict(V3EvolutionConfig().to_dict()).tape_cost == "motors"
+    with pytest.raises(ValueError, match="tape_cost must be one of motors, none"):
+        V3EvolutionConfig(tape_cost="battery")
+    # a checkpoint as the runs before wrote it (no tape_cost in its config)
+    from kite_mj.checkpoint import read_checkpoint, write_checkpoint
+
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "c19.csv.gz").write_bytes(DATA.read_bytes())
+    config = V3EvolutionConfig(train_cycles=("c19",), population=2, generations=1, seconds=0.5, tape_cost="none")
+    V3Evolution(config, tmp_path / "old", data, processes=1).run(progress=lambda line: None)
+    payload = read_checkpoint(tmp_path / "old" / "checkpoint.json")
+    del payload["config"]["tape_cost"]
+    write_checkpoint(tmp_path / "old" / "checkpoint.json", payload)
+    extended = dataclasses.replace(config, generations=2)
+    assert V3Evolution(extended, tmp_path / "old", data, processes=1).generation == 1
+    with pytest.raises(ValueError, match="tape_cost 'none' \\(asked: 'motors'\\)"):
+        V3Evolution(dataclasses.replace(extended, tape_cost="motors"), tmp_path / "old", data, processes=1)
 
 
 def test_the_seeds_table_pairs_each_start_and_gives_the_interval(tmp_path, capsys):

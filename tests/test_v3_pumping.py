@@ -46,6 +46,26 @@ def test_the_power_is_force_times_reel_speed(flight):
     assert flight["whole_cycles"] is None  # no cycle closes in 12 s
 
 
+def test_the_motors_work_is_the_energy_books_tapes_term(flight):
+    """fly's TapeMeter, kept on every flight, books the KCU's tapes as kite_mj.v3_energy.EnergyBooks does (the
+    same trapezoid of limit forces, T_before solved again in the step's state), split by motor; each motor's
+    positive work, `motors`, is at least the net, and in traction at one depower the depower motor is idle."""
+    from kite_mj.v3_energy import Recorder
+
+    recorder = Recorder()
+    watched = v3_pumping.fly(load_cycle(DATA), 12.0, record_every=DT, observer=recorder)
+    assert np.array_equal(watched["force"], flight["force"])  # the books do not touch the flight
+    tapes, books = flight["tapes"], recorder.books.close()
+    assert tapes["net"] == pytest.approx(books["tapes"], rel=1e-12)
+    assert tapes["net"] > 100.0  # the tracker steers: joules of tape work in 12 s
+    assert tapes["motors"] == pytest.approx(tapes["depower"] + tapes["steering"])
+    assert tapes["motors"] >= tapes["net"] and abs(tapes["depower"]) < 1e-6
+    # by hand from the two motors' moves: depower dd on both rear groups, steering +-ds, against their forces
+    meter = recorder.books.tapes
+    left, right = meter.left_one, meter.right_one
+    assert meter.rear.sum() >= 2 and meter.rear[left] and meter.rear[right] and left != right
+
+
 def test_bad_settings_are_named():
     with pytest.raises(ValueError, match="min_length < max_length"):
         v3_pumping.V3PumpingConfig(min_length=400.0)
