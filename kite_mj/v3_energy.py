@@ -161,8 +161,12 @@ class EnergyBooks:
 class TapeMeter:
     """The KCU's tapes' work on the kite (J), the books' `tapes` term (module docstring), split by motor:
     the depower motor moves both rear groups by the same length dd, its work -(T_rear_left + T_rear_right) dd;
-    the steering motor does the rest. `net` is their sum; `motors` counts each motor's positive work only
-    (what the motor must deliver: one that a taut line pulls back is not credited as regenerating).
+    the steering motor does the rest. `net` is their sum; `motors` counts each motor's positive work only,
+    step by step (what the motor must deliver: one that a taut line pulls back is not credited as
+    regenerating), the paper kite's rule for its actuators (docs/energy.md). Step by step it also counts the
+    limit forces' fluctuation from one 2 ms step to the next: over 60 s of traction from the committed
+    stretch (the hand-written controller) the net is 5.1 kJ, the positive work 10.4 kJ by steps, 6.4 kJ by
+    0.1 s and 5.7 kJ by 1 s, so `motors` is an upper bound on what real motors would draw.
     kite_mj.v3_pumping.fly keeps one on every flight: before(i) after the step's inputs are written,
     after(i) after MuJoCo's step (one more constraint solve a step when a limit moved)."""
 

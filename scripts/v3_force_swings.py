@@ -13,7 +13,8 @@ so the cycle's trends drop out and the figure-eights' swings stay):
 2. The kinematics, on the cycles given (replayed on the default model, `kite-mj replay`'s settings): the
    correlation of the ground force and of the airspeed (|wind - kite velocity| in the replay's wind, with
    the measured and with the replayed velocity) with the vertical speed, the tangential speed, the radial
-   speed, the elevation and the absolute azimuth; the lag at which the airspeed best follows the sink
+   speed, the elevation, the absolute azimuth and the wind's radial part at the kite (its position in the
+   wind window: what a quasi-steady kite's speed follows); the lag at which the airspeed best follows the sink
    rate (-vz); and the force's correlation with the measured reel speed.
 3. The replayed kite's speed damping, on the first cycle given: the replay flown to --kick-at s (mid
    reel-out), there every particle but the tether's nodes (the canopy and the KCU) is given 2 m/s more
@@ -72,7 +73,7 @@ def kinematics(position: np.ndarray, velocity: np.ndarray, wind: np.ndarray) -> 
     vr = np.sum(velocity * radial, axis=1)
     return {"vz": velocity[:, 2], "vt": np.linalg.norm(velocity - vr[:, None] * radial, axis=1), "vr": vr,
             "elevation": np.arcsin(radial[:, 2]), "|azimuth|": np.abs(np.arctan2(radial[:, 1], radial[:, 0])),
-            "airspeed": np.linalg.norm(wind - velocity, axis=1)}
+            "wind_radial": np.sum(wind * radial, axis=1), "airspeed": np.linalg.norm(wind - velocity, axis=1)}
 
 
 def best_lag(a: np.ndarray, b: np.ndarray, most: int = 50) -> tuple[float, float]:
@@ -104,7 +105,7 @@ def swing_study(cycle) -> None:
           f"the replayed {corr(f_sim, cycle.reel_speed[s]):+.2f}")
     print(f"  {'with':10s} {'force meas':>10s} {'replayed':>9s} {'airspeed meas':>13s} {'replayed':>9s} "
           f"{'meas vs replayed':>16s} {'std meas':>9s} {'replayed':>9s}")
-    for key in ("vz", "vt", "vr", "elevation", "|azimuth|"):
+    for key in ("vz", "vt", "vr", "elevation", "|azimuth|", "wind_radial"):
         print(f"  {key:10s} {corr(f_meas, measured[key]):+10.2f} {corr(f_sim, replayed[key]):+9.2f} "
               f"{corr(measured['airspeed'], measured[key]):+13.2f} {corr(replayed['airspeed'], replayed[key]):+9.2f} "
               f"{corr(measured[key], replayed[key]):+16.2f} {high_pass(measured[key]).std():9.2f} "

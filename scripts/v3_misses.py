@@ -3,7 +3,11 @@
 Reads a `kite-mj replay --summary` directory's summary.json and the cycle files, and prints per cycle the
 reel-out and reel-in force errors beside the conditions: the wind at the kite (from its airspeed), the 6 m
 wind, their ratio (the shear the log law would need), the 6 m wind's gustiness (std / mean), the measured
-reel-out force, the start's elevation; then the rank correlation of the reel-out error with each.
+reel-out force, the start's elevation; then the rank correlation of the reel-out error with each. Then the
+reel-out energy against the force: the measured force's covariance with the measured reel speed (the
+winch follows the force) as a share of the reel-out energy, c = mean((F - F_mean)(v - v_mean)) / (F_mean
+v_mean), and the energy error a replayed force of the right mean but no such covariance would give,
+(1 + force error) / (1 + c) - 1, beside the replay's.
 
 Run: python scripts/v3_misses.py SUMMARY_DIR CYCLE_DIR
 """
@@ -28,7 +32,15 @@ def conditions(cycle) -> dict:
     return {"wind_6m": v6, "gust_6m": float(cycle.wind_speed_6m[ro].std() / v6),
             "log_law_at_kite": v6 * float(WindProfile().factor(z)), "force_measured_kN": float(
                 cycle.ground_force[ro].mean() / 1e3), "start_elevation_deg": float(np.degrees(cycle.elevation[0])),
-            "reel_out_s": float(ro.sum() * 0.1)}
+            "reel_out_s": float(ro.sum() * 0.1), "covariance_share": covariance_share(cycle)}
+
+
+def covariance_share(cycle) -> float:
+    """The reel-out energy's share in the measured force's covariance with the measured reel speed (module
+    docstring)."""
+    ro = cycle.mask(REEL_OUT)
+    force, speed = cycle.ground_force[ro], cycle.reel_speed[ro]
+    return float(np.mean((force - force.mean()) * (speed - speed.mean())) / (force.mean() * speed.mean()))
 
 
 def main() -> None:
@@ -50,6 +62,16 @@ def main() -> None:
     for k in keys:
         rho, p = spearmanr([r[k] for r in flown], [r["reel_out_force_err"] for r in flown])
         print(f"  {k:22s} rho {rho:+.2f}  (p {p:.3f})")
+    print("\nreel-out energy: the measured force-speed covariance's share c, and the energy error of the replay's"
+          "\nmean force with no covariance with the reel speed, (1 + force error) / (1 + c) - 1, beside the replay's:")
+    gaps = []
+    for r in flown:
+        uncorrelated = (1 + r["reel_out_force_err"]) / (1 + r["covariance_share"]) - 1
+        gaps.append(abs(uncorrelated - r["reel_out_energy_err"]))
+        print(f"  {r['cycle']}  c {r['covariance_share']:.3f}  force {r['reel_out_force_err']:+.3f}  "
+              f"energy {r['reel_out_energy_err']:+.3f}  uncorrelated {uncorrelated:+.3f}")
+    print(f"  median c {np.median([r['covariance_share'] for r in flown]):.3f}; median |uncorrelated - replayed| "
+          f"{np.median(gaps):.4f}")
     crashed = [r for r in table if r["crashed"]]
     if crashed:
         print(f"\n{len(crashed)} crashed: " + ", ".join(r["cycle"] for r in crashed))
