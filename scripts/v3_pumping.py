@@ -46,6 +46,8 @@ def _flight_numbers(result: dict) -> dict:
             "wind_reference": result["wind_reference"],
             "whole_cycles": whole["cycles"] if whole else 0,
             "cycle_power_W": whole["power"] if whole else float("nan"),
+            # the KCU's motors' positive work over the same whole cycles (kite_mj.v3_energy.TapeMeter)
+            "cycle_motor_power_W": whole["tape_power"] if whole else float("nan"),
             "reel_out_power_W": result["phase_power"]["traction"], "reel_in_power_W": result["phase_power"]["reel_in"],
             "model_hash": result["model_hash"]}
 
@@ -119,7 +121,8 @@ def _run(jobs, worker, out: pathlib.Path, name, processes, expect: dict):
             print(f"{key}: {_line(row)}", flush=True)
     table = [rows[key] for key, _ in jobs]
     with open(out / name, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(table[0]))
+        # every row's fields (a folder flown before a field was added has rows without it)
+        writer = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for row in table for k in row)))
         writer.writeheader()
         writer.writerows(table)
     return table
@@ -128,8 +131,10 @@ def _run(jobs, worker, out: pathlib.Path, name, processes, expect: dict):
 def _line(row: dict) -> str:
     """A flight's numbers in words (its JSON holds them all)."""
     kw = lambda w: "-" if not np.isfinite(w) else f"{w / 1e3:.2f} kW"
-    text = (f"{row['whole_cycles']} whole cycles, {kw(row['cycle_power_W'])} over them, reel-out "
-            f"{kw(row['reel_out_power_W'])}, reel-in {kw(row['reel_in_power_W'])}")
+    motors = row.get("cycle_motor_power_W", float("nan"))
+    text = (f"{row['whole_cycles']} whole cycles, {kw(row['cycle_power_W'])} over them"
+            + (f" (the KCU's motors {motors:.0f} W)" if np.isfinite(motors) else "")
+            + f", reel-out {kw(row['reel_out_power_W'])}, reel-in {kw(row['reel_in_power_W'])}")
     if "measured_cycle_power_W" in row:
         text += f" (the measured cycle: {kw(row['measured_cycle_power_W'])}, reel-out {kw(row['measured_reel_out_power_W'])})"
     return text + (f", crashed after {row['seconds_flown']:.0f} s" if row["crashed"] else "")
