@@ -167,3 +167,13 @@ def test_the_seeds_table_pairs_each_start_and_gives_the_interval(tmp_path, capsy
     assert script.main(["table", str(tmp_path / "seed2")]) == 0
     assert "| 1 of 3 | 0.900 | 0.000 |" in capsys.readouterr().out  # the crash is a loss, not a start left out
     assert script.main(["table", str(tmp_path / "nowhere")]) == 2
+    # --net compares the first cycles less the motors' work; an assessment made before it has none
+    assert script.main(["table", "--net", str(tmp_path / "seed1")]) == 2
+    assert "has no first_cycle_net_power" in capsys.readouterr().err
+    report = json.loads((tmp_path / "seed1" / "assessment.json").read_text())
+    for row, motors in zip(report["rows"], (50.0, 100.0, 600.0)):  # W; the champion's third start loses
+        for who in ("champion", "hand_written"):
+            row[who]["first_cycle_net_power"] = row[who]["first_cycle_power"] - (motors if who == "champion" else 0.0)
+    (tmp_path / "seed1" / "assessment.json").write_text(json.dumps(report))
+    assert script.main(["table", "--net", str(tmp_path / "seed1")]) == 0
+    assert "| 1 of 3 | 0.850 | 0.800 |" in capsys.readouterr().out  # 850/1000, 1550/1500, 1600/2000
