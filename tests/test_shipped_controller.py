@@ -97,8 +97,9 @@ def test_v3_champion_beats_the_hand_written_controller_and_the_flight(path):
     """From the committed stretch's start (cycle 19 at 60 s, mid-traction, a start it was not trained on), to
     its second return to the shortest tether (scripts/ship_v3_champion.py's figure): no crash, a whole
     cycle, more power over it than the hand-written controller makes on the same start, and more than the
-    flight's 0.11 kW a cycle and 3.04 kW in reel-out (at the drum; docs/power.md). Measured for
-    v3_steering_seed1 at commit time: 1.57 kW against the hand-written 1.48 kW, reel-out 4.31 kW."""
+    flight's 0.11 kW a cycle and 3.04 kW in reel-out (at the drum; docs/power.md), and more than the
+    hand-written controller net of the KCU's motors too. Measured for v3_steering_seed1 at commit time: 1.57 kW
+    against the hand-written 1.48 kW, reel-out 4.31 kW; net of the motors (tenth session) 1.46 against 1.34 kW."""
     import concurrent.futures
     import multiprocessing
 
@@ -115,6 +116,8 @@ def test_v3_champion_beats_the_hand_written_controller_and_the_flight(path):
         assert not flight["crashed"] and not flight["diverged"]
         assert flight["whole_cycles"] is not None and flight["whole_cycles"]["cycles"] == 1
     assert champion["whole_cycles"]["power"] > hand_written["whole_cycles"]["power"]
+    net = lambda flight: flight["whole_cycles"]["power"] - flight["whole_cycles"]["tape_power"]
+    assert net(champion) > net(hand_written)  # and net of the KCU's motors' work (kite_mj.v3_energy.TapeMeter)
     assert champion["whole_cycles"]["power"] > 110.0  # the flight's cycle at the drum (implied by the above today)
     assert champion["phase_power"]["traction"] > 3040.0
 
