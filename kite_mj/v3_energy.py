@@ -60,11 +60,9 @@ class EnergyBooks:
         self.constraint = sim.batch.bind("qfrc_constraint")  # the step's constraint forces, at q0
         self._masses = None
         self.pending = None  # the springs' energy after the last step, at its rest length
-        model = kite.model
-        names = list(self.g.bridle())
-        self.bridle_sensors = np.array([model.sensor_adr[model.sensor(f"tension_{n}").id] for n in names])
         self.bridle_particles = np.array([self.g.particle_index(*rc) for rc in self.g.bridle().values()])
         self.tapes = TapeMeter(sim, run)
+        self.bridle_sensors = self.tapes.sensors  # the bridle lines' limit forces, in g.bridle()'s order
 
     def masses(self) -> np.ndarray:
         return self.run.dof_masses()
@@ -164,9 +162,10 @@ class TapeMeter:
     the steering motor does the rest. `net` is their sum; `motors` counts each motor's positive work only,
     step by step (what the motor must deliver: one that a taut line pulls back is not credited as
     regenerating), the paper kite's rule for its actuators (docs/energy.md). Step by step it also counts the
-    limit forces' fluctuation from one 2 ms step to the next: over 60 s of traction from the committed
-    stretch (the hand-written controller) the net is 5.1 kJ, the positive work 10.4 kJ by steps, 6.4 kJ by
-    0.1 s and 5.7 kJ by 1 s, so `motors` is an upper bound on what real motors would draw.
+    limit forces' fluctuation from one 2 ms step to the next: over 60 s from the committed stretch's start
+    (the hand-written controller: 50 s of traction, 10 s of the transition) the net is 5.1 kJ, the positive
+    work 10.4 kJ by steps, 6.4 kJ by 0.1 s and 5.7 kJ by 1 s, so `motors` is an upper bound on the motors'
+    mechanical work.
     kite_mj.v3_pumping.fly keeps one on every flight: before(i) after the step's inputs are written,
     after(i) after MuJoCo's step (one more constraint solve a step when a limit moved)."""
 

@@ -192,8 +192,10 @@ class V3Evolution:
         differs = [f"{k} {held.get(k)!r} (asked: {asked.get(k)!r})" for k in sorted(set(held) | set(asked))
                    if k != "generations" and held.get(k) != asked.get(k)]  # a run may be extended
         if differs:
+            hint = (" (a run started before the fitness charged the KCU's motors resumes with --tape-cost none)"
+                    if held["tape_cost"] != asked["tape_cost"] else "")
             raise CheckpointError(f"{self.directory} holds a V3 evolution with other settings: {'; '.join(differs)}; "
-                                  "rerun with those, or choose another --out")
+                                  f"rerun with those{hint}, or choose another --out")
         if payload["generation"] > self.config.generations:
             raise CheckpointError(f"{self.directory} has run {payload['generation']} generations, more than "
                                   f"the {self.config.generations} asked")

@@ -327,7 +327,8 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
                             for k, name in ((TRACTION, "traction"), (TRANSITION, "transition"), (REEL_IN, "reel_in"))},
                cycle_starts=np.asarray(cycle_starts) * dt, cycle_energy=np.asarray(cycle_energy), whole_cycles=whole,
                cycle_tapes=np.asarray(cycle_tapes),
-               tapes={"motors": tapes.motors, "depower": tapes.depower, "steering": tapes.steering, "net": tapes.net},
+               tapes={"motors": float(tapes.motors), "depower": float(tapes.depower), "steering": float(tapes.steering),
+                      "net": float(tapes.net)},
                energy=sum(energy.values()), final_length=length, gusts=None if gusts is None else gusts.name)
     return out
 

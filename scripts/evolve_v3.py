@@ -28,7 +28,7 @@ from kite_mj.checkpoint import CheckpointError, atomic_write_text
 from kite_mj.controllers import load_controller
 from kite_mj.flightdata import cycle_files, cycle_name
 from kite_mj.stats import finite_median
-from kite_mj.v3_evolution import V3Evolution, V3EvolutionConfig, assess
+from kite_mj.v3_evolution import TAPE_COSTS, V3Evolution, V3EvolutionConfig, assess
 
 
 def main(argv=None) -> int:
@@ -49,7 +49,7 @@ def main(argv=None) -> int:
                    help="a trial's longest flight, s (it ends at the first return to the shortest tether)")
     r.add_argument("--depower-authority", type=float, default=defaults.depower_authority,
                    help="the network's depower range, +- this fraction of the tape (0: steering only)")
-    r.add_argument("--tape-cost", default=defaults.tape_cost,
+    r.add_argument("--tape-cost", default=defaults.tape_cost, choices=TAPE_COSTS,
                    help="motors: the fitness is the winch's energy less the KCU's motors' work (their positive "
                         "work); none: the winch's alone (the runs before the tenth session)")
     r.add_argument("--train", default=",".join(defaults.train_cycles),
@@ -160,7 +160,8 @@ def _table(args) -> int:
     from kite_mj.stats import wilcoxon_signed_rank
 
     ratios = []
-    print("| run | seed | first cycle (kW) | hand-written (kW) | starts better | median ratio | least ratio | "
+    measure = "first cycle net of the motors" if args.net else "first cycle"
+    print(f"| run | seed | {measure} (kW) | hand-written (kW) | starts better | median ratio | least ratio | "
           "Wilcoxon p | crashes |")
     print("|---|---|---|---|---|---|---|---|---|")
     for run in args.runs:

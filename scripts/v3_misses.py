@@ -5,9 +5,10 @@ reel-out and reel-in force errors beside the conditions: the wind at the kite (f
 wind, their ratio (the shear the log law would need), the 6 m wind's gustiness (std / mean), the measured
 reel-out force, the start's elevation; then the rank correlation of the reel-out error with each. Then the
 reel-out energy against the force: the measured force's covariance with the measured reel speed (the
-winch follows the force) as a share of the reel-out energy, c = mean((F - F_mean)(v - v_mean)) / (F_mean
-v_mean), and the energy error a replayed force of the right mean but no such covariance would give,
-(1 + force error) / (1 + c) - 1, beside the replay's.
+winch follows the force) over the product of their means, c = mean((F - F_mean)(v - v_mean)) / (F_mean
+v_mean) (the reel-out energy is the means' product times 1 + c), and the energy error a replayed force of
+that error in its mean but no such covariance would give, (1 + force error) / (1 + c) - 1, beside the
+replay's.
 
 Run: python scripts/v3_misses.py SUMMARY_DIR CYCLE_DIR
 """
@@ -36,8 +37,8 @@ def conditions(cycle) -> dict:
 
 
 def covariance_share(cycle) -> float:
-    """The reel-out energy's share in the measured force's covariance with the measured reel speed (module
-    docstring)."""
+    """c: the measured reel-out force's covariance with the measured reel speed over the product of their
+    means (module docstring)."""
     ro = cycle.mask(REEL_OUT)
     force, speed = cycle.ground_force[ro], cycle.reel_speed[ro]
     return float(np.mean((force - force.mean()) * (speed - speed.mean())) / (force.mean() * speed.mean()))

@@ -110,6 +110,9 @@ def test_the_fitness_rules():
     assert trial_fitness(worked, 200.0, 5000.0, station, "none") == pytest.approx(2000.0)
     worked_dive = {**dive, "tapes": {"motors": 20e3, "net": 9e3}}
     assert trial_fitness(worked_dive, 200.0, 5000.0, station) == pytest.approx((300e3 - 20e3) / 200.0 - 5000.0)
+    worked_parked = {**parked, "tapes": {"motors": 20e3, "net": 9e3}}
+    assert trial_fitness(worked_parked, 200.0, 5000.0, station) == pytest.approx(
+        (300e3 - 20e3 - station.reel_in_force * 50.0) / 200.0)
 
 
 def test_a_run_recorded_before_the_tape_cost_resumes_as_it_was_evolved(tmp_path):
@@ -136,7 +139,7 @@ def test_a_run_recorded_before_the_tape_cost_resumes_as_it_was_evolved(tmp_path)
     write_checkpoint(tmp_path / "old" / "checkpoint.json", payload)
     extended = dataclasses.replace(config, generations=2)
     assert V3Evolution(extended, tmp_path / "old", data, processes=1).generation == 1
-    with pytest.raises(ValueError, match="tape_cost 'none' \\(asked: 'motors'\\)"):
+    with pytest.raises(ValueError, match="tape_cost 'none' \\(asked: 'motors'\\).*--tape-cost none"):
         V3Evolution(dataclasses.replace(extended, tape_cost="motors"), tmp_path / "old", data, processes=1)
 
 

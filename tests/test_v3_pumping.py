@@ -60,10 +60,35 @@ def test_the_motors_work_is_the_energy_books_tapes_term(flight):
     assert tapes["net"] > 100.0  # the tracker steers: joules of tape work in 12 s
     assert tapes["motors"] == pytest.approx(tapes["depower"] + tapes["steering"])
     assert tapes["motors"] >= tapes["net"] and abs(tapes["depower"]) < 1e-6
-    # by hand from the two motors' moves: depower dd on both rear groups, steering +-ds, against their forces
-    meter = recorder.books.tapes
-    left, right = meter.left_one, meter.right_one
-    assert meter.rear.sum() >= 2 and meter.rear[left] and meter.rear[right] and left != right
+
+
+class _DepowerOnly:
+    """A policy that never steers and swings the depower (a V3 policy's interface: reset, then outputs
+    (1, 2) in (-0.5, 0.5) from the time and the readings)."""
+
+    def reset(self, n):
+        pass
+
+    def __call__(self, t, readings):
+        return np.array([[0.0, 0.4 * math.sin(2.0 * math.pi * t / 1.5)]])
+
+
+def test_the_depower_motor_does_the_work_when_only_the_depower_moves():
+    """With the steering held at zero ('network' control, a policy that does not steer) every move of a bridle
+    limit is the depower's: both rear groups by the same length. Then all the tape work is the depower
+    motor's (the steering motor's is zero to rounding), its positive work is more than the net (the motor
+    pays for reeling in under load and gets nothing back paying out), and the net is the books'."""
+    from kite_mj.v3_energy import Recorder
+
+    recorder = Recorder()
+    out = v3_pumping.fly(load_cycle(DATA), 4.0, record_every=DT, observer=recorder, policy=_DepowerOnly(),
+                         control="network", depower_authority=0.2)
+    tapes, books = out["tapes"], recorder.books.close()
+    assert np.ptp(out["depower"]) > 0.1 and np.all(out["steering"] == 0.0)
+    assert tapes["net"] == pytest.approx(books["tapes"], rel=1e-12)
+    assert tapes["depower"] > 100.0  # J: the power tape reels in against a loaded rear bridle
+    assert abs(tapes["steering"]) < 1e-9 * tapes["depower"]
+    assert tapes["depower"] > tapes["net"]
 
 
 def test_bad_settings_are_named():
