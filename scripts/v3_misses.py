@@ -63,8 +63,9 @@ def main() -> None:
     for k in keys:
         rho, p = spearmanr([r[k] for r in flown], [r["reel_out_force_err"] for r in flown])
         print(f"  {k:22s} rho {rho:+.2f}  (p {p:.3f})")
-    print("\nreel-out energy: the measured force-speed covariance's share c, and the energy error of the replay's"
-          "\nmean force with no covariance with the reel speed, (1 + force error) / (1 + c) - 1, beside the replay's:")
+    print("\nreel-out energy: c, the measured force's covariance with the reel speed over the product of their means,"
+          "\nand the energy error of the replay's mean force with no covariance with the reel speed,"
+          "\n(1 + force error) / (1 + c) - 1, beside the replay's:")
     gaps = []
     for r in flown:
         uncorrelated = (1 + r["reel_out_force_err"]) / (1 + r["covariance_share"]) - 1
