@@ -156,23 +156,33 @@ class EnergyBooks:
         return b
 
 
+# The window over which a motor's work is summed before its positive part is counted (s). The bridle's limit
+# forces fluctuate from one 2 ms step to the next (its soft constraints' own time constant is 8 ms), which a
+# count step by step takes for work: over 60 s from the committed stretch's start (the hand-written
+# controller) the net tape work is 5.1 kJ, the positive work 10.4, 8.8, 8.0, 6.6, 6.4, 6.2 and 5.7 kJ counted
+# over 2, 10, 20, 50, 100, 200 and 1000 ms. From 50 ms on the count hardly depends on the window: there it
+# counts the steering's own strokes, not the solver's chatter.
+MOTOR_WINDOW = 0.1
+
+
 class TapeMeter:
     """The KCU's tapes' work on the kite (J), the books' `tapes` term (module docstring), split by motor:
     the depower motor moves both rear groups by the same length dd, its work -(T_rear_left + T_rear_right) dd;
     the steering motor does the rest. `net` is their sum; `motors` counts each motor's positive work only,
-    step by step (what the motor must deliver: one that a taut line pulls back is not credited as
-    regenerating), the paper kite's rule for its actuators (docs/energy.md). Step by step it also counts the
-    limit forces' fluctuation from one 2 ms step to the next: over 60 s from the committed stretch's start
-    (the hand-written controller: 50 s of traction, 10 s of the transition) the net is 5.1 kJ, the positive
-    work 10.4 kJ by steps, 6.4 kJ by 0.1 s and 5.7 kJ by 1 s, so `motors` is an upper bound on the motors'
-    mechanical work.
+    summed over windows of `window` s (MOTOR_WINDOW; one physics step counts step by step, the tenth
+    session's count): what the motor must deliver, one that a taut line pulls back is not credited as
+    regenerating (the paper kite's rule for its actuators, docs/energy.md). An upper bound on the motors'
+    mechanical work, not their electrical draw (which adds their losses).
     kite_mj.v3_pumping.fly keeps one on every flight: before(i) after the step's inputs are written,
     after(i) after MuJoCo's step (one more constraint solve a step when a limit moved)."""
 
-    def __init__(self, sim, run):
+    def __init__(self, sim, run, window: float = MOTOR_WINDOW):
         self.sim, self.run = sim, run
         kite = sim.kite
         model = kite.model
+        if not window >= kite.timestep:
+            raise ValueError(f"the motors' window must be at least one physics step ({kite.timestep} s), got {window}")
+        self.window_steps = max(1, int(round(window / kite.timestep)))
         names = list(kite.geometry.bridle())
         self.tendons = np.array([model.tendon(n).id for n in names])
         self.sensors = np.array([model.sensor_adr[model.sensor(f"tension_{n}").id] for n in names])
@@ -182,7 +192,10 @@ class TapeMeter:
         self.left_one, self.right_one = int(np.flatnonzero(rear_left)[0]), int(np.flatnonzero(rear_right)[0])
         self.last_limits = None  # the length limits of the last step (the first step's set-up is not work)
         self.limits = self.tension_before = None
-        self.net = self.depower = self.steering = 0.0
+        self.net = 0.0
+        self._closed = np.zeros(2)  # each motor's positive work over the windows closed (depower, steering)
+        self._open = np.zeros(2)  # their work in the window under way
+        self._steps = 0
         # a scratch copy of the model, to solve a step's constraints again with the last step's limits
         self._model = copy.copy(model)
         self._data = mujoco.MjData(self._model)
@@ -219,9 +232,23 @@ class TapeMeter:
         work = -float(mean @ move)  # + when reeling in taut lines
         depower = -float(mean[self.rear].sum()) * 0.5 * (move[self.left_one] + move[self.right_one])
         self.net += work
-        self.depower += max(depower, 0.0)
-        self.steering += max(work - depower, 0.0)
+        self._open += (depower, work - depower)
+        self._steps += 1
+        if self._steps == self.window_steps:
+            self._closed += np.maximum(self._open, 0.0)
+            self._open[:] = 0.0
+            self._steps = 0
         return work
+
+    @property
+    def depower(self) -> float:
+        """J: the depower motor's positive work (the window under way counted as it stands)."""
+        return float(self._closed[0] + max(self._open[0], 0.0))
+
+    @property
+    def steering(self) -> float:
+        """J: the steering motor's positive work."""
+        return float(self._closed[1] + max(self._open[1], 0.0))
 
     @property
     def motors(self) -> float:

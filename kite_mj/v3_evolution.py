@@ -3,8 +3,9 @@
 A trial flies one measured cycle's start state in that cycle's wind (kite_mj.v3_pumping.fly) with the
 candidate network, until the kite is back at the tether's shortest length (one whole cycle from the start),
 a crash, or `seconds`. Its energy is the winch's (force x reel speed) less, with tape_cost 'motors' (the
-default), the KCU's motors' work (kite_mj.v3_energy.TapeMeter: each motor's positive work, nothing credited
-for a line pulling a motor back): issue 20 asks for net power with the actuators' work included, and a
+default), the KCU's motors' work (kite_mj.v3_energy.TapeMeter: each motor's positive work over windows of
+motor_window s, nothing credited for a line pulling a motor back; runs before the eleventh session counted
+it step by step and read as motor_window = one step): issue 20 asks for net power with the actuators' work included, and a
 network that steered harder could otherwise buy winch energy with tape work. tape_cost 'none' is the winch
 alone (every run before the tenth session). Its fitness, W:
   - back at min_length: that energy over the first cycle / its time;
@@ -42,6 +43,7 @@ from kite_mj.controllers import V3_TASK, NetworkPolicy, NetworkSpec, load_contro
 from kite_mj.flightdata import load_cycle
 from kite_mj.optimizers import CMAES
 from kite_mj.v3 import V3Geometry
+from kite_mj.v3_energy import MOTOR_WINDOW
 from kite_mj.v3_pumping import CONTROLS, V3_INPUT_NAMES, V3_INPUT_SCALE, V3PumpingConfig, fly
 
 TAPE_COSTS = ("motors", "none")
@@ -66,6 +68,7 @@ class V3EvolutionConfig:
     n_neurons: int = 7  # the paper's
     depower_authority: float = 0.2  # the network's depower range, +- this fraction of the tape
     tape_cost: str = "motors"  # the KCU's motors' work charged to the fitness (module docstring)
+    motor_window: float = MOTOR_WINDOW  # s, the window the motors' positive work is counted over
 
     def __post_init__(self):
         problems = []
@@ -87,6 +90,8 @@ class V3EvolutionConfig:
             problems.append(f"crash_cost must be >= 0 W, got {self.crash_cost}")
         if not 0 <= self.depower_authority <= 1:
             problems.append(f"depower_authority must be in [0, 1], got {self.depower_authority}")
+        if not self.motor_window >= TIMESTEP:
+            problems.append(f"motor_window must be at least one physics step ({TIMESTEP} s), got {self.motor_window}")
         if problems:
             raise ValueError("invalid V3 evolution: " + "; ".join(problems))
 
@@ -106,8 +111,8 @@ class V3EvolutionConfig:
 
 def held_config(d: dict) -> dict:
     """A recorded config (run.json's, a checkpoint's) with what runs before a field had: a run recorded
-    before tape_cost charged nothing."""
-    return {"tape_cost": "none", **d}
+    before tape_cost charged nothing; one recorded before motor_window counted the motors step by step."""
+    return {"tape_cost": "none", "motor_window": TIMESTEP, **d}
 
 
 def _policy(genome, n_neurons: int) -> NetworkPolicy:
@@ -122,11 +127,11 @@ def _cycle(path: str):
 
 
 def trial(genome, cycle_path: str, control: str, seconds: float, crash_cost: float, depower_authority: float,
-          n_neurons: int = 7, tape_cost: str = "motors") -> dict:
+          n_neurons: int = 7, tape_cost: str = "motors", motor_window: float = MOTOR_WINDOW) -> dict:
     """One trial (module docstring): its fitness (W) and what it did."""
     station = V3PumpingConfig()
     out = fly(_cycle(cycle_path), seconds, policy=_policy(genome, n_neurons), control=control, depower_authority=depower_authority,
-              max_cycles=1, record_every=seconds)
+              max_cycles=1, record_every=seconds, motor_window=motor_window)
     crashed = out["crashed"] or out["diverged"]
     reel_out = out["phase_power"]["traction"]
     return {"fitness": trial_fitness(out, seconds, crash_cost, station, tape_cost), "crashed": bool(crashed),
@@ -217,8 +222,8 @@ class V3Evolution:
         c = self.config
         t0 = time.perf_counter()
         genomes = self.cma.ask(self.rng).reshape(c.population, -1)
-        jobs = [(g.tolist(), path, c.control, c.seconds, c.crash_cost, c.depower_authority, c.n_neurons, c.tape_cost)
-                for g in genomes for path in self.paths]
+        jobs = [(g.tolist(), path, c.control, c.seconds, c.crash_cost, c.depower_authority, c.n_neurons, c.tape_cost,
+                 c.motor_window) for g in genomes for path in self.paths]
         results = pool.map(_trial_job, jobs, chunksize=1) if pool is not None else [_trial_job(j) for j in jobs]
         fitness = np.array([r["fitness"] for r in results]).reshape(c.population, len(self.paths)).mean(axis=1)
         self.cma.tell(self.rng, fitness)
@@ -271,14 +276,16 @@ def _model_hash() -> str:
     return V3Kite.build(V3Geometry()).model_hash
 
 
-def assess(genome, config: V3EvolutionConfig, cycle_paths: list[str], seconds: float, processes: int = 2) -> list[dict]:
+def assess(genome, config: V3EvolutionConfig, cycle_paths: list[str], seconds: float, processes: int = 2,
+           motor_window: float | None = None) -> list[dict]:
     """Per cycle start: the genome's and the hand-written controller's (zero network, 'residual') flights of
     `seconds`: whole-cycle power (first return to min_length to the last), the first cycle's power, each
-    also net of the KCU's motors' work (`..._net_power`, tape_cost 'motors'), reel-out power, crashed. The
-    champion flies as it was evolved (its control)."""
+    also net of the KCU's motors' work (`..._net_power`, tape_cost 'motors', counted over motor_window s:
+    None, the run's own), reel-out power, crashed. The champion flies as it was evolved (its control)."""
     zero = np.zeros(config.spec.genome_size)
     pair = ((list(map(float, genome)), config.control), (zero.tolist(), "residual"))
-    jobs = [(g, path, ctl, seconds, config.depower_authority, config.n_neurons)
+    window = config.motor_window if motor_window is None else motor_window
+    jobs = [(g, path, ctl, seconds, config.depower_authority, config.n_neurons, window)
             for path in cycle_paths for g, ctl in pair]
     if processes > 1:
         import multiprocessing
@@ -295,9 +302,9 @@ def assess(genome, config: V3EvolutionConfig, cycle_paths: list[str], seconds: f
 
 
 def _assess_job(job):
-    genome, path, control, seconds, authority, n_neurons = job
+    genome, path, control, seconds, authority, n_neurons, window = job
     out = fly(_cycle(path), seconds, policy=_policy(genome, n_neurons), control=control, depower_authority=authority,
-              record_every=seconds)
+              record_every=seconds, motor_window=window)
     whole = out["whole_cycles"]
     closed = len(out["cycle_starts"]) and not (out["crashed"] or out["diverged"])
     first = float(out["cycle_energy"][0] / out["cycle_starts"][0]) if closed else math.nan

@@ -42,7 +42,7 @@ from kite_mj.sim import KiteSim
 from kite_mj.tasks.pumping import reel_out_law
 from kite_mj.tasks.replay import ReplayRun
 from kite_mj.v3 import V3Geometry, V3Kite
-from kite_mj.v3_energy import TapeMeter
+from kite_mj.v3_energy import MOTOR_WINDOW, TapeMeter
 from kite_mj.windprofile import WindProfile, reference_speed, resolved
 
 TRACTION, TRANSITION, REEL_IN = 0, 1, 2
@@ -166,15 +166,16 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
         geometry: V3Geometry = V3Geometry(), profile: WindProfile = WindProfile(source="kite"),
         wind_speed: float | None = None, record_every: float = 0.1, observer=None, policy=None,
         control: str = "residual", control_every: int = 5, depower_authority: float = 0.2,
-        max_cycles: int | None = None, gusts=None, gust_seed: int = 0) -> dict:
+        max_cycles: int | None = None, gusts=None, gust_seed: int = 0, motor_window: float = MOTOR_WINDOW) -> dict:
     """Fly the module docstring's pumping cycles for `seconds` from `cycle`'s start, in its wind (its mean
     reference wind, `profile` carrying it over heights) or, given `wind_speed` (m/s at the profile's
     reference height), in that wind along +x. Returns samples every `record_every` s (time, phase,
     length, reel_speed, force, and the canopy's position, velocity and steering), each phase's time,
     winch energy and mean power (phase_power: NaN for a phase not flown), the whole cycles (from the
     first return to min_length to the last: their number, time, mean power and the motors' mean power),
-    crashed, diverged; `tapes`, the KCU's motors' work (J: each motor's positive work, their sum `motors`,
-    and `net`), and `cycle_tapes`, the motors' work at each cycle start; the record's depower is the power
+    crashed, diverged; `tapes`, the KCU's motors' work (J: each motor's positive work over windows of
+    motor_window s, their sum `motors`, and `net`; kite_mj.v3_energy.TapeMeter), and `cycle_tapes`, the
+    motors' work at each cycle start; the record's depower is the power
     tape's setting (0..1).
     `observer`: as kite_mj.replay.replay's, with the tether's unstretched length per step
     (scripts/measure_v3_energy.py).
@@ -230,7 +231,7 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
         policy.reset(1)
     steer_out, depower_out = 0.0, 0.0
     watch = observer(sim, run, length_in) if observer is not None else None
-    tapes = TapeMeter(sim, run)
+    tapes = TapeMeter(sim, run, motor_window)
     every = max(1, int(round(record_every / dt)))
     rec = {k: [] for k in ("time", "phase", "length", "reel_speed", "force", "position", "steering", "velocity",
                            "depower")}
@@ -327,8 +328,8 @@ def fly(cycle: FlightCycle, seconds: float, config: V3PumpingConfig = V3PumpingC
                             for k, name in ((TRACTION, "traction"), (TRANSITION, "transition"), (REEL_IN, "reel_in"))},
                cycle_starts=np.asarray(cycle_starts) * dt, cycle_energy=np.asarray(cycle_energy), whole_cycles=whole,
                cycle_tapes=np.asarray(cycle_tapes),
-               tapes={"motors": float(tapes.motors), "depower": float(tapes.depower), "steering": float(tapes.steering),
-                      "net": float(tapes.net)},
+               tapes={"motors": tapes.motors, "depower": tapes.depower, "steering": tapes.steering,
+                      "net": float(tapes.net), "window": motor_window},
                energy=sum(energy.values()), final_length=length, gusts=None if gusts is None else gusts.name)
     return out
 

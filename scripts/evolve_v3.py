@@ -28,7 +28,7 @@ from kite_mj.checkpoint import CheckpointError, atomic_write_text
 from kite_mj.controllers import load_controller
 from kite_mj.flightdata import cycle_files, cycle_name
 from kite_mj.stats import finite_median
-from kite_mj.v3_evolution import TAPE_COSTS, V3Evolution, V3EvolutionConfig, assess
+from kite_mj.v3_evolution import TAPE_COSTS, TIMESTEP, V3Evolution, V3EvolutionConfig, assess
 
 
 def main(argv=None) -> int:
@@ -52,6 +52,10 @@ def main(argv=None) -> int:
     r.add_argument("--tape-cost", default=defaults.tape_cost, choices=TAPE_COSTS,
                    help="motors: the fitness is the winch's energy less the KCU's motors' work (their positive "
                         "work); none: the winch's alone (the runs before the tenth session)")
+    r.add_argument("--motor-window", type=float, default=defaults.motor_window,
+                   help="s: each motor's work is summed over windows this long before its positive part is "
+                        "counted (0.002, one physics step: the tenth session's count, which also counts the "
+                        "bridle's 2 ms chatter)")
     r.add_argument("--train", default=",".join(defaults.train_cycles),
                    help="the training cycles, by name, comma-separated: every candidate flies their starts")
     r.add_argument("--processes", type=int, default=2, help="trials in parallel")
@@ -60,6 +64,8 @@ def main(argv=None) -> int:
     a.add_argument("run", type=pathlib.Path, help="a finished run's folder")
     a.add_argument("--seconds", type=float, default=300.0, help="each flight's length, s")
     a.add_argument("--processes", type=int, default=2, help="flights in parallel")
+    a.add_argument("--motor-window", type=float, default=None,
+                   help="s: the window the motors' work is counted over for the net powers (default: the run's own)")
     t = sub.add_parser("table", help="the seeds' assessments side by side, with the interval over the seeds")
     t.add_argument("runs", type=pathlib.Path, nargs="+", help="assessed runs' folders (one per seed)")
     t.add_argument("--net", action="store_true",
@@ -76,6 +82,7 @@ def _run(args) -> int:
     config = V3EvolutionConfig(control=args.control, seed=args.seed, generations=args.generations,
                                population=args.population, sigma=args.sigma, seconds=args.seconds,
                                depower_authority=args.depower_authority, tape_cost=args.tape_cost,
+                               motor_window=args.motor_window,
                                train_cycles=tuple(t.strip() for t in args.train.split(",") if t.strip()))
     evo = V3Evolution(config, args.out, args.flightdata, processes=args.processes)
     if evo.generation:
@@ -102,7 +109,10 @@ def _assess(args) -> int:
     paths = [str(f) for f in cycle_files(args.flightdata) if cycle_name(f) not in config.train_cycles]
     if not paths:
         raise ValueError(f"no cycle in {args.flightdata} outside the training cycles {config.train_cycles}")
-    rows = assess(genome, config, paths, args.seconds, args.processes)
+    window = config.motor_window if args.motor_window is None else args.motor_window
+    if not window >= TIMESTEP:
+        raise ValueError(f"--motor-window must be at least one physics step ({TIMESTEP} s), got {window}")
+    rows = assess(genome, config, paths, args.seconds, args.processes, window)
     keys = ("whole_cycle_power", "first_cycle_power", "whole_cycle_net_power", "first_cycle_net_power",
             "reel_out_power", "reel_in_power")
     summary = {}
@@ -112,8 +122,9 @@ def _assess(args) -> int:
         summary[who]["whole_cycles"] = int(sum(r[who]["whole_cycles"] for r in rows))
     summary["first_cycle_ratio_median"] = float(np.median(first_cycle_ratios(first_cycle_pairs(rows))))
     summary["first_cycle_net_ratio_median"] = float(np.median(first_cycle_ratios(first_cycle_pairs(rows, NET))))
-    report = {"cycles": len(rows), "seconds": args.seconds, "summary": summary, "rows": rows,
-              "command": f"python scripts/evolve_v3.py assess FLIGHTDATA {args.run} --seconds {args.seconds:g}"}
+    report = {"cycles": len(rows), "seconds": args.seconds, "motor_window": window, "summary": summary, "rows": rows,
+              "command": f"python scripts/evolve_v3.py assess FLIGHTDATA {args.run} --seconds {args.seconds:g}"
+                         f" --motor-window {window:g}"}
     atomic_write_text(args.run / "assessment.json", json.dumps(report, indent=1) + "\n")
     print(f"{len(rows)} cycle starts not trained on, {args.seconds:g} s each; medians over the flights that made "
           "each (the crashes and the whole cycles closed are counted beside them):")
