@@ -199,6 +199,7 @@ class TapeMeter:
         # a scratch copy of the model, to solve a step's constraints again with the last step's limits
         self._model = copy.copy(model)
         self._data = mujoco.MjData(self._model)
+        self._masses_set = None  # run.masses_set when the scratch model took the masses last
 
     def limit_forces(self, limits: np.ndarray, qpos, qvel, applied) -> np.ndarray:
         """The bridle lines' limit forces (N) MuJoCo solves in this state (the step's start, its applied
@@ -206,10 +207,10 @@ class TapeMeter:
         m, d, sim = self._model, self._data, self.sim
         m.tendon_range[:] = sim.tendon_range[0]
         m.tendon_range[self.tendons, 1] = limits
-        masses = self.run.body_masses()
-        if not np.array_equal(m.body_mass, masses):  # the tether's length changed them
-            m.body_mass[:] = masses
+        if self._masses_set != self.run.masses_set:  # the tether's length changed them
+            m.body_mass[:] = self.run.body_masses()
             mujoco.mj_setConst(m, d)
+            self._masses_set = self.run.masses_set
         d.qpos[:], d.qvel[:], d.qfrc_applied[:] = qpos, qvel, applied
         mujoco.mj_forward(m, d)
         return d.sensordata[self.sensors].copy()

@@ -194,11 +194,15 @@ class V3Evolution:
     def _load(self, path: pathlib.Path) -> None:
         payload = read_checkpoint(path)
         held, asked = held_config(payload["config"]), self.config.to_dict()
+        # a run may be extended; the motors' window does not enter a fitness that charges no motors
+        ignored = {"generations"} | ({"motor_window"} if held["tape_cost"] == asked["tape_cost"] == "none" else set())
         differs = [f"{k} {held.get(k)!r} (asked: {asked.get(k)!r})" for k in sorted(set(held) | set(asked))
-                   if k != "generations" and held.get(k) != asked.get(k)]  # a run may be extended
+                   if k not in ignored and held.get(k) != asked.get(k)]
         if differs:
             hint = (" (a run started before the fitness charged the KCU's motors resumes with --tape-cost none)"
-                    if held["tape_cost"] != asked["tape_cost"] else "")
+                    if held["tape_cost"] != asked["tape_cost"] else
+                    f" (a run started before the motors' window resumes with --motor-window {TIMESTEP:g})"
+                    if held["motor_window"] != asked["motor_window"] else "")
             raise CheckpointError(f"{self.directory} holds a V3 evolution with other settings: {'; '.join(differs)}; "
                                   f"rerun with those{hint}, or choose another --out")
         if payload["generation"] > self.config.generations:

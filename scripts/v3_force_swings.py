@@ -15,7 +15,9 @@ so the cycle's trends drop out and the figure-eights' swings stay):
    the measured and with the replayed velocity) with the vertical speed, the tangential speed, the radial
    speed, the elevation, the absolute azimuth and the wind's radial part at the kite (its position in the
    wind window: what a quasi-steady kite's speed follows); the lag at which the airspeed best follows the sink
-   rate (-vz); and the force's correlation with the measured reel speed.
+   rate (-vz), and the speed along the path's; the force's correlation with the measured reel speed; and
+   the measured kite's airspeed with its speed along the path shifted against its course (how much the
+   force's correlation depends on when the kite speeds up, relative to where it is heading).
 3. The replayed kite's speed damping, on the first cycle given: the replay flown to --kick-at s (mid
    reel-out), there every particle but the tether's nodes (the canopy and the KCU) is given 2 m/s more
    along the canopy's velocity, and the speed's excess over the same replay unkicked is printed every
@@ -116,6 +118,26 @@ def swing_study(cycle) -> None:
     for who, k in (("measured", measured), ("replayed", replayed)):
         lag, c = best_lag(-k["vz"], k["airspeed"])
         print(f"  the {who} airspeed follows the sink rate best {lag:+.1f} s later (correlation {c:+.2f})")
+    for who, k in (("measured", measured), ("replayed", replayed)):
+        lag, c = best_lag(-k["vz"], k["vt"])
+        print(f"  the {who} speed along the path follows the sink rate best {lag:+.1f} s later (correlation {c:+.2f})")
+    shifts = (-0.5, 0.0, 0.3, 0.5, 1.0)
+    rows = [(t, shifted_airspeed(cycle.position[s], cycle.velocity[s], wind, int(round(t * 10)))) for t in shifts]
+    print("  the measured kite with its speed along the path shifted against its course (+: earlier), the "
+          "airspeed's and the measured force's correlation with it (squared): "
+          + "; ".join(f"{t:+.1f} s {corr(measured['airspeed'], a):+.2f} / {corr(f_meas, a * a):+.2f}" for t, a in rows))
+
+
+def shifted_airspeed(position: np.ndarray, velocity: np.ndarray, wind: np.ndarray, shift: int) -> np.ndarray:
+    """The airspeed (m/s, |wind - v|) of a kite on this path whose speed along the path (tangential) is
+    `shift` samples earlier than its own and whose course and radial speed are its own: how sensitive the
+    airspeed is to when the kite speeds up against where it is heading (the ends held)."""
+    radial = position / np.linalg.norm(position, axis=1)[:, None]
+    vr = np.sum(velocity * radial, axis=1)[:, None] * radial
+    tangential = velocity - vr
+    speed = np.linalg.norm(tangential, axis=1)
+    index = np.clip(np.arange(len(speed)) + shift, 0, len(speed) - 1)
+    return np.linalg.norm(wind - vr - tangential * (speed[index] / speed)[:, None], axis=1)
 
 
 class Kick:

@@ -327,3 +327,26 @@ def test_the_stretch_study_recovers_a_known_tether_stiffness():
         assert r["model_stretch_std_m"] == pytest.approx(r["residual_std_m"] * ea / 66.8e3, rel=0.05)
     ramp = np.linspace(0.0, 50.0, 1000)
     assert np.abs(script.high_pass(ramp)[200:-200]).max() < ramp[1] - ramp[0]  # a trend drops out (to half a sample)
+
+
+def test_the_shifted_speed_airspeed_moves_only_the_speed_along_the_path():
+    """scripts/v3_force_swings.py's shifted_airspeed: unshifted it is |wind - v|; shifted, the kite keeps its
+    course and radial speed and takes the speed along the path of `shift` samples later."""
+    import importlib.util
+
+    path = pathlib.Path(__file__).parent.parent / "scripts" / "v3_force_swings.py"
+    spec = importlib.util.spec_from_file_location("v3_force_swings", path)
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    t = np.arange(0.0, 20.0, 0.1)
+    position = np.stack([250.0 * np.ones_like(t), 30.0 * np.sin(t), 150.0 + 10.0 * np.cos(t)], axis=1)
+    speed = 20.0 + 3.0 * np.sin(0.7 * t)
+    course = np.stack([np.zeros_like(t), np.cos(t), -np.sin(t)], axis=1)  # tangent-ish, radial part removed below
+    radial = position / np.linalg.norm(position, axis=1, keepdims=True)
+    course -= np.sum(course * radial, axis=1)[:, None] * radial
+    course /= np.linalg.norm(course, axis=1, keepdims=True)
+    velocity = course * speed[:, None] + 0.5 * radial
+    wind = np.tile([9.0, 0.0, 0.0], (len(t), 1))
+    assert script.shifted_airspeed(position, velocity, wind, 0) == pytest.approx(np.linalg.norm(wind - velocity, axis=1))
+    moved = course * np.concatenate([speed[3:], np.repeat(speed[-1], 3)])[:, None] + 0.5 * radial
+    assert script.shifted_airspeed(position, velocity, wind, 3) == pytest.approx(np.linalg.norm(wind - moved, axis=1))

@@ -135,12 +135,38 @@ def test_a_run_recorded_before_the_tape_cost_resumes_as_it_was_evolved(tmp_path)
     config = V3EvolutionConfig(train_cycles=("c19",), population=2, generations=1, seconds=0.5, tape_cost="none")
     V3Evolution(config, tmp_path / "old", data, processes=1).run(progress=lambda line: None)
     payload = read_checkpoint(tmp_path / "old" / "checkpoint.json")
-    del payload["config"]["tape_cost"]
+    del payload["config"]["tape_cost"], payload["config"]["motor_window"]
+    write_checkpoint(tmp_path / "old" / "checkpoint.json", payload)
+    extended = dataclasses.replace(config, generations=2)
+    assert V3Evolution(extended, tmp_path / "old", data, processes=1).generation == 1  # no motors: no window
+    with pytest.raises(ValueError, match="tape_cost 'none' \\(asked: 'motors'\\).*--tape-cost none"):
+        V3Evolution(dataclasses.replace(extended, tape_cost="motors"), tmp_path / "old", data, processes=1)
+
+
+def test_a_run_recorded_before_the_motors_window_counted_them_step_by_step(tmp_path):
+    """A run charged the motors before motor_window existed counted them step by step: it reads as one
+    physics step, and resuming it with today's 0.1 s is refused naming --motor-window 0.002."""
+    from kite_mj.checkpoint import read_checkpoint, write_checkpoint
+    from kite_mj.v3_evolution import TIMESTEP
+
+    old = {k: v for k, v in V3EvolutionConfig().to_dict().items() if k != "motor_window"}
+    assert V3EvolutionConfig.from_dict(old).motor_window == TIMESTEP == 0.002
+    assert V3EvolutionConfig().motor_window == 0.1
+    with pytest.raises(ValueError, match="motor_window must be at least one physics step"):
+        V3EvolutionConfig(motor_window=0.001)
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "c19.csv.gz").write_bytes(DATA.read_bytes())
+    config = V3EvolutionConfig(train_cycles=("c19",), population=2, generations=1, seconds=0.5,
+                               motor_window=TIMESTEP)
+    V3Evolution(config, tmp_path / "old", data, processes=1).run(progress=lambda line: None)
+    payload = read_checkpoint(tmp_path / "old" / "checkpoint.json")
+    del payload["config"]["motor_window"]
     write_checkpoint(tmp_path / "old" / "checkpoint.json", payload)
     extended = dataclasses.replace(config, generations=2)
     assert V3Evolution(extended, tmp_path / "old", data, processes=1).generation == 1
-    with pytest.raises(ValueError, match="tape_cost 'none' \\(asked: 'motors'\\).*--tape-cost none"):
-        V3Evolution(dataclasses.replace(extended, tape_cost="motors"), tmp_path / "old", data, processes=1)
+    with pytest.raises(ValueError, match="motor_window 0.002 \\(asked: 0.1\\).*--motor-window 0.002"):
+        V3Evolution(dataclasses.replace(extended, motor_window=0.1), tmp_path / "old", data, processes=1)
 
 
 def test_the_seeds_table_pairs_each_start_and_gives_the_interval(tmp_path, capsys):

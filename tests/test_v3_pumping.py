@@ -62,6 +62,37 @@ def test_the_motors_work_is_the_energy_books_tapes_term(flight):
     assert tapes["motors"] >= tapes["net"] and abs(tapes["depower"]) < 1e-6
 
 
+class _TwoMeters:
+    """An observer holding two TapeMeters on one flight: one counting step by step, one over 0.1 s."""
+
+    def __call__(self, sim, run, length):
+        from kite_mj.v3_energy import TapeMeter
+
+        self.steps, self.windows = TapeMeter(sim, run, window=DT), TapeMeter(sim, run, window=0.1)
+        return self
+
+    def before(self, i):
+        self.steps.before(i)
+        self.windows.before(i)
+
+    def after(self, i):
+        self.steps.after(i)
+        self.windows.after(i)
+
+
+def test_the_motors_work_is_counted_over_windows(flight):
+    """Counted over 0.1 s (fly's default) the motors' positive work is fly's own, at least the net, and well
+    below the count step by step, which takes the bridle's 2 ms chatter for work."""
+    two = _TwoMeters()
+    v3_pumping.fly(load_cycle(DATA), 12.0, record_every=DT, observer=two)
+    steps, windows, tapes = two.steps, two.windows, flight["tapes"]
+    assert tapes["window"] == 0.1 and windows.motors == pytest.approx(tapes["motors"], rel=1e-12)
+    assert steps.net == pytest.approx(windows.net, rel=1e-12)
+    assert steps.motors > 1.2 * windows.motors and windows.motors >= windows.net
+    with pytest.raises(ValueError, match="at least one physics step"):
+        v3_pumping.fly(load_cycle(DATA), 1.0, motor_window=0.0)
+
+
 class _DepowerOnly:
     """A policy that never steers and swings the depower (a V3 policy's interface: reset, then outputs
     (1, 2) in (-0.5, 0.5) from the time and the readings)."""

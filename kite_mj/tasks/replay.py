@@ -163,6 +163,7 @@ class ReplayRun:
         self.groups = (sim.state, sim.lines, sim.aero, self.chain, self.bridle, self.tracker, self.inputs,
                        self.kite_wind)
         self._body_mass = sim.batch.expand("body_mass")
+        self.masses_set = 0  # how many times carry_tether has set the masses
         self._tether_bodies, self._kcu_body = kite.body_ids[g.kcu_index + 1:], kite.body_ids[g.kcu_index]
         masses = g.canopy_masses().ravel()
         self._canopy_weights = masses / masses.sum()
@@ -174,6 +175,7 @@ class ReplayRun:
         self._body_mass[0, self._tether_bodies] = segment
         self._body_mass[0, self._kcu_body] = g.kcu_mass + segment / 2
         self.sim.batch.set_const()
+        self.masses_set += 1  # observers that keep a copy of the masses read this, not the masses, every step
 
     def body_masses(self) -> np.ndarray:
         """(nbody,) kg: the model's body masses as the tether's length now gives them."""
