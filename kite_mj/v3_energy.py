@@ -34,6 +34,7 @@ dt, is printed beside them.
 from __future__ import annotations
 
 import copy
+import math
 
 import mujoco
 import numpy as np
@@ -160,9 +161,26 @@ class EnergyBooks:
 # forces fluctuate from one 2 ms step to the next (its soft constraints' own time constant is 8 ms), which a
 # count step by step takes for work: over 60 s from the committed stretch's start (the hand-written
 # controller) the net tape work is 5.1 kJ, the positive work 10.4, 8.8, 8.0, 6.6, 6.4, 6.2 and 5.7 kJ counted
-# over 2, 10, 20, 50, 100, 200 and 1000 ms. From 50 ms on the count hardly depends on the window: there it
-# counts the steering's own strokes, not the solver's chatter.
+# over 2, 10, 20, 50, 100, 200 and 1000 ms (scripts/measure_v3_energy.py --own --seconds 60). From 50 ms on
+# the count hardly depends on the window: there it counts the steering's own strokes, not the solver's chatter.
 MOTOR_WINDOW = 0.1
+
+
+def window_steps(window: float, timestep: float) -> int:
+    """The motors' window (s) in physics steps; a ValueError unless it is a whole number of them, at least one."""
+    steps = window / timestep
+    if not (math.isfinite(steps) and steps >= 1 and abs(steps - round(steps)) < 1e-6):
+        raise ValueError(f"the motors' window must be a whole number of physics steps ({timestep:g} s), at least "
+                         f"one, got {window} s")
+    return int(round(steps))
+
+
+def positive_work(step_work: np.ndarray, steps: int) -> np.ndarray:
+    """(2,) J: each motor's positive work from its work step by step, (n, 2) (TapeMeter.last_step's), summed
+    over windows of `steps` steps (the last window as far as it goes), as TapeMeter counts it."""
+    n = len(step_work)
+    edges = np.arange(0, n, steps)
+    return np.maximum(np.add.reduceat(step_work, edges, axis=0), 0.0).sum(axis=0) if n else np.zeros(2)
 
 
 class TapeMeter:
@@ -180,9 +198,7 @@ class TapeMeter:
         self.sim, self.run = sim, run
         kite = sim.kite
         model = kite.model
-        if not window >= kite.timestep:
-            raise ValueError(f"the motors' window must be at least one physics step ({kite.timestep} s), got {window}")
-        self.window_steps = max(1, int(round(window / kite.timestep)))
+        self.window_steps = window_steps(window, kite.timestep)
         names = list(kite.geometry.bridle())
         self.tendons = np.array([model.tendon(n).id for n in names])
         self.sensors = np.array([model.sensor_adr[model.sensor(f"tension_{n}").id] for n in names])
@@ -233,7 +249,8 @@ class TapeMeter:
         work = -float(mean @ move)  # + when reeling in taut lines
         depower = -float(mean[self.rear].sum()) * 0.5 * (move[self.left_one] + move[self.right_one])
         self.net += work
-        self._open += (depower, work - depower)
+        self.last_step = np.array([depower, work - depower])  # this step's work by motor (depower, steering)
+        self._open += self.last_step
         self._steps += 1
         if self._steps == self.window_steps:
             self._closed += np.maximum(self._open, 0.0)

@@ -43,7 +43,7 @@ from kite_mj.controllers import V3_TASK, NetworkPolicy, NetworkSpec, load_contro
 from kite_mj.flightdata import load_cycle
 from kite_mj.optimizers import CMAES
 from kite_mj.v3 import V3Geometry
-from kite_mj.v3_energy import MOTOR_WINDOW
+from kite_mj.v3_energy import MOTOR_WINDOW, window_steps
 from kite_mj.v3_pumping import CONTROLS, V3_INPUT_NAMES, V3_INPUT_SCALE, V3PumpingConfig, fly
 
 TAPE_COSTS = ("motors", "none")
@@ -90,8 +90,10 @@ class V3EvolutionConfig:
             problems.append(f"crash_cost must be >= 0 W, got {self.crash_cost}")
         if not 0 <= self.depower_authority <= 1:
             problems.append(f"depower_authority must be in [0, 1], got {self.depower_authority}")
-        if not self.motor_window >= TIMESTEP:
-            problems.append(f"motor_window must be at least one physics step ({TIMESTEP} s), got {self.motor_window}")
+        try:
+            window_steps(self.motor_window, TIMESTEP)
+        except ValueError as err:
+            problems.append(str(err))
         if problems:
             raise ValueError("invalid V3 evolution: " + "; ".join(problems))
 
@@ -111,8 +113,12 @@ class V3EvolutionConfig:
 
 def held_config(d: dict) -> dict:
     """A recorded config (run.json's, a checkpoint's) with what runs before a field had: a run recorded
-    before tape_cost charged nothing; one recorded before motor_window counted the motors step by step."""
-    return {"tape_cost": "none", "motor_window": TIMESTEP, **d}
+    before tape_cost charged nothing; one recorded before motor_window that charged the motors counted them
+    step by step (one that charged none is assessed with today's window: its fitness never read one)."""
+    d = {"tape_cost": "none", **d}
+    if "motor_window" not in d:
+        d["motor_window"] = TIMESTEP if d["tape_cost"] == "motors" else MOTOR_WINDOW
+    return d
 
 
 def _policy(genome, n_neurons: int) -> NetworkPolicy:
@@ -194,15 +200,13 @@ class V3Evolution:
     def _load(self, path: pathlib.Path) -> None:
         payload = read_checkpoint(path)
         held, asked = held_config(payload["config"]), self.config.to_dict()
-        # a run may be extended; the motors' window does not enter a fitness that charges no motors
-        ignored = {"generations"} | ({"motor_window"} if held["tape_cost"] == asked["tape_cost"] == "none" else set())
         differs = [f"{k} {held.get(k)!r} (asked: {asked.get(k)!r})" for k in sorted(set(held) | set(asked))
-                   if k not in ignored and held.get(k) != asked.get(k)]
+                   if k != "generations" and held.get(k) != asked.get(k)]  # a run may be extended
         if differs:
             hint = (" (a run started before the fitness charged the KCU's motors resumes with --tape-cost none)"
-                    if held["tape_cost"] != asked["tape_cost"] else
-                    f" (a run started before the motors' window resumes with --motor-window {TIMESTEP:g})"
-                    if held["motor_window"] != asked["motor_window"] else "")
+                    if held["tape_cost"] == "none" != asked["tape_cost"] else
+                    f" (a run that charged the motors before their window existed resumes with --motor-window "
+                    f"{TIMESTEP:g})" if held["motor_window"] == TIMESTEP != asked["motor_window"] else "")
             raise CheckpointError(f"{self.directory} holds a V3 evolution with other settings: {'; '.join(differs)}; "
                                   f"rerun with those{hint}, or choose another --out")
         if payload["generation"] > self.config.generations:

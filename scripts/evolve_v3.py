@@ -27,6 +27,7 @@ import numpy as np
 from kite_mj.checkpoint import CheckpointError, atomic_write_text
 from kite_mj.controllers import load_controller
 from kite_mj.flightdata import cycle_files, cycle_name
+from kite_mj.v3_energy import window_steps
 from kite_mj.stats import finite_median
 from kite_mj.v3_evolution import TAPE_COSTS, TIMESTEP, V3Evolution, V3EvolutionConfig, assess
 
@@ -110,8 +111,7 @@ def _assess(args) -> int:
     if not paths:
         raise ValueError(f"no cycle in {args.flightdata} outside the training cycles {config.train_cycles}")
     window = config.motor_window if args.motor_window is None else args.motor_window
-    if not window >= TIMESTEP:
-        raise ValueError(f"--motor-window must be at least one physics step ({TIMESTEP} s), got {window}")
+    window_steps(window, TIMESTEP)  # a whole number of physics steps, or a clear error before any flight
     rows = assess(genome, config, paths, args.seconds, args.processes, window)
     keys = ("whole_cycle_power", "first_cycle_power", "whole_cycle_net_power", "first_cycle_net_power",
             "reel_out_power", "reel_in_power")
@@ -170,7 +170,7 @@ def _table(args) -> int:
 
     from kite_mj.stats import wilcoxon_signed_rank
 
-    ratios = []
+    ratios, windows = [], set()
     measure = "first cycle net of the motors" if args.net else "first cycle"
     print(f"| run | seed | {measure} (kW) | hand-written (kW) | starts better | median ratio | least ratio | "
           "Wilcoxon p | crashes |")
@@ -183,6 +183,10 @@ def _table(args) -> int:
         key = NET if args.net else "first_cycle_power"
         if key not in report["rows"][0]["champion"]:
             raise ValueError(f"{run}/assessment.json has no {key}: assess it again with this version")
+        windows.add(report.get("motor_window", TIMESTEP))  # assessments before the window counted step by step
+        if args.net and len(windows) > 1:
+            raise ValueError(f"the runs' net powers count the motors over different windows ({sorted(windows)} s): "
+                             "assess them again with one --motor-window")
         pairs = first_cycle_pairs(report["rows"], key)
         ratio = first_cycle_ratios(pairs)
         _, p_value, _ = wilcoxon_signed_rank([a for a, _ in pairs], [b for _, b in pairs])

@@ -8,7 +8,8 @@
 
 Replays the cycle as `kite-mj replay` does, or with --own flies the V3's own pumping cycles from its start
 (kite_mj.v3_pumping.fly, as scripts/v3_pumping.py does; --wind-6m: in that steady wind at 6 m, as its
-`curve`), and prints the books' terms (kite_mj.v3_energy) in kJ.
+`curve`), and prints the books' terms (kite_mj.v3_energy) in kJ, and the KCU's motors' positive work
+counted over windows of 2 ms to 1 s (kite_mj.v3_energy.MOTOR_WINDOW: 0.1 s).
 """
 
 from __future__ import annotations
@@ -17,9 +18,11 @@ import argparse
 import dataclasses
 import sys
 
+import numpy as np
+
 from kite_mj.flightdata import load_cycle
 from kite_mj.v3 import V3Geometry
-from kite_mj.v3_energy import TERMS, Recorder
+from kite_mj.v3_energy import TERMS, Recorder, positive_work, window_steps
 
 
 def main(argv=None) -> int:
@@ -43,7 +46,7 @@ def main(argv=None) -> int:
     changes = {k: (tuple(v) if isinstance(v, list) else v) for k, v in
                (("bridle_solref", args.bridle_solref), ("solref", args.solref), ("timestep", args.timestep))
                if v is not None}
-    recorder = Recorder()
+    recorder = StepLog()
     if args.seconds is not None and not args.seconds > 0:
         p.error(f"--seconds must be > 0, got {args.seconds}")
     if args.own and args.steering_rate is not None:
@@ -80,6 +83,9 @@ def main(argv=None) -> int:
         result = replay_module.replay(cycle, config, geometry=geometry, seconds=args.seconds, observer=recorder)
         flown, crashed = result.metrics["seconds_flown"], result.metrics["crashed"]
     b = recorder.books.close()
+    steps = np.array(recorder.steps).reshape(-1, 2)
+    counts = [(w, positive_work(steps, window_steps(w, geometry.timestep)).sum()) for w in WINDOWS
+              if w >= geometry.timestep]
     largest = max(abs(v) for k, v in b.items() if k not in ("residual", "ground_winch"))
     settings = ", ".join(f"{k}={v}" for k, v in changes.items())
     print(f"{args.cycle}, V3Geometry({settings}): {flown:.1f} s flown{' (crashed)' if crashed else ''}"
@@ -94,7 +100,31 @@ def main(argv=None) -> int:
     print(f"of the winch's energy: {share('spring_stepping')}, {share('links')}, {share('bridle_limits')}, "
           f"{share('tapes')}; "
           f"residual {100 * b['residual'] / largest:+.4f} % of the largest term")
+    print(f"the KCU's motors' positive work, each motor's summed over windows before its positive part (kite_mj."
+          f"v3_energy.TapeMeter; net {b['tapes'] / 1e3:.2f} kJ): "
+          + ", ".join(f"{w * 1e3:g} ms {kj / 1e3:.2f} kJ" for w, kj in counts))
     return 0
+
+
+WINDOWS = (0.002, 0.01, 0.02, 0.05, 0.1, 0.2, 1.0)  # s
+
+
+class StepLog(Recorder):
+    """A Recorder whose books also log each step's tape work by motor (TapeMeter.last_step)."""
+
+    def __call__(self, sim, run, length):
+        books, self.steps = super().__call__(sim, run, length), []
+        log = self
+
+        class Logged:
+            def before(self, i):
+                books.before(i)
+
+            def after(self, i):
+                books.after(i)
+                log.steps.append(books.tapes.last_step)
+
+        return Logged()
 
 
 if __name__ == "__main__":

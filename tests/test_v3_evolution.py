@@ -1,5 +1,6 @@
 """A network flying the V3's pumping cycles (kite_mj.v3_pumping's policy) and its evolution (kite_mj.v3_evolution)."""
 
+import math
 import csv
 import dataclasses
 import json
@@ -152,8 +153,9 @@ def test_a_run_recorded_before_the_motors_window_counted_them_step_by_step(tmp_p
     old = {k: v for k, v in V3EvolutionConfig().to_dict().items() if k != "motor_window"}
     assert V3EvolutionConfig.from_dict(old).motor_window == TIMESTEP == 0.002
     assert V3EvolutionConfig().motor_window == 0.1
-    with pytest.raises(ValueError, match="motor_window must be at least one physics step"):
-        V3EvolutionConfig(motor_window=0.001)
+    for bad in (0.001, 0.005, math.inf):
+        with pytest.raises(ValueError, match="whole number of physics steps"):
+            V3EvolutionConfig(motor_window=bad)
     data = tmp_path / "data"
     data.mkdir()
     (data / "c19.csv.gz").write_bytes(DATA.read_bytes())
@@ -206,3 +208,10 @@ def test_the_seeds_table_pairs_each_start_and_gives_the_interval(tmp_path, capsy
     (tmp_path / "seed1" / "assessment.json").write_text(json.dumps(report))
     assert script.main(["table", "--net", str(tmp_path / "seed1")]) == 0
     assert "| 1 of 3 | 0.850 | 0.800 |" in capsys.readouterr().out  # 850/1000, 1550/1500, 1600/2000
+    # net powers counted over different motor windows are not paired in one table
+    (tmp_path / "seed3").mkdir()
+    (tmp_path / "seed3" / "run.json").write_text(json.dumps({"config": {"seed": 3}}))
+    (tmp_path / "seed3" / "assessment.json").write_text(json.dumps({**report, "motor_window": 0.1}))
+    assert script.main(["table", "--net", str(tmp_path / "seed1"), str(tmp_path / "seed3")]) == 2
+    assert "different windows" in capsys.readouterr().err
+    assert script.main(["table", str(tmp_path / "seed1"), str(tmp_path / "seed3")]) == 0  # the winch's: no window

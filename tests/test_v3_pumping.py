@@ -89,8 +89,43 @@ def test_the_motors_work_is_counted_over_windows(flight):
     assert tapes["window"] == 0.1 and windows.motors == pytest.approx(tapes["motors"], rel=1e-12)
     assert steps.net == pytest.approx(windows.net, rel=1e-12)
     assert steps.motors > 1.2 * windows.motors and windows.motors >= windows.net
-    with pytest.raises(ValueError, match="at least one physics step"):
+    with pytest.raises(ValueError, match="whole number of physics steps"):
         v3_pumping.fly(load_cycle(DATA), 1.0, motor_window=0.0)
+
+
+def test_a_window_sums_the_steps_work_before_counting_its_positive_part():
+    """TapeMeter's count by hand: three steering steps of +3, -2, +1 J (limit forces 1, 2, 1 N on the left
+    rear line, none on the right; the two moved apart by -3, +1, -1 m: steering, no depower move): step by step the motor spends 4 J, over a window of three
+    steps 2 J; the window under way counts as it stands (2 steps: 1 J), and a new window starts after it."""
+    from types import SimpleNamespace
+
+    from kite_mj.v3_energy import TapeMeter, positive_work
+
+    def meter(steps):
+        m = object.__new__(TapeMeter)
+        m.sensors, m.rear = np.array([0, 1]), np.array([True, True])
+        m.left_one, m.right_one, m.window_steps = 0, 1, steps
+        m.net, m._closed, m._open, m._steps = 0.0, np.zeros(2), np.zeros(2), 0
+        m.last_limits, m.tension_before = np.zeros(2), None
+        return m
+
+    def step(m, force, move):
+        m.sim = SimpleNamespace(sensordata=np.array([[force, 0.0]]))
+        m.limits = m.last_limits + np.array([move, -move])
+        return m.after(0)
+
+    by_step, by_window = meter(1), meter(3)
+    readings, log = [], []
+    for force, move in ((1.0, -3.0), (2.0, 1.0), (1.0, -1.0), (1.0, 5.0)):
+        assert step(by_step, force, move) == step(by_window, force, move) == -force * move
+        readings.append(by_window.motors)
+        log.append(by_step.last_step)
+    # scripts/measure_v3_energy.py's count from the steps' log is the meter's
+    assert positive_work(np.array(log), 3) == pytest.approx([by_window.depower, by_window.steering])
+    assert positive_work(np.array(log), 1) == pytest.approx([by_step.depower, by_step.steering])
+    assert by_step.steering == pytest.approx(4.0) and by_step.depower == pytest.approx(0.0)
+    assert readings[:3] == pytest.approx([3.0, 1.0, 2.0])  # the open window as it stands, then closed at 2 J
+    assert by_window.motors == pytest.approx(2.0) and by_window.net == pytest.approx(-3.0)  # the 4th step pays out
 
 
 class _DepowerOnly:
