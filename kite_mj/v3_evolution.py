@@ -4,10 +4,10 @@ A trial flies one measured cycle's start state in that cycle's wind (kite_mj.v3_
 candidate network, until the kite is back at the tether's shortest length (one whole cycle from the start),
 a crash, or `seconds`. Its energy is the winch's (force x reel speed) less, with tape_cost 'motors' (the
 default), the KCU's motors' work (kite_mj.v3_energy.TapeMeter: each motor's positive work over windows of
-motor_window s, nothing credited for a line pulling a motor back; runs before the eleventh session counted
-it step by step and read as motor_window = one step): issue 20 asks for net power with the actuators' work included, and a
-network that steered harder could otherwise buy winch energy with tape work. tape_cost 'none' is the winch
-alone (every run before the tenth session). Its fitness, W:
+motor_window s, nothing credited for a line pulling a motor back; the runs that charged it before the
+eleventh session counted it step by step and read as motor_window = one step): issue 20 asks for net power
+with the actuators' work included, and a network that steered harder could otherwise buy winch energy with
+tape work. tape_cost 'none' is the winch alone (every run before the tenth session). Its fitness, W:
   - back at min_length: that energy over the first cycle / its time;
   - not back by `seconds`: (energy - owed) / seconds, owed the reel-in force x the line still out (what
     taking it in would cost at least), so parking with line out does not pay;
