@@ -60,6 +60,7 @@ class EnergyBooks:
         self.ground_winch = 0.0
         self.constraint = sim.batch.bind("qfrc_constraint")  # the step's constraint forces, at q0
         self._masses = None
+        self._masses_set = None  # run.masses_set when the books took the masses last
         self.pending = None  # the springs' energy after the last step, at its rest length
         self.bridle_particles = np.array([self.g.particle_index(*rc) for rc in self.g.bridle().values()])
         self.tapes = TapeMeter(sim, run)
@@ -92,8 +93,9 @@ class EnergyBooks:
 
     def before(self, i: int) -> None:
         sim = self.sim
-        m = self.masses()
-        if self._masses is not None and not np.array_equal(m, self._masses):  # carry_tether changed them
+        m = self.masses() if self._masses_set != self.run.masses_set else self._masses
+        self._masses_set = self.run.masses_set
+        if self._masses is not None and m is not self._masses:  # carry_tether set them again
             v, z = sim.qvel[0], self.reference[:, 2] + sim.qpos[0].reshape(-1, 3)[:, 2]
             dm = m - self._masses
             kinetic, potential = float(0.5 * (dm * v * v).sum()), float(self.g.gravity * (dm[2::3] * z).sum())
