@@ -69,34 +69,6 @@ def _line_vector(qpos, reference, anchors, i, j, p):
 
 
 @numba.njit(cache=True, nogil=True)
-def elastic_line_forces(qpos, qvel, reference, tether, anchors, line_ids, tendon_range, stiffness, damping,
-                        force, tensions):
-    """One-way spring-damper tension of the four lines of N kites.
-
-    qpos, qvel: (N, 3P); reference (P, 3); tether (4,) particle per line;
-    anchors (4, 3) m; line_ids (4,) tendon ids, whose tendon_range[i, id, 1]
-    is the rest length (m); stiffness EA (N); damping c (N s).
-    Outputs, overwritten: force (N, 3P) N, tensions (N, 4) N.
-    """
-    for i in range(qpos.shape[0]):
-        for j in range(force.shape[1]):
-            force[i, j] = 0.0
-        for j in range(4):
-            p = tether[j]
-            rx, ry, rz, length = _line_vector(qpos, reference, anchors, i, j, p)
-            rest = tendon_range[i, line_ids[j], 1]
-            t = 0.0
-            if length > rest:
-                rx, ry, rz = rx / length, ry / length, rz / length
-                rate = rx * qvel[i, 3 * p] + ry * qvel[i, 3 * p + 1] + rz * qvel[i, 3 * p + 2]
-                t = max(0.0, (stiffness * (length - rest) + damping * rate) / rest)
-                force[i, 3 * p] -= t * rx
-                force[i, 3 * p + 1] -= t * ry
-                force[i, 3 * p + 2] -= t * rz
-            tensions[i, j] = t
-
-
-@numba.njit(cache=True, nogil=True)
 def one_way_spring(stiffness, s, s1):
     """The discrete gradient of E(s) = 1/2 k max(s, 0)^2 between s and s1, N: (E(s1) - E(s)) / (s1 - s)."""
     a, b = max(s, 0.0), max(s1, 0.0)
@@ -110,11 +82,13 @@ def line_forces(model, qpos, qvel, reference, tether, anchors, line_ids, tendon_
                 damping, dt, force, tensions, damper):
     """The four lines of N kites under `model` (EXPLICIT or PREDICTED, module docstring).
 
-    As elastic_line_forces, plus: last_rest (N, 4) m, the rest lengths of the
-    previous call (for Ldot), updated to this call's; dt s; damper (N, 4) N,
-    overwritten: the part of each tension that is the damper's (what the
-    energy ledger books as dissipated). The EXPLICIT model computes exactly
-    elastic_line_forces's numbers.
+    qpos, qvel: (N, 3P); reference (P, 3); tether (4,) particle per line;
+    anchors (4, 3) m; line_ids (4,) tendon ids, whose tendon_range[i, id, 1]
+    is the rest length (m); last_rest (N, 4) m, the rest lengths of the
+    previous call (for Ldot), updated to this call's; stiffness EA (N);
+    damping c (N s); dt s. Outputs, overwritten: force (N, 3P) N, tensions
+    (N, 4) N, damper (N, 4) N: the part of each tension that is the damper's
+    (what the energy ledger books as dissipated).
     """
     for i in range(qpos.shape[0]):
         for j in range(force.shape[1]):

@@ -12,7 +12,7 @@ from kite_mj.tasks.pumping import LENGTH, PHASE, POWER, SPEED, PumpingConfig, Pu
 from kite_mj.rollout import fly
 from kite_mj.sim import KiteSim
 from kite_mj.tasks import make_task
-from kite_mj.tether import elastic_line_forces, line_drag_forces
+from kite_mj.tether import EXPLICIT, line_drag_forces, line_forces
 from kite_mj.wind import Wind, parse_wind
 
 
@@ -63,6 +63,11 @@ def test_tether_drag_matches_a_hand_calculation():
     assert np.allclose(force, 0)
 
 
+def _explicit_lines(qpos, qvel, reference, tether, anchors, ids, rest, ea, c, force, tensions):
+    line_forces(EXPLICIT, qpos, qvel, reference, tether, anchors, ids, rest, rest[:, ids, 1].copy(), ea, c, 0.004,
+                force, tensions, np.zeros((1, 4)))
+
+
 def test_elastic_lines_pull_only_when_stretched():
     reference = np.zeros((1, 3))
     anchors = np.zeros((4, 3))
@@ -73,17 +78,17 @@ def test_elastic_lines_pull_only_when_stretched():
     force, tensions = np.zeros((1, 3)), np.zeros((1, 4))
     ea, c = 150_000.0, 100.0
     # 1 cm stretched, moving outward at 0.1 m/s: EA/L * 0.01 + c/L * 0.1 per line, pulling back.
-    elastic_line_forces(np.array([[0.0, 0.0, 25.01]]), np.array([[0.0, 0.0, 0.1]]), reference, tether, anchors, ids,
+    _explicit_lines(np.array([[0.0, 0.0, 25.01]]), np.array([[0.0, 0.0, 0.1]]), reference, tether, anchors, ids,
                         rest, ea, c, force, tensions)
     expected = (ea * 0.01 + c * 0.1) / 25.0
     assert tensions[0] == pytest.approx(np.full(4, expected))
     assert force[0] == pytest.approx([0.0, 0.0, -4 * expected])
     # Slack (shorter than rest), even when moving out fast: no tension, no damping.
-    elastic_line_forces(np.array([[0.0, 0.0, 24.9]]), np.array([[0.0, 0.0, 5.0]]), reference, tether, anchors, ids,
+    _explicit_lines(np.array([[0.0, 0.0, 24.9]]), np.array([[0.0, 0.0, 5.0]]), reference, tether, anchors, ids,
                         rest, ea, c, force, tensions)
     assert np.all(tensions == 0) and np.all(force == 0)
     # Stretched but shortening fast: the damper may not push.
-    elastic_line_forces(np.array([[0.0, 0.0, 25.001]]), np.array([[0.0, 0.0, -50.0]]), reference, tether, anchors,
+    _explicit_lines(np.array([[0.0, 0.0, 25.001]]), np.array([[0.0, 0.0, -50.0]]), reference, tether, anchors,
                         ids, rest, ea, c, force, tensions)
     assert np.all(tensions == 0)
 

@@ -9,8 +9,8 @@ import pytest
 from kite_mj.geometry import KiteGeometry, kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.sim import KiteSim, SimState
-from kite_mj.tether import (EXPLICIT, PREDICTED, elastic_line_forces, implicit_line_terms, line_forces,
-                            one_way_spring, one_way_spring_slope)
+from kite_mj.tether import (EXPLICIT, PREDICTED, implicit_line_terms, line_forces, one_way_spring,
+                            one_way_spring_slope)
 
 
 @pytest.fixture(scope="module")
@@ -18,7 +18,45 @@ def pumping_kite():
     return Kite.build(kite_geometry("pumping"))
 
 
-''' + open('/tmp/en/moved.py').read() + '''
+def test_one_way_spring_is_the_discrete_gradient_of_its_energy():
+    rng = np.random.default_rng(0)
+    k = 3400.0
+    for s, s1 in rng.normal(0.0, 0.05, (200, 2)):
+        e = lambda x: 0.5 * k * max(x, 0.0) ** 2  # noqa: E731
+        assert one_way_spring(k, s, s1) * (s1 - s) == pytest.approx(e(s1) - e(s), abs=1e-9)
+    assert one_way_spring(k, -0.1, -0.05) == 0.0  # slack throughout: no force
+
+
+def test_explicit_line_model_is_the_spring_damper_of_the_state_at_the_step_start(pumping_kite):
+    k, n = pumping_kite, 5
+    rng = np.random.default_rng(1)
+    qpos = rng.normal(0.0, 0.05, (n, k.model.nv))
+    qvel = rng.normal(0.0, 3.0, (n, k.model.nv))
+    ranges = np.tile(k.model.tendon_range, (n, 1, 1))
+    ranges[:, k.line_tendon_ids, 1] -= rng.uniform(-0.05, 0.05, (n, 4))
+    g = k.geometry
+    consts = (k.reference_positions, k.line_tether_particles, k.line_anchor_positions, k.line_tendon_ids)
+    f1, t1, damper = np.zeros((n, k.model.nv)), np.zeros((n, 4)), np.zeros((n, 4))
+    last = ranges[:, k.line_tendon_ids, 1].copy()
+    line_forces(EXPLICIT, qpos, qvel, *consts, ranges, last, g.line_stiffness, g.line_damping, k.timestep, f1, t1,
+                damper)
+    # the module docstring's formula, vectorised: T = max(0, (EA s + c ldot) / L) where s > 0
+    p = k.line_tether_particles
+    xyz = lambda q: q.reshape(n, -1, 3)[:, p]  # noqa: E731
+    r = k.reference_positions[p] + xyz(qpos) - k.line_anchor_positions
+    length = np.linalg.norm(r, axis=2)
+    rest = ranges[:, k.line_tendon_ids, 1]
+    ldot = np.einsum("nji,nji->nj", r / length[..., None], xyz(qvel))
+    expected = np.where(length > rest, np.maximum(0.0, (g.line_stiffness * (length - rest)
+                                                        + g.line_damping * ldot) / rest), 0.0)
+    assert t1 == pytest.approx(expected, rel=1e-12, abs=1e-9)
+    assert (t1 > 0).any() and (t1 == 0).any()  # the states tried have taut and slack lines
+    # the predicted model pulls only along the lines, never pushes
+    line_forces(PREDICTED, qpos, qvel, *consts, ranges, last, g.line_stiffness, g.line_damping, k.timestep, f1,
+                t1, damper)
+    assert (t1 >= 0).all()
+
+
 def test_the_spring_slope_is_the_derivative_of_the_discrete_gradient():
     rng = np.random.default_rng(2)
     k, h = 3400.0, 1e-7
