@@ -180,15 +180,28 @@ class PowerReference:
         w = -p.cl[k] / (p.cl[k + 1] - p.cl[k])
         return float(p.cd[k] + w * (p.cd[k + 1] - p.cd[k]))
 
-    def ideal_cycle(self, wind_speed: float, **options) -> dict:
+    def resultant_coefficient(self, cl: float) -> float:
+        """The whole kite's resultant coefficient, sqrt(CL^2 + CD^2), where its CL first rises through
+        `cl` (the reel-in force of a kite whose depower stops at that lift)."""
+        p = self.polar
+        rising = np.flatnonzero((p.cl[:-1] <= cl) & (p.cl[1:] > cl))
+        if not len(rising):
+            raise ValueError(f"cl must lie within the polar's lift, {p.cl.min():.2f} to {p.cl.max():.2f}; got {cl}")
+        k = int(rising[0])
+        w = (cl - p.cl[k]) / (p.cl[k + 1] - p.cl[k])
+        return float(math.hypot(cl, p.cd[k] + w * (p.cd[k + 1] - p.cd[k])))
+
+    def ideal_cycle(self, wind_speed: float, reel_in_coefficient: float | None = None, **options) -> dict:
         """ideal_pumping_cycle for this kite at `wind_speed` m/s: traction at its Loyd point with the
         lines' drag at the stroke's mid length (as LuchsingerPowerModel takes the mean length), reel-in
-        fully depowered (depowered_drag), reel speeds to max_speed; options go to ideal_pumping_cycle."""
+        with `reel_in_coefficient` (default: fully depowered, depowered_drag), reel speeds to max_speed;
+        options go to ideal_pumping_cycle."""
         length = 0.5 * (self.min_length + self.max_length)
         loyd = self.loyd(wind_speed, length)
         options.setdefault("max_speed", self.max_speed)
-        return ideal_pumping_cycle(loyd["CL"], loyd["CD"], self.depowered_drag(), self.polar.area, self.air_density,
-                                   wind_speed, **options)
+        cd_in = self.depowered_drag() if reel_in_coefficient is None else reel_in_coefficient
+        return ideal_pumping_cycle(loyd["CL"], loyd["CD"], cd_in, self.polar.area, self.air_density, wind_speed,
+                                   **options)
 
     def _with_lines(self, line_length: float) -> WholeKitePolar:
         return self.polar.with_tether_drag(self.n_lines, line_length, self.line_diameter, self.line_drag_coefficient)

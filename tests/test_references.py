@@ -102,3 +102,18 @@ def test_the_paper_kites_ideal_cycle(kite):
     c = ref.ideal_cycle(8.0)
     assert c["speed_in"] <= 8.0 + 1e-9 and 0 < c["reel_out_factor"] < np.cos(np.radians(30)) / 3
     assert c["cycle_power_W"] < ref.loyd(8.0, 37.5)["power_W"] * np.cos(np.radians(30)) ** 3
+
+
+def test_a_depower_that_stops_at_some_lift_costs_the_ideal_cycle_its_reel_in_force(kite):
+    ref = PowerReference.of(kite, PumpingConfig())
+    p = ref.polar
+    k = int(np.flatnonzero(p.cl > 0.2)[0])  # the first polar point above CL 0.2
+    assert ref.resultant_coefficient(float(p.cl[k])) == pytest.approx(float(np.hypot(p.cl[k], p.cd[k])), rel=1e-9)
+    floor = ref.resultant_coefficient(0.2)
+    assert ref.depowered_drag() < floor < 0.3
+    assert ref.ideal_cycle(8.0, reel_in_coefficient=ref.depowered_drag()) == ref.ideal_cycle(8.0)
+    full, held = ref.ideal_cycle(8.0), ref.ideal_cycle(8.0, reel_in_coefficient=floor)
+    assert held["cycle_power_W"] < full["cycle_power_W"]
+    assert held["force_in_N"] / floor == pytest.approx(full["force_in_N"] / ref.depowered_drag(), rel=0.05)
+    with pytest.raises(ValueError, match="cl must lie within"):
+        ref.resultant_coefficient(5.0)
