@@ -133,7 +133,7 @@ def test_trials_can_start_away_from_zenith(tmp_path):
     assert evo.log[0]["trials"] == 4
     starts = evo._starts(3, np.random.default_rng(0))
     assert starts.shape == (3, evo.kite.model.nq) and np.any(starts != 0)
-    assert evo._starts(2, np.random.default_rng(0)) is not None
+    assert not np.array_equal(evo._starts(3, np.random.default_rng(1)), starts)  # each trial its own start
     with pytest.raises(ValueError, match="start must be zenith, random"):
         EvolutionConfig(start="sideways")
 

@@ -24,10 +24,10 @@ def test_shorter_lines_are_exactly_taut_at_zenith(trim, column):
     for name, (row_col, anchor) in g.lines().items():
         rest = g.rear_line_length if name.startswith("rear") else g.line_length
         slack[name] = rest - np.linalg.norm(pos[row_col] - anchors[anchor])
-    assert min(slack.values()) == pytest.approx(0.0, abs=1e-12)  # no line starts stretched past its limit
-    assert max(slack.values()) <= 1.01 * abs(trim) + 1e-12  # the pairs' directions differ a little inboard
-    if trim == 0:
-        assert max(slack.values()) == pytest.approx(0.0, abs=1e-12)
+    s = sorted(slack.values())
+    assert s[:2] == pytest.approx([0.0, 0.0], abs=1e-12)  # one pair taut; none stretched past its limit
+    # the other slack by |trim| (the pairs' directions differ a little inboard)
+    assert s[2:] == pytest.approx([abs(trim)] * 2, rel=0.01, abs=1e-12)
 
 
 def test_zenith_arc_is_a_semicircle_seen_from_the_front():

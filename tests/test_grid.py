@@ -242,8 +242,6 @@ def test_generations_left_count_what_each_cell_has_still_to_run(tmp_path):
 def test_an_address_without_a_cluster_is_one_clear_error_not_a_wait(monkeypatch):
     """--address auto with no cluster (Ray raises ConnectionError) and an address nothing listens at
     (Ray would retry for minutes) are refused at once, naming the address."""
-    import time
-
     import ray
 
     from kite_mj import grid as grid_module
@@ -255,10 +253,10 @@ def test_an_address_without_a_cluster_is_one_clear_error_not_a_wait(monkeypatch)
     monkeypatch.setattr(ray, "init", no_cluster)
     with pytest.raises(ValueError, match="no Ray cluster at --address auto"):
         grid_module._ray("auto")
-    start = time.perf_counter()
+    # refused before Ray is asked (Ray itself would retry the address for minutes)
+    monkeypatch.setattr(ray, "init", lambda *a, **k: pytest.fail("ray.init reached with a dead --address"))
     with pytest.raises(ValueError, match="nothing answers at --address 127.0.0.1:1"):
         grid_module._ray("127.0.0.1:1")
-    assert time.perf_counter() - start < 30
 
 
 def test_workers_sizes_the_local_instance_and_bad_counts_are_refused(monkeypatch, tmp_path):

@@ -69,5 +69,8 @@ def test_models_readme_is_filled_and_names_files_that_exist():
     assert "MEASURED_MODEL" not in text
     measured = text.split("<!-- measured -->")[1].split("<!-- /measured -->")[0]
     assert "uncontrolled, constant 8 m/s" in measured and "rear_trim (m)" in measured
-    for name in set(re.findall(r"models/[\w/.]+\.(?:json|csv|png|xml)", text)):
-        assert (models.parent / name).exists(), f"models/README.md names {name}, which does not exist"
+    names = set(re.findall(r"`?([\w/.-]+\.(?:json|csv|png|xml))", text))
+    assert {"kite.xml", "scene.xml", "polar.csv"} <= names
+    for name in names:  # a name is in models/ or, with its folder, from the repository's top
+        assert (models / name).exists() or (models.parent / name).exists(), \
+            f"models/README.md names {name}, which does not exist"

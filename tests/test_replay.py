@@ -86,7 +86,7 @@ def test_cli_replay_and_bad_input(tmp_path, capsys):
     assert "replay's record" in capsys.readouterr().err
 
 
-def test_airspeed_wind_option_flies_the_stretch(stretch, tmp_path):
+def test_airspeed_wind_option_flies_the_stretch(stretch, tmp_path, capsys):
     """--wind airspeed (the wind per sample from the kite's Pitot, kite_mj.windprofile) drives a replay end to
     end; its recorded wind varies where the default's is one per cycle. A bad --wind is a one-line error."""
     cycle, default = stretch
@@ -96,7 +96,10 @@ def test_airspeed_wind_option_flies_the_stretch(stretch, tmp_path):
     ref = lambda res: np.linalg.norm(res.samples["wind"], axis=1) / WindProfile().factor(res.samples["position"][:, 2])
     # (the wind is taken at a canopy particle's height, not the centre of mass's: hence 0.05, not 0)
     assert np.ptp(ref(r)) > 0.5 and np.ptp(ref(default)) < 0.05
+    capsys.readouterr()
     assert main(["replay", str(DATA), "--wind", "gusts", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "gusts" in err and "Traceback" not in err
 
 
 def test_line_of_sight_guidance_tracks_the_stretch_and_bad_options_fail(stretch):
@@ -173,7 +176,7 @@ def test_the_load_dependent_drag_follows_the_load_and_acts_only_while_powered():
     """V3Geometry.load_drag_area: an onset below the stretch's load (about 3 kN) adds drag at the KCU and
     takes force; one far above it takes the KCU's drag away and adds force; with the depower gate at 0 the
     law never acts and the replay is the one without it, to the last bit."""
-    from kite_mj.v3 import V3Geometry, V3Kite
+    from kite_mj.v3 import V3Geometry
 
     cycle = load_cycle(DATA)
     plain = dataclasses.replace(V3Geometry(), load_drag_area=0.0)

@@ -56,8 +56,10 @@ def test_slice_normals_point_away_from_the_lines(kite):
     e = p[le[:, 1]] - p[le[:, 0]]
     c = 0.5 * (p[te[:, 0]] + p[te[:, 1]] - p[le[:, 0]] - p[le[:, 1]])
     n = np.cross(c, e)
-    centre = len(n) // 2
-    assert n[centre, 2] > 0  # build pose: the KCU below, the suction side up
+    assert n[len(n) // 2, 2] > 0  # build pose: the KCU below, the suction side up
+    # every slice's normal points away from the KCU (the lines' end), the arc's tips too
+    middle = 0.25 * (p[le[:, 0]] + p[le[:, 1]] + p[te[:, 0]] + p[te[:, 1]])
+    assert np.all(np.einsum("sd,sd->s", n, middle - p[kite.geometry.kcu_index]) > 0)
 
 
 def test_depower_and_steering_move_the_right_lines(kite):
@@ -88,7 +90,8 @@ def test_default_kite_model_hash_unchanged():
 
 
 def test_chain_hangs_with_the_right_tension():
-    """A vertical chain of n segments holding a mass M: the lowest segment carries (M + chain) g."""
+    """A straight vertical chain stretched by T / EA carries T in every segment, pulls its top down by T,
+    leaves its inner nodes no net pull, and carries nothing when slack (no mass, gravity or drag here)."""
     n, length = 4, 100.0
     nodes = np.array([-1, 1, 2, 3, 0])  # particle 0 the top mass, 1..3 the nodes
     ea = 1e5

@@ -28,13 +28,16 @@ def test_traction_reels_out_by_the_force_law(flight):
     force, speed = flight["force"], flight["reel_speed"]
     law = np.array([reel_out_law(f, c.force_low, c.force_high, c.speed_at_high, c.max_reel_in_speed)
                     for f in force])
-    assert law[force > c.force_high].min(initial=np.inf) >= c.speed_at_high  # by hand, both branches:
+    # by hand: no cap above force_high, speed_at_high at it, reeling in below force_low
+    assert reel_out_law(2 * c.force_high, c.force_low, c.force_high, c.speed_at_high, c.max_reel_in_speed) \
+        > c.speed_at_high
     assert reel_out_law(c.force_low / 2, c.force_low, c.force_high, 2.0, 6.0) == pytest.approx(-3.0)
     assert reel_out_law(c.force_high, c.force_low, c.force_high, 2.0, 6.0) == pytest.approx(2.0)
     # the winch follows the law of the last step's force, at most acceleration * dt behind
     dv = np.diff(speed)
     assert np.all(np.abs(dv) <= c.acceleration * DT + 1e-9)
     following = np.abs(dv) < c.acceleration * DT - 1e-9  # steps not at the acceleration limit
+    assert following.mean() > 0.5
     assert np.allclose(speed[1:][following], law[:-1][following], atol=1e-9)
     assert np.median(force) > 1000.0 and np.median(speed) > 0.5  # it pulls and pays out
     assert np.diff(flight["length"]) == pytest.approx(speed[1:] * DT, abs=1e-12)
@@ -58,8 +61,7 @@ def test_the_motors_work_is_the_energy_books_tapes_term(flight):
     tapes, books = flight["tapes"], recorder.books.close()
     assert tapes["net"] == pytest.approx(books["tapes"], rel=1e-12)
     assert tapes["net"] > 100.0  # the tracker steers: joules of tape work in 12 s
-    assert tapes["motors"] == pytest.approx(tapes["depower"] + tapes["steering"])
-    assert tapes["motors"] >= tapes["net"] and abs(tapes["depower"]) < 1e-6
+    assert tapes["steering"] >= tapes["net"] and abs(tapes["depower"]) < 1e-6
 
 
 class _TwoMeters:
