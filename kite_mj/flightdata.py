@@ -212,6 +212,16 @@ def cycle_name(path: str | pathlib.Path) -> str:
     return pathlib.Path(path).name.split(".")[0]
 
 
+def cycle_file(folder: str | pathlib.Path, name: str) -> pathlib.Path:
+    """Cycle `name`'s file in `folder`: NAME.csv.gz or NAME.csv (the data's repository holds plain .csv);
+    ValueError if neither or both are there."""
+    found = [f for f in (pathlib.Path(folder) / f"{name}.csv.gz", pathlib.Path(folder) / f"{name}.csv") if f.is_file()]
+    if len(found) != 1:
+        raise ValueError(f"cycle {name}: " + (f"no file {name}.csv.gz or {name}.csv in {folder}" if not found else
+                                              f"both {name}.csv.gz and {name}.csv in {folder}: keep one"))
+    return found[0]
+
+
 def cycle_files(folder: str | pathlib.Path) -> list[pathlib.Path]:
     """The cycle files (*.csv, *.csv.gz with the 51 columns' header) in a folder, sorted."""
     folder = pathlib.Path(folder)

@@ -40,7 +40,7 @@ import numpy as np
 
 from kite_mj.checkpoint import CheckpointError, atomic_write_text, read_checkpoint, write_checkpoint
 from kite_mj.controllers import V3_TASK, NetworkPolicy, NetworkSpec, load_controller, save_controller
-from kite_mj.flightdata import load_cycle
+from kite_mj.flightdata import cycle_file, load_cycle
 from kite_mj.optimizers import CMAES
 from kite_mj.v3 import V3Geometry
 from kite_mj.v3_energy import MOTOR_WINDOW, window_steps
@@ -178,10 +178,10 @@ class V3Evolution:
         self.config, self.directory, self.processes = config, pathlib.Path(directory), processes
         self.paths = []
         for name in config.train_cycles:
-            path = pathlib.Path(flightdata) / f"{name}.csv.gz"
-            if not path.is_file():
-                raise ValueError(f"training cycle {name}: no file {path}")
-            self.paths.append(str(path))
+            try:
+                self.paths.append(str(cycle_file(flightdata, name)))
+            except ValueError as err:
+                raise ValueError(f"training {err}") from None
         spec = config.spec
         rng = np.random.default_rng(config.seed)
         x0 = np.zeros(spec.genome_size) if config.control == "residual" else spec.random_genomes(rng, 1)[0]

@@ -18,7 +18,7 @@ import sys
 
 import numpy as np
 
-from kite_mj.flightdata import REEL_IN, load_cycle
+from kite_mj.flightdata import REEL_IN, cycle_file, load_cycle
 
 
 def azimuthal_speed(position: np.ndarray, time: np.ndarray) -> np.ndarray:
@@ -56,7 +56,7 @@ def main() -> None:
         if row["crashed"]:
             continue
         record = np.load(summary_dir / f"{row['cycle']}.npz")
-        s = reel_in_study(record, load_cycle(cycle_dir / f"{row['cycle']}.csv.gz"))
+        s = reel_in_study(record, load_cycle(cycle_file(cycle_dir, row['cycle'])))
         studies.append(s)
         first, last = s["parts"][0], s["parts"][-1]
         print(f"{row['cycle']}: reel-in force error {row['reel_in_force_err']:+.2f}; first/last fifth: reel-in "

@@ -13,7 +13,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from kite_mj.flightdata import (G0, REEL_IN, REEL_OUT, angular_distance, cycle_metrics, frame_axes, load_cycle)
+from kite_mj.flightdata import (G0, REEL_IN, REEL_OUT, angular_distance, cycle_file, cycle_metrics, frame_axes,
+                               load_cycle)
 
 DATA = pathlib.Path(__file__).parent / "data" / "v3_20191008_0019_60-75s.csv.gz"
 
@@ -93,3 +94,17 @@ def test_angular_distance():
     a = np.array([[1.0, 0, 0], [0, 1.0, 0]])
     b = np.array([[2.0, 0, 0], [1.0, 1.0, 0]])
     assert np.allclose(np.degrees(angular_distance(a, b)), [0.0, 45.0])
+
+
+def test_a_cycle_is_found_as_the_data_repository_holds_it_or_gzipped(tmp_path):
+    """awegroup/Flightdata08102019 holds plain .csv files; the committed stretch is gzipped: either is found,
+    both at once or neither is a clear error."""
+    plain = tmp_path / "20191008_0019.csv"
+    plain.write_bytes(gzip.decompress(DATA.read_bytes()))
+    assert cycle_file(tmp_path, "20191008_0019") == plain
+    assert load_cycle(plain).n == load_cycle(DATA).n
+    (tmp_path / "20191008_0019.csv.gz").write_bytes(DATA.read_bytes())
+    with pytest.raises(ValueError, match="both 20191008_0019.csv.gz and 20191008_0019.csv"):
+        cycle_file(tmp_path, "20191008_0019")
+    with pytest.raises(ValueError, match="no file 20191008_0013.csv.gz or 20191008_0013.csv"):
+        cycle_file(tmp_path, "20191008_0013")
