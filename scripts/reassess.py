@@ -19,6 +19,7 @@ assessment.json yet) are left to the grid. Rerunning skips cells already done.
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import pathlib
@@ -44,11 +45,11 @@ def same(old, new) -> bool:
 
 
 def main() -> int:
-    if len(sys.argv) < 2:
-        print(__doc__, file=sys.stderr)
-        return 2
-    root = pathlib.Path(sys.argv[1])
-    only = set(sys.argv[2:])
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("dir", type=pathlib.Path, help="a grid's folder (its GRID.toml)")
+    p.add_argument("cells", nargs="*", help="only these cells (default: all)")
+    args = p.parse_args()
+    root, only = args.dir, set(args.cells)
     grid = Grid.load(root / GRID_FILE)
     kites: dict[str, Kite] = {}
     for cell in grid.cells():

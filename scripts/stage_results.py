@@ -12,6 +12,7 @@ figures.
 
 from __future__ import annotations
 
+import argparse
 import pathlib
 import subprocess
 import sys
@@ -21,10 +22,9 @@ from kite_mj.rundir import CHAMPION, COMPACT
 
 
 def main() -> int:
-    if len(sys.argv) != 2:
-        print(__doc__, file=sys.stderr)
-        return 2
-    root = pathlib.Path(sys.argv[1])
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("dir", type=pathlib.Path, help="a grid's folder (its GRID.toml)")
+    root = p.parse_args().dir
     grid = Grid.load(root / GRID_FILE)
     paths = [root / GRID_FILE] + [root / name for name in ("REPORT.md",) if (root / name).exists()]
     paths += sorted(root.glob("*.png"))

@@ -81,6 +81,9 @@ def champions(dirs: list[str]) -> int:
 
 
 def main() -> int:
+    if {"-h", "--help"} & set(sys.argv[1:]):
+        print(__doc__)
+        return 0
     if len(sys.argv) > 1 and sys.argv[1] == "--champions":
         return champions(sys.argv[2:])
     seeds = [int(s) for s in (sys.argv[1] if len(sys.argv) > 1 else "1,2,3").split(",")]

@@ -23,6 +23,9 @@ from kite_mj.stats import finite_median
 
 def main(argv=None) -> int:
     args = sys.argv[1:] if argv is None else argv
+    if {"-h", "--help"} & set(args):
+        print(__doc__)
+        return 0
     if len(args) != 2:
         print(__doc__, file=sys.stderr)
         return 2

@@ -22,6 +22,7 @@ Run: python scripts/v3_gusts.py CYCLE.csv.gz [...] [--replay CYCLE.csv.gz]
 
 from __future__ import annotations
 
+import argparse
 import sys
 
 import numpy as np
@@ -89,19 +90,14 @@ def replayed_airspeed(path) -> None:
 
 
 def main(argv: list[str]) -> int:
-    if "--replay" in argv:
-        i = argv.index("--replay")
-        if i + 1 >= len(argv):
-            print("--replay needs a cycle file", file=sys.stderr)
-            return 2
-        replay_path = argv[i + 1]
-        argv = argv[:i] + argv[i + 2:]
-    else:
-        replay_path = None
-    if not argv and not replay_path:
-        print(__doc__.strip().splitlines()[-1], file=sys.stderr)
-        return 2
-    rows = [analyse(p) for p in argv]
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("cycles", nargs="*", help="cycle files to analyse from the measurement alone")
+    p.add_argument("--replay", help="also replay this cycle file")
+    args = p.parse_args(argv)
+    if not args.cycles and not args.replay:
+        p.error("give cycle files, --replay CYCLE, or both")
+    replay_path = args.replay
+    rows = [analyse(c) for c in args.cycles]
     if rows:
         keys = list(rows[0])
         print(" ".join(f"{k:>9s}" for k in keys))

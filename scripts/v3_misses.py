@@ -15,9 +15,9 @@ Run: python scripts/v3_misses.py SUMMARY_DIR CYCLE_DIR
 
 from __future__ import annotations
 
+import argparse
 import json
 import pathlib
-import sys
 
 import numpy as np
 from scipy.stats import spearmanr
@@ -45,7 +45,11 @@ def covariance_share(cycle) -> float:
 
 
 def main() -> None:
-    summary_dir, cycle_dir = pathlib.Path(sys.argv[1]), pathlib.Path(sys.argv[2])
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("summary_dir", type=pathlib.Path, help="a `kite-mj replay --summary` folder")
+    p.add_argument("cycle_dir", type=pathlib.Path, help="the folder of the cycle files it replayed")
+    args = p.parse_args()
+    summary_dir, cycle_dir = args.summary_dir, args.cycle_dir
     rows = {r["cycle"]: r for r in json.loads((summary_dir / "summary.json").read_text())["rows"]}
     table = []
     for path in cycle_files(cycle_dir):

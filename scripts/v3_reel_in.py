@@ -12,9 +12,9 @@ Run: python scripts/v3_reel_in.py SUMMARY_DIR CYCLE_DIR
 
 from __future__ import annotations
 
+import argparse
 import json
 import pathlib
-import sys
 
 import numpy as np
 
@@ -49,7 +49,11 @@ def reel_in_study(record, cycle) -> dict:
 
 
 def main() -> None:
-    summary_dir, cycle_dir = pathlib.Path(sys.argv[1]), pathlib.Path(sys.argv[2])
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("summary_dir", type=pathlib.Path, help="a `kite-mj replay --summary` folder")
+    p.add_argument("cycle_dir", type=pathlib.Path, help="the folder of the cycle files it replayed")
+    args = p.parse_args()
+    summary_dir, cycle_dir = args.summary_dir, args.cycle_dir
     rows = json.loads((summary_dir / "summary.json").read_text())["rows"]
     studies = []
     for row in rows:

@@ -345,3 +345,13 @@ def test_an_unfinished_runs_champion_points_to_its_best(tmp_path, capsys):
     (tmp_path / "best.json").write_text("{}")
     assert main(["fly", "--controller", str(tmp_path / "champion.json"), "--out", str(tmp_path / "x.npz")]) == 2
     assert "best.json is its best so far" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("script", sorted((pathlib.Path(__file__).resolve().parent.parent / "scripts").glob("*.py")),
+                         ids=lambda p: p.stem)
+def test_every_script_answers_help_without_starting_its_work(script):
+    """A new user's first try: `python scripts/X.py --help` prints what X does and exits 0 (the timeout
+    catches a script that ignores its arguments and starts a run)."""
+    out = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-500:]
+    assert len(out.stdout.strip().splitlines()) >= 2 and "Traceback" not in out.stderr
