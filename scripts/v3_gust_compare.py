@@ -1,9 +1,11 @@
 """The V3's hand-written controller and an evolved one, steady wind against gusts, on the same cycle starts.
 
-    python scripts/v3_gust_compare.py results/v3/gusts results/v3/evolved-steering/assessment.json
+    python scripts/v3_gust_compare.py results/v3/gusts results/v3/evolved-steering/assessment.json \
+        --controller v3_steering_seed1
 
 GUSTS: a folder with `hand-written/cycles/` and `CONTROLLER/cycles/` (scripts/v3_pumping.py cycles --gusts,
-one JSON a cycle start, 300 s; CONTROLLER: the other subfolder's name); ASSESSMENT: the evolved run's
+one JSON a cycle start, 300 s; --controller names the subfolder, needed when there is more than one
+besides hand-written/); ASSESSMENT: the evolved run's
 assessment.json (scripts/evolve_v3.py assess, the same starts in the steady wind, 300 s, both controllers).
 Over the assessment's starts (those the run did not train on) prints, per controller and wind, the crashes,
 the median whole-cycle power (over the flights that closed one) and reel-out power; then, in gusts, the
@@ -12,7 +14,9 @@ evolved controller against the hand-written one start by start.
 
 from __future__ import annotations
 
+import argparse
 import json
+import math
 import pathlib
 import sys
 
@@ -22,21 +26,22 @@ from kite_mj.stats import finite_median
 
 
 def main(argv=None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if {"-h", "--help"} & set(args):
-        print(__doc__)
-        return 0
-    if len(args) != 2:
-        print(__doc__, file=sys.stderr)
-        return 2
-    gusts, assessment = pathlib.Path(args[0]), pathlib.Path(args[1])
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("gusts", type=pathlib.Path)
+    p.add_argument("assessment", type=pathlib.Path)
+    p.add_argument("--controller", help="the evolved controller's subfolder of GUSTS")
+    args = p.parse_args(argv)
+    gusts, assessment = args.gusts, args.assessment
     steady = {r["cycle"]: r for r in json.loads(assessment.read_text())["rows"]}
     names = sorted(steady)
     evolved = [d.name for d in sorted(gusts.iterdir()) if d.is_dir() and d.name != "hand-written"]
+    if args.controller:
+        if args.controller not in evolved:
+            p.error(f"{gusts} has no folder {args.controller}/ (it has {', '.join(evolved) or 'none'})")
+        evolved = [args.controller]
     if len(evolved) != 1:
-        print(f"error: {gusts} must hold hand-written/ and one evolved controller's folder, got {evolved}",
-              file=sys.stderr)
-        return 2
+        p.error(f"{gusts} holds {len(evolved)} evolved controllers' folders ({', '.join(evolved)}): name one "
+                "with --controller")
     gusty = {}
     for who in ("hand-written", evolved[0]):
         rows = {p.stem: json.loads(p.read_text()) for p in (gusts / who / "cycles").glob("*.json")}
@@ -62,6 +67,9 @@ def main(argv=None) -> int:
     print(f"in gusts, {evolved[0]} over the hand-written controller: whole cycles better on {(whole > 1).sum()} of the "
           f"{len(both)} starts where both closed one (median ratio {np.median(whole):.3f}, {whole.min():.3f}-"
           f"{whole.max():.3f}); reel-out better on {(reel_out > 1).sum()} of {len(names)} (median {np.median(reel_out):.3f})")
+    motors = [c[n].get("cycle_motor_power_W", math.nan) for n in names]
+    if np.isfinite(motors).any():  # flights made since the motors were metered
+        print(f"{evolved[0]}'s KCU motors in gusts: median {finite_median(motors):.0f} W over the whole cycles")
     return 0
 
 
