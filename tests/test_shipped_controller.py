@@ -100,7 +100,8 @@ def test_v3_champion_beats_the_hand_written_controller_and_the_flight(path):
     flight's 0.11 kW a cycle and 3.04 kW in reel-out (at the drum; docs/power.md), and more than the
     hand-written controller net of the KCU's motors too. Measured for v3_steering_seed1 at commit time: 1.57 kW
     against the hand-written 1.48 kW, reel-out 4.31 kW; net of the motors (counted over 0.1 s, eleventh
-    session) 1.50 against 1.39 kW (their motors 72 and 85 W; counted step by step, 1.46 against 1.34 kW)."""
+    session) 1.50 against 1.39 kW (their motors 72 and 85 W; counted step by step, 1.46 against 1.34 kW). For
+    v3_steering_net_seed1 (evolved net of the motors): 1.54 kW, reel-out 4.29 kW; net 1.49 kW (motors 54 W)."""
     import concurrent.futures
     import multiprocessing
 
