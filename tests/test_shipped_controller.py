@@ -127,10 +127,11 @@ def test_v3_champion_beats_the_hand_written_controller_and_the_flight(path):
 @pytest.mark.parametrize("path", V3, ids=lambda p: p.stem)
 def test_v3_champion_flight_passes_the_energy_ledger(path):
     """kite_mj.v3_energy's books over the champion's first 100 s from the committed stretch (traction, the
-    transition and the start of the reel-in, which v3_steering_net_seed1 begins at about 82 s): they close, the constraints dissipate, the explicit springs
-    make less than 1 % of the winch's energy and the control unit's tapes (its motors, not charged to the
-    winch) less than 10 %. Measured for v3_steering_seed1 over 245 s at commit time: residual 0, links
-    -1.03 %, bridle limits -0.77 %, spring stepping +0.11 %, tapes +3.91 % of the winch's 310 kJ."""
+    transition and the start of the reel-in, which v3_steering_net_seed1 begins at about 82 s): they close, the
+    constraints dissipate, the explicit springs make less than 1 % of the winch's energy and the control unit's
+    tapes (its motors, not charged to the winch) less than 10 %. Measured for v3_steering_seed1 over 245 s at
+    commit time: residual 0, links -1.03 %, bridle limits -0.77 %, spring stepping +0.11 %, tapes +3.91 % of the
+    winch's 310 kJ."""
     from kite_mj.flightdata import load_cycle
     from kite_mj.v3_energy import Recorder
     from kite_mj.v3_evolution import fly_controller
