@@ -175,21 +175,22 @@ class PowerReference:
 
     def depowered_drag(self) -> float:
         """The whole kite's drag coefficient where its lift is zero (the best a depower can reach)."""
-        p = self.polar
-        k = int(np.flatnonzero((p.cl[:-1] <= 0) & (p.cl[1:] > 0))[0])  # the first upward zero crossing
-        w = -p.cl[k] / (p.cl[k + 1] - p.cl[k])
-        return float(p.cd[k] + w * (p.cd[k + 1] - p.cd[k]))
+        return self._drag_at_lift(0.0)
 
     def resultant_coefficient(self, cl: float) -> float:
         """The whole kite's resultant coefficient, sqrt(CL^2 + CD^2), where its CL first rises through
         `cl` (the reel-in force of a kite whose depower stops at that lift)."""
+        return float(math.hypot(cl, self._drag_at_lift(cl)))
+
+    def _drag_at_lift(self, cl: float) -> float:
+        """CD, interpolated, where the polar's CL first rises through `cl`."""
         p = self.polar
         rising = np.flatnonzero((p.cl[:-1] <= cl) & (p.cl[1:] > cl))
         if not len(rising):
             raise ValueError(f"cl must lie within the polar's lift, {p.cl.min():.2f} to {p.cl.max():.2f}; got {cl}")
         k = int(rising[0])
         w = (cl - p.cl[k]) / (p.cl[k + 1] - p.cl[k])
-        return float(math.hypot(cl, p.cd[k] + w * (p.cd[k + 1] - p.cd[k])))
+        return float(p.cd[k] + w * (p.cd[k + 1] - p.cd[k]))
 
     def ideal_cycle(self, wind_speed: float, reel_in_coefficient: float | None = None, **options) -> dict:
         """ideal_pumping_cycle for this kite at `wind_speed` m/s: traction at its Loyd point with the

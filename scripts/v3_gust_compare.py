@@ -18,7 +18,6 @@ import argparse
 import json
 import math
 import pathlib
-import sys
 
 import numpy as np
 
@@ -47,8 +46,7 @@ def main(argv=None) -> int:
         rows = {p.stem: json.loads(p.read_text()) for p in (gusts / who / "cycles").glob("*.json")}
         missing = [n for n in names if n not in rows]
         if missing:
-            print(f"error: {gusts / who} has no gusty flight from {', '.join(missing)}", file=sys.stderr)
-            return 2
+            p.error(f"{gusts / who} has no gusty flight from {', '.join(missing)}")
         gusty[who] = rows
     print(f"{len(names)} cycle starts, 300 s each:")
     print("| controller | wind | crashes | whole cycles (kW, median) | closed one | reel-out (kW, median) |")
