@@ -18,7 +18,10 @@ mechanical powers (W, kite_mj.tasks.pumping): positive while reeling out.
   duty cycle      traction time / cycle time, over whole cycles
   ideal cycle     the ideal pumping cycle's power (kite_mj.references: Luchsinger
                   2013) of the whole kite at this flight's wind (the cube
-                  root of the mean v^3 over the steps flown)
+                  root of the mean v^3 over the steps flown), reeling in a
+                  kite of no lift; and, where the kite's depower floor is
+                  measured, the same with that floor (its L/D caps the reel-in
+                  speed: the reference a flight of this kite can approach)
 """
 
 from __future__ import annotations
@@ -56,6 +59,7 @@ class PowerAnalysis:
     loyd_power: float  # W, the whole kite's with its lines' drag, at this flight's traction wind and length
     loyd_fraction: float
     ideal_cycle_power: float  # W, the ideal pumping cycle's at this flight's wind
+    own_depower_cycle_power: float  # W, the same with the kite's own depower floor (NaN: not measured)
     peak_tension: float  # N, total of the four lines
 
     def lines(self) -> list[str]:
@@ -76,7 +80,12 @@ class PowerAnalysis:
             "duty cycle          - (no cycle after the launch cycle)",
             f"reel-out factor     {self.reel_out_factor:.2f} (Loyd's optimum 1/3)",
             f"ideal cycle         {self.ideal_cycle_power:.0f} W at this flight's wind (Luchsinger 2013, the whole "
-            f"kite): whole cycles here are {100 * self.cycle_power / self.ideal_cycle_power:.0f} % of it",
+            f"kite, reeled in with no lift): whole cycles here are {100 * self.cycle_power / self.ideal_cycle_power:.0f} "
+            "% of it",
+            *([] if math.isnan(self.own_depower_cycle_power) else [
+                f"                    {self.own_depower_cycle_power:.0f} W with this kite's own depower (its lift "
+                f"caps the reel-in speed): whole cycles are {100 * self.cycle_power / self.own_depower_cycle_power:.0f}"
+                " % of it"]),
             f"peak line tension   {self.peak_tension:.0f} N (four lines)",
         ]
 
@@ -106,6 +115,8 @@ def analyze_power(record: dict, kite_index: int, reference) -> PowerAnalysis:
     length = float(record["line_length"][:steps, i][reeling].mean()) if reeling.any() else 0.0
     loyd = reference.loyd(1.0, length)["power_W"] * v3
     traction_power = float(power[reeling].mean()) if reeling.any() else 0.0
+    cycle_wind = float(np.mean(wind ** 3)) ** (1 / 3) if steps else math.nan
+    own = reference.own_depower_cycle(cycle_wind) if steps else None
     return PowerAnalysis(
         seconds=n_steps * dt, seconds_flown=steps * dt,
         crashed=bool(record["crashed"][i]), diverged=bool(record["diverged"][i]),
@@ -119,8 +130,8 @@ def analyze_power(record: dict, kite_index: int, reference) -> PowerAnalysis:
         duty_cycle=float(np.mean(duty)) if duty else math.nan,
         reel_out_factor=float(speed[reeling].mean() / wind[reeling].mean()) if reeling.any() else 0.0,
         loyd_power=loyd, loyd_fraction=traction_power / loyd if loyd > 0 else math.nan,
-        ideal_cycle_power=reference.ideal_cycle(float(np.mean(wind ** 3)) ** (1 / 3))["cycle_power_W"]
-        if steps else math.nan,
+        ideal_cycle_power=reference.ideal_cycle(cycle_wind)["cycle_power_W"] if steps else math.nan,
+        own_depower_cycle_power=own["cycle_power_W"] if steps and own else math.nan,
         peak_tension=float(record["winch_tension"][:steps, i].max()) if steps else 0.0,
     )
 

@@ -33,6 +33,19 @@ Schmehl et al. 2013 ("Traction power generation with tethered wings", same
 book, ch. 2) derive the same traction force with the resultant
 coefficient (about 10 % more at L/D 4); the lift form is kept, as in Loyd's.
 
+A depower that leaves lift caps the reel-in speed. Reeled in along its
+tether, with no motion across the wind window, a massless kite's aero force
+lies along the tether only if its apparent wind's part across the tether
+over its part along it equals its lift-to-drag ratio (the kinematic ratio
+of van der Vlugt, Bley, Noom & Schmehl 2019, "Quasi-steady model of a
+pumping kite power system", Renewable Energy 131): sin b_i / (cos b_i + f_i)
+= L/D. A kite reeled in faster is pulled over the zenith. So with the
+depowered kite's own L/D, kappa, f_i <= sin b_i / kappa - cos b_i, largest
+at the zenith (1 / kappa), and its force is q A C_R (1 + 2 f_i cos b_i +
+f_i^2) with its resultant coefficient C_R. At the zenith gravity changes
+only the tension (it lies along the tether), not the cap. Luchsinger's
+model reels in a kite of no lift (kappa 0, no cap).
+
 Loyd's limit (Loyd 1980, "Crosswind kite power", J. Energy 4(3)): a kite
 flying crosswind downwind of its anchor, tether at zero elevation, gravity
 and inertia neglected, reeling out at a third of the wind:
@@ -103,19 +116,28 @@ def loyd_limit(polar: WholeKitePolar, wind_speed: float, air_density: float) -> 
 
 def ideal_pumping_cycle(cl: float, cd_eff: float, cd_in: float, area: float, air_density: float, wind_speed: float,
                         elevation_out_deg: float = 30.0, elevation_in_deg: float = 80.0,
-                        max_speed: float = math.inf) -> dict:
+                        max_speed: float = math.inf, reel_in_glide_ratio: float = 0.0) -> dict:
     """The ideal pumping cycle (module docstring) at `wind_speed` m/s: cycle_power_W, the best
     reel-out and reel-in factors, the phase forces (N) and speeds (m/s), the duty cycle (reel-out time
     over cycle time) and the cycle efficiency (cycle power over the ideal traction-only 4/27 cos^3 b_o
     of the same kite). Reel speeds up to `max_speed`. Defaults: elevations of 30 deg out and 80 deg in
-    (LuchsingerPowerModel's V3 settings, data/simulation_settings_config.yml)."""
+    (LuchsingerPowerModel's V3 settings, data/simulation_settings_config.yml). `reel_in_glide_ratio`:
+    the depowered kite's L/D, which caps the reel-in factor (module docstring; 0: none, Luchsinger's)."""
     for name, value in (("cl", cl), ("cd_eff", cd_eff), ("cd_in", cd_in), ("area", area),
                         ("air_density", air_density), ("wind_speed", wind_speed), ("max_speed", max_speed)):
         if not value > 0:
             raise ValueError(f"{name} must be > 0; got {value}")
     if not 0 <= elevation_out_deg < 90 or not 0 <= elevation_in_deg <= 90:
         raise ValueError(f"elevations must be in [0, 90) deg; got {elevation_out_deg}, {elevation_in_deg}")
+    if not reel_in_glide_ratio >= 0:
+        raise ValueError(f"reel_in_glide_ratio must be >= 0 (0: a kite of no lift); got {reel_in_glide_ratio}")
     cos_out, cos_in = math.cos(math.radians(elevation_out_deg)), math.cos(math.radians(elevation_in_deg))
+    fastest_in = min(10.0, max_speed / wind_speed)
+    if reel_in_glide_ratio > 0:
+        fastest_in = min(fastest_in, math.sin(math.radians(elevation_in_deg)) / reel_in_glide_ratio - cos_in)
+        if fastest_in <= 0:
+            raise ValueError(f"a kite of L/D {reel_in_glide_ratio} cannot be reeled in at {elevation_in_deg} deg "
+                             f"elevation (it rises there unless the winch pays out): need tan(elevation) > L/D")
     k_out = cl ** 3 / cd_eff ** 2
     q = 0.5 * air_density * wind_speed ** 2
 
@@ -124,7 +146,7 @@ def ideal_pumping_cycle(cl: float, cd_eff: float, cd_in: float, area: float, air
         return net * f_out * f_in / (f_out + f_in)
 
     out_range = (1e-4, min(cos_out, max_speed / wind_speed))
-    in_range = (1e-4, min(10.0, max_speed / wind_speed))
+    in_range = (1e-4, fastest_in)
     for _ in range(3):  # a grid, then two finer ones about its best point
         f_out = np.linspace(*out_range, 401)[:, None]
         f_in = np.linspace(*in_range, 401)[None, :]
@@ -142,7 +164,25 @@ def ideal_pumping_cycle(cl: float, cd_eff: float, cd_in: float, area: float, air
             "speed_out": best_out * wind_speed, "speed_in": best_in * wind_speed,
             "duty_cycle": best_in / (best_out + best_in), "cycle_efficiency": pf / (4.0 / 27.0 * cos_out ** 3),
             "elevation_out_deg": elevation_out_deg, "elevation_in_deg": elevation_in_deg,
-            "wind_speed": float(wind_speed)}
+            "reel_in_glide_ratio": reel_in_glide_ratio, "wind_speed": float(wind_speed)}
+
+
+# The whole kite's CL at the pumping task's full depower (0.3 m of rear line), measured for each pumping
+# variant whose bridle is the wingtips' (its rear lines go slack there and the kite's own pitch sets the
+# floor): the kite held at 25 m in constant 8 m/s wind, 15-30 s means, `python scripts/measure_pumping.py
+# --depower-only [--kite pumping]`: centre slices at 3.3 deg, CL 0.26, 71 deg elevation, 58 N (0.22 at
+# 12 m/s). tests/test_references.py measures it again.
+DEPOWERED_LIFT = {"pumping-implicit": 0.26, "pumping": 0.26}
+
+
+def depowered_lift_of(kite) -> float | None:
+    """DEPOWERED_LIFT of the variant `kite` was built from (its geometry at any line length), else None."""
+    from kite_mj.geometry import kite_geometry
+
+    for name, cl in DEPOWERED_LIFT.items():
+        if dataclasses.replace(kite_geometry(name), line_length=kite.geometry.line_length) == kite.geometry:
+            return cl
+    return None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -159,15 +199,19 @@ class PowerReference:
     min_length: float  # m, the stroke
     max_length: float
     max_speed: float  # m/s, the slower of the reel-out and reel-in limits
+    depowered_lift: float | None = None  # the kite's CL at full depower (DEPOWERED_LIFT), if measured
 
     @classmethod
     def of(cls, kite, config=None) -> "PowerReference":
+        """The reference of `kite` (a kite_mj.kite.Kite) at the ground station `config` (default: the
+        pumping task's), with its measured depower floor when it is a DEPOWERED_LIFT variant."""
         from kite_mj.tasks.pumping import PumpingConfig
 
         c = config or PumpingConfig()
         return cls(whole_kite_polar(kite), float(kite.geometry.air_density), 4 if c.tether_drag else 0,
                    c.line_diameter, c.line_drag_coefficient, c.min_length, c.max_length,
-                   min(c.max_reel_out_speed, c.max_reel_in_speed))
+                   min(c.max_reel_out_speed, c.max_reel_in_speed), depowered_lift_of(kite))
+
 
     def loyd(self, wind_speed: float, line_length: float = 0.0) -> dict:
         """Loyd's limit (loyd_limit) at `wind_speed` m/s with `line_length` m of each line's drag."""
@@ -192,17 +236,30 @@ class PowerReference:
         w = (cl - p.cl[k]) / (p.cl[k + 1] - p.cl[k])
         return float(p.cd[k] + w * (p.cd[k + 1] - p.cd[k]))
 
-    def ideal_cycle(self, wind_speed: float, reel_in_coefficient: float | None = None, **options) -> dict:
+    def ideal_cycle(self, wind_speed: float, reel_in_lift: float | None = None, **options) -> dict:
         """ideal_pumping_cycle for this kite at `wind_speed` m/s: traction at its Loyd point with the
-        lines' drag at the stroke's mid length (as LuchsingerPowerModel takes the mean length), reel-in
-        with `reel_in_coefficient` (default: fully depowered, depowered_drag), reel speeds to max_speed;
-        options go to ideal_pumping_cycle."""
+        lines' drag at the stroke's mid length (as LuchsingerPowerModel takes the mean length), reel
+        speeds to max_speed. Reel-in: by default Luchsinger's, fully depowered to no lift
+        (depowered_drag) at 80 deg; with `reel_in_lift` the kite's depower stops at that CL, and it
+        reels in with its resultant coefficient there, its L/D capping the reel-in factor, at the
+        zenith (where the cap is loosest) unless elevation_in_deg is given. Options go to
+        ideal_pumping_cycle."""
         length = 0.5 * (self.min_length + self.max_length)
         loyd = self.loyd(wind_speed, length)
         options.setdefault("max_speed", self.max_speed)
-        cd_in = self.depowered_drag() if reel_in_coefficient is None else reel_in_coefficient
+        if reel_in_lift is None:
+            cd_in = self.depowered_drag()
+        else:
+            cd_in = self.resultant_coefficient(reel_in_lift)
+            options.setdefault("elevation_in_deg", 90.0)
+            options["reel_in_glide_ratio"] = reel_in_lift / self._drag_at_lift(reel_in_lift)
         return ideal_pumping_cycle(loyd["CL"], loyd["CD"], cd_in, self.polar.area, self.air_density, wind_speed,
                                    **options)
+
+    def own_depower_cycle(self, wind_speed: float) -> dict | None:
+        """The ideal cycle with this kite's own depower floor (ideal_cycle with reel_in_lift =
+        depowered_lift); None when its floor is not measured."""
+        return None if self.depowered_lift is None else self.ideal_cycle(wind_speed, self.depowered_lift)
 
     def _with_lines(self, line_length: float) -> WholeKitePolar:
         return self.polar.with_tether_drag(self.n_lines, line_length, self.line_diameter, self.line_drag_coefficient)

@@ -16,6 +16,7 @@ more than 100 N in one step, and the share of steps in which a line is slack
     .venv/bin/python scripts/measure_pumping.py --depower-only --kite pumping-inboard --depower-max 0.8
     .venv/bin/python scripts/measure_pumping.py --steering-step pumping-implicit pumping-inboard
     .venv/bin/python scripts/measure_pumping.py --pitch-moment pumping-implicit pumping-inboard
+    .venv/bin/python scripts/measure_pumping.py --reel-in-cap [--wind-speed 8]
 """
 
 import argparse
@@ -92,6 +93,44 @@ def depower_curve(levels=np.linspace(0.0, 1.0, 11), depower_max=None, wind_speed
               + (" crashed" if flight.crashed[i] or flight.diverged[i] else ""))
 
 
+def reel_in_cap(speeds=(1.0, 1.5, 2.0, 2.25, 2.5, 3.0, 4.0), wind_speed=8.0, seconds=10.0):
+    """The fully depowered kite reeled in from 50 m at fixed speeds (m/s) in constant wind, no steering
+    (no force band: full speed above 1 mN): its elevation, azimuth and tension after `seconds`, and
+    whether it has flown over the zenith (azimuth 180 deg) by then. The quasi-steady reference
+    (kite_mj.references: the depowered kite's L/D caps the reel-in) against the model."""
+    import dataclasses
+
+    from kite_mj.references import PowerReference
+    from kite_mj.wind import Wind
+
+    kite = Kite.build(dataclasses.replace(kite_geometry("pumping-implicit"), line_length=50.0))
+    steps = int(round(seconds / kite.timestep))
+    own = PowerReference.of(kite).own_depower_cycle(wind_speed)
+    print(f"Reel-in at fixed speeds from 50 m, full depower, constant {wind_speed:g} m/s, no steering; after "
+          f"{seconds:g} s (the reference's cap: {own['speed_in']:.2f} m/s at the zenith)")
+    print("| reel-in (m/s) | line (m) | elevation (deg) | azimuth (deg) | tension (N) | over the zenith |")
+    print("|---|---|---|---|---|---|")
+
+    class Hold:
+        def reset(self, n):
+            self.out = np.tile([0.0, 0.5], (n, 1))  # no steering, full depower
+
+        def __call__(self, t, x):
+            return self.out
+
+    for v in speeds:
+        task = make_task("pumping", {"reel_out_factor": 0.0, "min_length": 10.0, "max_length": 50.0,
+                                     "reel_in_speed": v, "min_force": 1e-3, "retraction_force": 1e9})
+        flight = fly(kite, Hold(), Wind.constant(wind_speed).traces(steps, kite.timestep, [0]), np.arange(1),
+                     task=task, record=True)
+        r = flight.record
+        az, el = (np.degrees(a) for a in path_angles(r["positions"][:, 0]))
+        over = bool(np.any(np.abs(az[steps // 10:]) > 90))
+        print(f"| {v:g} | {r['line_length'][-1, 0]:.1f} | {el[-1]:.0f} | {az[-1]:.0f} | "
+              f"{r['winch_tension'][-1, 0]:.0f} | {'yes' if over else 'no'} |"
+              + (" crashed" if flight.crashed[0] or flight.diverged[0] else ""))
+
+
 def steering_step(kite_names, levels=(0.05, 0.1, 0.2)):
     """Each kite hovering at 25 m in constant 8 m/s wind, then a steering step at 10 s: the azimuth
     (deg) 1 s after the step, how fast it turns."""
@@ -165,7 +204,12 @@ def main():
                         help="only the steering step (steering_step) of these kite variants")
     parser.add_argument("--pitch-moment", nargs="+", metavar="KITE",
                         help="only the pitch moment about the front-line attachments (pitch_moment) of these kites")
+    parser.add_argument("--reel-in-cap", action="store_true",
+                        help="only the depowered kite reeled in at fixed speeds (reel_in_cap)")
     args = parser.parse_args()
+    if args.reel_in_cap:
+        reel_in_cap(wind_speed=args.wind_speed)
+        return
     if args.pitch_moment:
         for name in args.pitch_moment:
             pitch_moment(name)

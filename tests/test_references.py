@@ -10,6 +10,8 @@ from kite_mj.kite import Kite
 from kite_mj.references import PowerReference, ideal_pumping_cycle, loyd_limit, whole_kite_polar
 from kite_mj.tasks.pumping import PumpingConfig
 
+REFERENCE_FLOOR = 0.26  # kite_mj.references.DEPOWERED_LIFT's value for the pumping task's kite
+
 
 @pytest.fixture(scope="module")
 def kite():
@@ -104,16 +106,64 @@ def test_the_paper_kites_ideal_cycle(kite):
     assert c["cycle_power_W"] < ref.loyd(8.0, 37.5)["power_W"] * np.cos(np.radians(30)) ** 3
 
 
-def test_a_depower_that_stops_at_some_lift_costs_the_ideal_cycle_its_reel_in_force(kite):
+def test_a_depower_that_stops_at_some_lift_costs_the_ideal_cycle_its_reel_in_force_and_speed(kite):
     ref = PowerReference.of(kite, PumpingConfig())
     p = ref.polar
     k = int(np.flatnonzero(p.cl > 0.2)[0])  # the first polar point above CL 0.2
     assert ref.resultant_coefficient(float(p.cl[k])) == pytest.approx(float(np.hypot(p.cl[k], p.cd[k])), rel=1e-9)
     floor = ref.resultant_coefficient(0.2)
     assert ref.depowered_drag() < floor < 0.3
-    assert ref.ideal_cycle(8.0, reel_in_coefficient=ref.depowered_drag()) == ref.ideal_cycle(8.0)
-    full, held = ref.ideal_cycle(8.0), ref.ideal_cycle(8.0, reel_in_coefficient=floor)
-    assert held["cycle_power_W"] < full["cycle_power_W"]
-    assert held["force_in_N"] / floor == pytest.approx(full["force_in_N"] / ref.depowered_drag(), rel=0.05)
+    full, held = ref.ideal_cycle(8.0), ref.ideal_cycle(8.0, reel_in_lift=0.2)
+    glide = 0.2 / np.sqrt(floor**2 - 0.2**2)  # L/D where CL is 0.2
+    assert held["reel_in_glide_ratio"] == pytest.approx(glide, rel=1e-9) and held["elevation_in_deg"] == 90.0
+    # at the zenith the cap is 1 / (L/D), and a faster reel-in pays here, so the cap binds
+    assert held["reel_in_factor"] == pytest.approx(1 / glide, rel=1e-3)
+    assert held["reel_in_factor"] < full["reel_in_factor"]
+    assert held["force_in_N"] == pytest.approx(0.5 * 1.225 * 8.0**2 * p.area * floor * (1 + (1 / glide) ** 2),
+                                               rel=1e-2)
+    assert held["cycle_power_W"] < 0.75 * full["cycle_power_W"]
     with pytest.raises(ValueError, match="cl must lie within"):
         ref.resultant_coefficient(5.0)
+
+
+def test_the_reel_in_cap_is_the_kinematic_ratio_of_radial_flight():
+    # sin b / (cos b + f) = L/D at the fastest reel-in: at 85 deg and L/D 3, f = sin 85 / 3 - cos 85
+    b = np.radians(85.0)
+    c = ideal_pumping_cycle(1.0, 0.2, 0.3, 10.0, 1.2, 8.0, elevation_in_deg=85.0, reel_in_glide_ratio=3.0)
+    assert c["reel_in_factor"] == pytest.approx(np.sin(b) / 3.0 - np.cos(b), rel=1e-3)
+    # the same kite reeled in drag-only (no lift) reels in faster and makes more
+    free = ideal_pumping_cycle(1.0, 0.2, 0.3, 10.0, 1.2, 8.0, elevation_in_deg=85.0)
+    assert free["reel_in_factor"] > 2 * c["reel_in_factor"] and free["cycle_power_W"] > c["cycle_power_W"]
+    with pytest.raises(ValueError, match="cannot be reeled in at 70"):  # tan 70 deg = 2.7 < 3: it rises there
+        ideal_pumping_cycle(1.0, 0.2, 0.3, 10.0, 1.2, 8.0, elevation_in_deg=70.0, reel_in_glide_ratio=3.0)
+    with pytest.raises(ValueError, match="reel_in_glide_ratio"):
+        ideal_pumping_cycle(1.0, 0.2, 0.3, 10.0, 1.2, 8.0, reel_in_glide_ratio=-1.0)
+
+
+def test_the_pumping_kites_depower_floor_is_measured_in_flight(kite):
+    # DEPOWERED_LIFT's measurement: held at 25 m in constant 8 m/s wind at full depower, no steering;
+    # the whole kite's CL at the centre slices' mean angle of attack over 15-30 s
+    from kite_mj.rollout import fly
+    from kite_mj.tasks import make_task
+    from kite_mj.wind import Wind
+
+    class Hold:
+        def reset(self, n):
+            self.out = np.tile([0.0, 0.5], (n, 1))  # no steering, full depower
+
+        def __call__(self, t, x):
+            return self.out
+
+    steps = int(round(30.0 / kite.timestep))
+    flight = fly(kite, Hold(), Wind.constant(8.0).traces(steps, kite.timestep, [0]), np.arange(1),
+                 task=make_task("pumping", {"reel_out_factor": 0.0}), record=True)
+    centre = kite.geometry.n_slices // 2
+    alpha = flight.record["alpha"][steps // 2:, 0, centre - 1:centre + 1].mean()
+    ref = PowerReference.of(kite, PumpingConfig())
+    assert not flight.crashed[0]
+    assert float(np.interp(alpha, ref.polar.alpha, ref.polar.cl)) == pytest.approx(ref.depowered_lift, abs=0.01)
+    assert ref.depowered_lift == REFERENCE_FLOOR
+    # its reference: the ideal cycle with that floor, well below Luchsinger's kite of no lift
+    own, free = ref.own_depower_cycle(8.0), ref.ideal_cycle(8.0)
+    assert 0.5 * free["cycle_power_W"] < own["cycle_power_W"] < 0.7 * free["cycle_power_W"]
+    assert PowerReference.of(Kite.build(), PumpingConfig()).own_depower_cycle(8.0) is None  # the paper's kite: not measured
