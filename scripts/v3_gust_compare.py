@@ -68,6 +68,16 @@ def main(argv=None) -> int:
     motors = [c[n].get("cycle_motor_power_W", math.nan) for n in names]
     if np.isfinite(motors).any():  # flights made since the motors were metered
         print(f"{evolved[0]}'s KCU motors in gusts: median {finite_median(motors):.0f} W over the whole cycles")
+    metered = [n for n in both if all(math.isfinite(r[n].get("cycle_motor_power_W", math.nan)) for r in (h, c))]
+    if metered:  # both controllers' gust flights metered: the comparison net of the motors
+        def net(r, n):
+            return r[n]["cycle_power_W"] - r[n]["cycle_motor_power_W"]
+
+        ratio = np.array([net(c, n) / net(h, n) for n in metered])
+        print(f"net of the KCU's motors, over the {len(metered)} starts where both closed a whole cycle: "
+              f"{evolved[0]} better on {(ratio > 1).sum()} (median ratio {np.median(ratio):.3f}, {ratio.min():.3f}-"
+              f"{ratio.max():.3f}); motors median {finite_median([c[n]['cycle_motor_power_W'] for n in metered]):.0f} W "
+              f"against the hand-written controller's {finite_median([h[n]['cycle_motor_power_W'] for n in metered]):.0f} W")
     return 0
 
 
