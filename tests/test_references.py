@@ -167,3 +167,34 @@ def test_the_pumping_kites_depower_floor_is_measured_in_flight(kite):
     own, free = ref.own_depower_cycle(8.0), ref.ideal_cycle(8.0)
     assert 0.5 * free["cycle_power_W"] < own["cycle_power_W"] < 0.7 * free["cycle_power_W"]
     assert PowerReference.of(Kite.build(), PumpingConfig()).own_depower_cycle(8.0) is None  # the paper's kite: not measured
+
+
+def test_the_model_kite_reeled_in_past_the_cap_flies_over_the_zenith():
+    # the reference's claim against the model (scripts/measure_pumping.py --reel-in-cap): the fully depowered
+    # kite reeled in from 50 m in constant 8 m/s wind holds the downwind side below the cap (1.7 m/s; the
+    # model holds to 2.25), and at 4 m/s its lift carries it over the zenith (azimuth 180 deg)
+    from kite_mj.analysis import path_angles
+    from kite_mj.rollout import fly
+    from kite_mj.tasks import make_task
+    from kite_mj.wind import Wind
+
+    kite = Kite.build(dataclasses.replace(kite_geometry("pumping-implicit"), line_length=50.0))
+    cap = PowerReference.of(kite, PumpingConfig()).own_depower_cycle(8.0)["speed_in"]
+
+    class Hold:
+        def reset(self, n):
+            self.out = np.tile([0.0, 0.5], (n, 1))  # no steering, full depower
+
+        def __call__(self, t, x):
+            return self.out
+
+    steps = int(round(10.0 / kite.timestep))
+    for speed, over in ((0.9 * cap, False), (4.0, True)):
+        task = make_task("pumping", {"reel_out_factor": 0.0, "min_length": 10.0, "max_length": 50.0,
+                                     "reel_in_speed": speed, "min_force": 1e-3, "retraction_force": 1e9})
+        flight = fly(kite, Hold(), Wind.constant(8.0).traces(steps, kite.timestep, [0]), np.arange(1), task=task,
+                     record=True)
+        azimuth, _ = path_angles(flight.record["positions"][steps // 10:, 0])
+        assert not flight.crashed[0]
+        assert flight.record["line_length"][-1, 0] < 50.0 - 0.5 * speed * 10.0  # it was reeled in
+        assert bool(np.any(np.abs(azimuth) > np.pi / 2)) is over
