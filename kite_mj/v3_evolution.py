@@ -194,7 +194,7 @@ class V3Evolution:
         else:
             self.directory.mkdir(parents=True, exist_ok=True)
             info = {"config": config.to_dict(), "inputs": list(V3_INPUT_NAMES),
-                    "input_scale": V3_INPUT_SCALE.tolist(), "model_hash": _model_hash()}
+                    "input_scale": V3_INPUT_SCALE.tolist(), "model_hash": default_model_hash()}
             atomic_write_text(self.directory / "run.json", json.dumps(info, indent=1) + "\n")
 
     def _load(self, path: pathlib.Path) -> None:
@@ -274,27 +274,39 @@ class V3Evolution:
                         control=self.config.control, depower_authority=self.config.depower_authority,
                         inputs=list(V3_INPUT_NAMES), input_scale=V3_INPUT_SCALE.tolist(),
                         chosen="the CMA-ES distribution mean after the last generation",
-                        v3_evolution=self.config.to_dict(), model_hash=_model_hash())
+                        v3_evolution=self.config.to_dict(), model_hash=default_model_hash())
         return champion
 
 
-def _model_hash() -> str:
+def default_model_hash() -> str:
+    """The default V3 model's hash (kite_mj.v3.V3Kite), which runs and assessments record."""
     from kite_mj.v3 import V3Kite
 
     return V3Kite.build(V3Geometry()).model_hash
 
 
 def assess(genome, config: V3EvolutionConfig, cycle_paths: list[str], seconds: float, processes: int = 2,
-           motor_window: float | None = None) -> list[dict]:
+           motor_window: float | None = None, hand_written: dict | None = None) -> list[dict]:
     """Per cycle start: the genome's and the hand-written controller's (zero network, 'residual') flights of
     `seconds`: whole-cycle power (first return to min_length to the last), the first cycle's power, each
     also net of the KCU's motors' work (`..._net_power`, tape_cost 'motors', counted over motor_window s:
-    None, the run's own), reel-out power, crashed. The champion flies as it was evolved (its control)."""
+    None, the run's own), reel-out power, crashed. The champion flies as it was evolved (its control).
+
+    `hand_written`: cycle name -> the hand-written controller's row of an earlier assessment with the same
+    seconds and window (the flight is deterministic, so it is the same on every run's assessment). Those
+    flights are reused, not flown, but the first start's is flown again and must equal its stored row to
+    the last bit (ValueError if not: the model or the code has changed since)."""
     zero = np.zeros(config.spec.genome_size)
-    pair = ((list(map(float, genome)), config.control), (zero.tolist(), "residual"))
     window = config.motor_window if motor_window is None else motor_window
-    jobs = [(g, path, ctl, seconds, config.depower_authority, config.n_neurons, window)
-            for path in cycle_paths for g, ctl in pair]
+    names = [pathlib.Path(path).name.split(".")[0] for path in cycle_paths]
+    if hand_written is not None:
+        missing = [n for n in names if n not in hand_written]
+        if missing:
+            raise ValueError(f"the earlier assessment has no hand-written flight from {', '.join(missing)}")
+    check = 1 if hand_written is not None else len(cycle_paths)  # the hand-written flights to fly
+    job = lambda path, g, ctl: (g, path, ctl, seconds, config.depower_authority, config.n_neurons, window)
+    jobs = [job(path, list(map(float, genome)), config.control) for path in cycle_paths]
+    jobs += [job(path, zero.tolist(), "residual") for path in cycle_paths[:check]]
     if processes > 1:
         import multiprocessing
 
@@ -302,11 +314,15 @@ def assess(genome, config: V3EvolutionConfig, cycle_paths: list[str], seconds: f
             flights = pool.map(_assess_job, jobs, chunksize=1)
     else:
         flights = [_assess_job(j) for j in jobs]
-    rows = []
-    for k, path in enumerate(cycle_paths):
-        rows.append({"cycle": pathlib.Path(path).name.split(".")[0], "champion": flights[2 * k],
-                     "hand_written": flights[2 * k + 1]})
-    return rows
+    champion, flown = flights[:len(cycle_paths)], flights[len(cycle_paths):]
+    if hand_written is None:
+        hand = flown
+    else:
+        if json.dumps(flown[0]) != json.dumps(hand_written[names[0]]):
+            raise ValueError(f"the hand-written controller's flight from {names[0]} no longer reproduces the earlier "
+                             "assessment's (the model or the code has changed): assess without reusing it")
+        hand = [hand_written[n] for n in names]
+    return [{"cycle": n, "champion": c, "hand_written": h} for n, c, h in zip(names, champion, hand)]
 
 
 def _assess_job(job):

@@ -4,9 +4,11 @@
       [--generations G] [--population P] [--sigma X] [--train 20191008_0013,20191008_0043] [--processes 2]
       [--depower-authority 0.2]   (0: the network steers only; the depower stays the flight's settings)
       rerunning the same command resumes DIR where it stopped (its checkpoint after every generation)
-  python scripts/evolve_v3.py assess FLIGHTDATA DIR [--seconds 300] [--processes 2]
+  python scripts/evolve_v3.py assess FLIGHTDATA DIR [--seconds 300] [--processes 2] [--hand-written-from A.json]
       flies DIR/champion.json and the hand-written controller from the start state and wind of every cycle in
-      FLIGHTDATA that did not train it; writes DIR/assessment.json and prints a markdown table
+      FLIGHTDATA that did not train it; writes DIR/assessment.json and prints a markdown table. With
+      --hand-written-from, the hand-written flights of an earlier assessment on the same starts are reused
+      (the first flown again as a check): the same table in about half the time
 
   python scripts/evolve_v3.py table DIR [DIR ...]
       the assessed runs (one per seed) side by side, and the interval over the seeds
@@ -29,7 +31,7 @@ from kite_mj.controllers import load_controller
 from kite_mj.flightdata import cycle_files, cycle_name
 from kite_mj.v3_energy import window_steps
 from kite_mj.stats import finite_median
-from kite_mj.v3_evolution import TAPE_COSTS, TIMESTEP, V3Evolution, V3EvolutionConfig, assess
+from kite_mj.v3_evolution import TAPE_COSTS, TIMESTEP, V3Evolution, V3EvolutionConfig, default_model_hash, assess
 
 
 def main(argv=None) -> int:
@@ -67,6 +69,9 @@ def main(argv=None) -> int:
     a.add_argument("--processes", type=int, default=2, help="flights in parallel")
     a.add_argument("--motor-window", type=float, default=None,
                    help="s: the window the motors' work is counted over for the net powers (default: the run's own)")
+    a.add_argument("--hand-written-from", type=pathlib.Path, metavar="ASSESSMENT",
+                   help="an earlier assessment.json on the same starts, --seconds and window: its hand-written "
+                        "flights are reused (one is flown again and must match), halving the cost")
     t = sub.add_parser("table", help="the seeds' assessments side by side, with the interval over the seeds")
     t.add_argument("runs", type=pathlib.Path, nargs="+", help="assessed runs' folders (one per seed)")
     t.add_argument("--net", action="store_true",
@@ -112,7 +117,8 @@ def _assess(args) -> int:
         raise ValueError(f"no cycle in {args.flightdata} outside the training cycles {config.train_cycles}")
     window = config.motor_window if args.motor_window is None else args.motor_window
     window_steps(window, TIMESTEP)  # a whole number of physics steps, or a clear error before any flight
-    rows = assess(genome, config, paths, args.seconds, args.processes, window)
+    hand_written = _earlier_hand_written(args.hand_written_from, args.seconds, window) if args.hand_written_from else None
+    rows = assess(genome, config, paths, args.seconds, args.processes, window, hand_written)
     keys = ("whole_cycle_power", "first_cycle_power", "whole_cycle_net_power", "first_cycle_net_power",
             "reel_out_power", "reel_in_power")
     summary = {}
@@ -122,9 +128,11 @@ def _assess(args) -> int:
         summary[who]["whole_cycles"] = int(sum(r[who]["whole_cycles"] for r in rows))
     summary["first_cycle_ratio_median"] = float(np.median(first_cycle_ratios(first_cycle_pairs(rows))))
     summary["first_cycle_net_ratio_median"] = float(np.median(first_cycle_ratios(first_cycle_pairs(rows, NET))))
-    report = {"cycles": len(rows), "seconds": args.seconds, "motor_window": window, "summary": summary, "rows": rows,
+    report = {"cycles": len(rows), "seconds": args.seconds, "motor_window": window, "model_hash": default_model_hash(),
+              "summary": summary, "rows": rows,
               "command": f"python scripts/evolve_v3.py assess FLIGHTDATA {args.run} --seconds {args.seconds:g}"
-                         f" --motor-window {window:g}"}
+                         f" --motor-window {window:g}"
+                         + (f" --hand-written-from {args.hand_written_from}" if args.hand_written_from else "")}
     atomic_write_text(args.run / "assessment.json", json.dumps(report, indent=1) + "\n")
     print(f"{len(rows)} cycle starts not trained on, {args.seconds:g} s each; medians over the flights that made "
           "each (the crashes and the whole cycles closed are counted beside them):")
@@ -144,6 +152,22 @@ def _assess(args) -> int:
 
 
 NET = "first_cycle_net_power"  # the first cycle's winch energy less the motors' work, over its time
+
+
+def _earlier_hand_written(path: pathlib.Path, seconds: float, window: float) -> dict:
+    """Cycle name -> the hand-written controller's row of the assessment at `path`, which must have been
+    flown for `seconds` with the motors counted over `window` on today's model (when it records one)."""
+    if not path.is_file():
+        raise ValueError(f"--hand-written-from {path}: no such file (give an earlier run's assessment.json)")
+    earlier = json.loads(path.read_text())
+    for key, value in (("seconds", seconds), ("motor_window", window)):
+        if earlier.get(key) != value:
+            raise ValueError(f"--hand-written-from {path} was flown with {key} {earlier.get(key)}, this one with "
+                             f"{value}: its flights cannot be reused")
+    if earlier.get("model_hash", default_model_hash()) != default_model_hash():
+        raise ValueError(f"--hand-written-from {path} was flown on another V3 model (hash "
+                         f"{earlier['model_hash'][:8]}, today's {default_model_hash()[:8]})")
+    return {r["cycle"]: r["hand_written"] for r in earlier["rows"]}
 
 
 def first_cycle_pairs(rows: list[dict], key: str = "first_cycle_power") -> list[tuple[float, float]]:

@@ -215,3 +215,41 @@ def test_the_seeds_table_pairs_each_start_and_gives_the_interval(tmp_path, capsy
     assert script.main(["table", "--net", str(tmp_path / "seed1"), str(tmp_path / "seed3")]) == 2
     assert "different windows" in capsys.readouterr().err
     assert script.main(["table", str(tmp_path / "seed1"), str(tmp_path / "seed3")]) == 0  # the winch's: no window
+
+
+def test_an_assessment_reuses_an_earlier_ones_hand_written_flights_after_flying_one_again():
+    from kite_mj.v3_evolution import assess
+
+    config = V3EvolutionConfig(control="residual", depower_authority=0.0)
+    genome = np.random.default_rng(5).uniform(-0.3, 0.3, config.spec.genome_size)
+    paths = [str(DATA)]
+    flown = assess(genome, config, paths, 2.0, processes=1)
+    earlier = {flown[0]["cycle"]: flown[0]["hand_written"]}
+    reused = assess(genome, config, paths, 2.0, processes=1, hand_written=earlier)
+    assert json.dumps(reused) == json.dumps(flown)
+    changed = {name: {**row, "reel_out_power": row["reel_out_power"] + 1e-9} for name, row in earlier.items()}
+    with pytest.raises(ValueError, match="no longer reproduces"):
+        assess(genome, config, paths, 2.0, processes=1, hand_written=changed)
+    with pytest.raises(ValueError, match="no hand-written flight from v3_20191008_0019_60-75s"):
+        assess(genome, config, paths, 2.0, processes=1, hand_written={})
+
+
+def test_the_script_refuses_to_reuse_flights_of_other_settings_or_another_model(tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("evolve_v3", pathlib.Path(__file__).parent.parent / "scripts" / "evolve_v3.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    earlier = tmp_path / "assessment.json"
+    rows = [{"cycle": "20191008_0001", "hand_written": {"first_cycle_power": 1500.0}}]
+    earlier.write_text(json.dumps({"seconds": 300.0, "motor_window": 0.1, "rows": rows}))
+    assert script._earlier_hand_written(earlier, 300.0, 0.1) == {"20191008_0001": {"first_cycle_power": 1500.0}}
+    with pytest.raises(ValueError, match="seconds 300.0, this one with 200.0"):
+        script._earlier_hand_written(earlier, 200.0, 0.1)
+    with pytest.raises(ValueError, match="motor_window 0.1, this one with 0.002"):
+        script._earlier_hand_written(earlier, 300.0, 0.002)
+    earlier.write_text(json.dumps({"seconds": 300.0, "motor_window": 0.1, "rows": rows, "model_hash": "0" * 64}))
+    with pytest.raises(ValueError, match="another V3 model"):
+        script._earlier_hand_written(earlier, 300.0, 0.1)
+    with pytest.raises(ValueError, match="no such file"):
+        script._earlier_hand_written(tmp_path / "none.json", 300.0, 0.1)
