@@ -282,14 +282,18 @@ def _analysis_lines(record: dict) -> list[str]:
 
     lines = analyze_record(record).lines()
     if is_pumping_record(record):
+        import dataclasses
+
         from kite_mj.geometry import kite_geometry
         from kite_mj.kite import Kite
         from kite_mj.references import DEPOWERED_LIFT, PowerReference
 
         # the Loyd reference: the canopy (every pumping variant shares it) and the task's default lines;
         # the depower floor's reference only when the record's model is a variant whose floor is measured
-        flown = str(record.get("model_hash", ""))
-        kites = [k for k in (Kite.build(kite_geometry(name)) for name in DEPOWERED_LIFT) if k.model_hash == flown]
+        # (built at the record's first line length, the kite's own)
+        flown, length = str(record.get("model_hash", "")), float(record["line_length"][0, 0])
+        kites = [k for k in (Kite.build(dataclasses.replace(kite_geometry(name), line_length=length))
+                             for name in DEPOWERED_LIFT) if k.model_hash == flown]
         lines += analyze_power(record, 0, PowerReference.of(kites[0] if kites else Kite.build())).lines()
     from kite_mj.energy import ledger_lines
 
@@ -394,6 +398,7 @@ def cmd_polar(args) -> int:
     polars = [Polar.load(polar_path(name)) for name in names]
     station = PumpingConfig()
     wind = 8.0
+    pumping = Kite.build(kite_geometry(PumpingTask.kite))
     for name, polar in zip(names, polars):
         s = polar.summary()
         print(f"{pathlib.Path(polar.source).name}: section CL(0) {s['cl_0']:.3f}; CL_max {s['cl_max']:.2f} at "
@@ -417,15 +422,15 @@ def cmd_polar(args) -> int:
               f"{c['cycle_power_W'] / 1e3:.2f} kW; reel-out factor {c['reel_out_factor']:.2f} at "
               f"{c['force_out_N']:.0f} N, reel-in {c['speed_in']:.1f} m/s at {c['force_in_N']:.0f} N, duty cycle "
               f"{c['duty_cycle']:.2f}, cycle efficiency {c['cycle_efficiency']:.2f}")
-        pumping = Kite.build(kite_geometry(PumpingTask.kite))
         if pumping.polar.source == kite.polar.source:  # the pumping kite's own depower floor, measured on this polar
             own = PowerReference.of(pumping, station)
             o = own.own_depower_cycle(wind)
             print(f"  the same with the pumping kite's own depower (it stops at CL {own.depowered_lift:.2f}, L/D "
-                  f"{o['reel_in_glide_ratio']:.1f}: reeled in faster than {o['speed_in']:.1f} m/s it is pulled over "
-                  f"the zenith; van der Vlugt et al. 2019): {o['cycle_power_W'] / 1e3:.2f} kW; reel-out factor "
-                  f"{o['reel_out_factor']:.2f} at {o['force_out_N']:.0f} N, reel-in {o['speed_in']:.1f} m/s at "
-                  f"{o['force_in_N']:.0f} N at the zenith, duty cycle {o['duty_cycle']:.2f}")
+                  f"{o['reel_in_glide_ratio']:.1f} with its lines: reeled in faster than {o['speed_in']:.1f} m/s it "
+                  f"is carried over the zenith; van der Vlugt et al. 2019): {o['cycle_power_W'] / 1e3:.2f} kW; "
+                  f"reel-out factor {o['reel_out_factor']:.2f} at {o['force_out_N']:.0f} N, reel-in "
+                  f"{o['speed_in']:.1f} m/s at {o['force_in_N']:.0f} N at {o['elevation_in_deg']:.0f} deg, duty "
+                  f"cycle {o['duty_cycle']:.2f}")
     out = plot_polar(polars, _out_path(args.out, "polar.png", (".png", ".pdf", ".svg")))
     print(f"wrote {out}")
     return 0

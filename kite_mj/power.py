@@ -20,8 +20,9 @@ mechanical powers (W, kite_mj.tasks.pumping): positive while reeling out.
                   2013) of the whole kite at this flight's wind (the cube
                   root of the mean v^3 over the steps flown), reeling in a
                   kite of no lift; and, where the kite's depower floor is
-                  measured, the same with that floor (its L/D caps the reel-in
-                  speed: the reference a flight of this kite can approach)
+                  measured, the same with that floor (its L/D bounds the
+                  reel-in on the window's downwind side; the floor measured at
+                  8 m/s, taken at every wind, though it falls as the wind rises)
 """
 
 from __future__ import annotations
@@ -84,8 +85,8 @@ class PowerAnalysis:
             "% of it",
             *([] if math.isnan(self.own_depower_cycle_power) else [
                 f"                    {self.own_depower_cycle_power:.0f} W with this kite's own depower (its lift "
-                f"caps the reel-in speed): whole cycles are {100 * self.cycle_power / self.own_depower_cycle_power:.0f}"
-                " % of it"]),
+                f"bounds the reel-in on the window's downwind side): whole cycles are "
+                f"{100 * self.cycle_power / self.own_depower_cycle_power:.0f} % of it"]),
             f"peak line tension   {self.peak_tension:.0f} N (four lines)",
         ]
 

@@ -293,9 +293,9 @@ def assess(genome, config: V3EvolutionConfig, cycle_paths: list[str], seconds: f
     None, the run's own), reel-out power, crashed. The champion flies as it was evolved (its control).
 
     `hand_written`: cycle name -> the hand-written controller's row of an earlier assessment with the same
-    seconds and window (the flight is deterministic, so it is the same on every run's assessment). Those
-    flights are reused, not flown, but the first start's is flown again and must equal its stored row to
-    the last bit (ValueError if not: the model or the code has changed since)."""
+    seconds and window, on the same model and code (the flight is deterministic, so it is the same on every
+    run's assessment). Those flights are reused, not flown, but the first and the last start's are flown
+    again, before the champion's, and must equal their stored rows to the last bit (ValueError if not)."""
     zero = np.zeros(config.spec.genome_size)
     window = config.motor_window if motor_window is None else motor_window
     names = [pathlib.Path(path).name.split(".")[0] for path in cycle_paths]
@@ -303,25 +303,31 @@ def assess(genome, config: V3EvolutionConfig, cycle_paths: list[str], seconds: f
         missing = [n for n in names if n not in hand_written]
         if missing:
             raise ValueError(f"the earlier assessment has no hand-written flight from {', '.join(missing)}")
-    check = 1 if hand_written is not None else len(cycle_paths)  # the hand-written flights to fly
-    job = lambda path, g, ctl: (g, path, ctl, seconds, config.depower_authority, config.n_neurons, window)
-    jobs = [job(path, list(map(float, genome)), config.control) for path in cycle_paths]
-    jobs += [job(path, zero.tolist(), "residual") for path in cycle_paths[:check]]
+    checked = sorted({0, len(names) - 1}) if hand_written is not None else list(range(len(names)))
+
+    def job(path, genome, control):
+        return genome, path, control, seconds, config.depower_authority, config.n_neurons, window
+
     if processes > 1:
         import multiprocessing
 
-        with multiprocessing.get_context("spawn").Pool(processes) as pool:
-            flights = pool.map(_assess_job, jobs, chunksize=1)
+        pool = multiprocessing.get_context("spawn").Pool(processes)
+        run = lambda jobs: pool.map(_assess_job, jobs, chunksize=1)  # noqa: E731
     else:
-        flights = [_assess_job(j) for j in jobs]
-    champion, flown = flights[:len(cycle_paths)], flights[len(cycle_paths):]
-    if hand_written is None:
-        hand = flown
-    else:
-        if json.dumps(flown[0]) != json.dumps(hand_written[names[0]]):
-            raise ValueError(f"the hand-written controller's flight from {names[0]} no longer reproduces the earlier "
-                             "assessment's (the model or the code has changed): assess without reusing it")
-        hand = [hand_written[n] for n in names]
+        pool, run = None, lambda jobs: [_assess_job(j) for j in jobs]  # noqa: E731
+    try:
+        flown = dict(zip(checked, run([job(cycle_paths[k], zero.tolist(), "residual") for k in checked])))
+        if hand_written is not None:  # before the champion's flights: a stale file fails at once
+            for k, flight in flown.items():
+                if json.dumps(flight) != json.dumps(hand_written[names[k]]):
+                    raise ValueError(f"the hand-written controller's flight from {names[k]} no longer reproduces "
+                                     "the earlier assessment's: assess without reusing it")
+        champion = run([job(path, list(map(float, genome)), config.control) for path in cycle_paths])
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+    hand = [flown[k] if hand_written is None else hand_written[n] for k, n in enumerate(names)]
     return [{"cycle": n, "champion": c, "hand_written": h} for n, c, h in zip(names, champion, hand)]
 
 

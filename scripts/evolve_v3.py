@@ -7,8 +7,8 @@
   python scripts/evolve_v3.py assess FLIGHTDATA DIR [--seconds 300] [--processes 2] [--hand-written-from A.json]
       flies DIR/champion.json and the hand-written controller from the start state and wind of every cycle in
       FLIGHTDATA that did not train it; writes DIR/assessment.json and prints a markdown table. With
-      --hand-written-from, the hand-written flights of an earlier assessment on the same starts are reused
-      (the first flown again as a check): the same table in about half the time
+      --hand-written-from, the hand-written flights of an earlier assessment on the same starts, model and
+      code are reused (the first and last flown again as a check): the same table in about half the time
 
   python scripts/evolve_v3.py table DIR [DIR ...]
       the assessed runs (one per seed) side by side, and the interval over the seeds
@@ -70,8 +70,8 @@ def main(argv=None) -> int:
     a.add_argument("--motor-window", type=float, default=None,
                    help="s: the window the motors' work is counted over for the net powers (default: the run's own)")
     a.add_argument("--hand-written-from", type=pathlib.Path, metavar="ASSESSMENT",
-                   help="an earlier assessment.json on the same starts, --seconds and window: its hand-written "
-                        "flights are reused (one is flown again and must match), halving the cost")
+                   help="an earlier assessment.json on the same starts, --seconds, window, model and code: its "
+                        "hand-written flights are reused (two are flown again and must match), halving the cost")
     t = sub.add_parser("table", help="the seeds' assessments side by side, with the interval over the seeds")
     t.add_argument("runs", type=pathlib.Path, nargs="+", help="assessed runs' folders (one per seed)")
     t.add_argument("--net", action="store_true",
@@ -129,7 +129,7 @@ def _assess(args) -> int:
     summary["first_cycle_ratio_median"] = float(np.median(first_cycle_ratios(first_cycle_pairs(rows))))
     summary["first_cycle_net_ratio_median"] = float(np.median(first_cycle_ratios(first_cycle_pairs(rows, NET))))
     report = {"cycles": len(rows), "seconds": args.seconds, "motor_window": window, "model_hash": default_model_hash(),
-              "summary": summary, "rows": rows,
+              "code_digest": code_digest(), "summary": summary, "rows": rows,
               "command": f"python scripts/evolve_v3.py assess FLIGHTDATA {args.run} --seconds {args.seconds:g}"
                          f" --motor-window {window:g}"
                          + (f" --hand-written-from {args.hand_written_from}" if args.hand_written_from else "")}
@@ -154,9 +154,17 @@ def _assess(args) -> int:
 NET = "first_cycle_net_power"  # the first cycle's winch energy less the motors' work, over its time
 
 
+def code_digest() -> str:
+    """kite_mj's sources' digest (kite_mj.source_digest): an assessment records it, and its hand-written flights
+    are reused only by an assessment on the same code."""
+    import kite_mj
+
+    return kite_mj.source_digest(pathlib.Path(kite_mj.__file__).parent)
+
+
 def _earlier_hand_written(path: pathlib.Path, seconds: float, window: float) -> dict:
     """Cycle name -> the hand-written controller's row of the assessment at `path`, which must have been
-    flown for `seconds` with the motors counted over `window` on today's model (when it records one)."""
+    flown for `seconds` with the motors counted over `window`, on today's model and code."""
     if not path.is_file():
         raise ValueError(f"--hand-written-from {path}: no such file (give an earlier run's assessment.json)")
     earlier = json.loads(path.read_text())
@@ -164,9 +172,13 @@ def _earlier_hand_written(path: pathlib.Path, seconds: float, window: float) -> 
         if earlier.get(key) != value:
             raise ValueError(f"--hand-written-from {path} was flown with {key} {earlier.get(key)}, this one with "
                              f"{value}: its flights cannot be reused")
-    if earlier.get("model_hash", default_model_hash()) != default_model_hash():
-        raise ValueError(f"--hand-written-from {path} was flown on another V3 model (hash "
-                         f"{earlier['model_hash'][:8]}, today's {default_model_hash()[:8]})")
+    for key, today in (("model_hash", default_model_hash()), ("code_digest", code_digest())):
+        if key not in earlier:
+            raise ValueError(f"--hand-written-from {path} records no {key} (assessed before reuse was possible): "
+                             "assess without it")
+        if earlier[key] != today:
+            raise ValueError(f"--hand-written-from {path} was flown on another {key.replace('_', ' ')} "
+                             f"({earlier[key][:8]}, today's {today[:8]}): assess without it")
     return {r["cycle"]: r["hand_written"] for r in earlier["rows"]}
 
 

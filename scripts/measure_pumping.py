@@ -93,22 +93,28 @@ def depower_curve(levels=np.linspace(0.0, 1.0, 11), depower_max=None, wind_speed
               + (" crashed" if flight.crashed[i] or flight.diverged[i] else ""))
 
 
-def reel_in_cap(speeds=(1.0, 1.5, 2.0, 2.25, 2.5, 3.0, 4.0), wind_speed=8.0, seconds=10.0):
+def reel_in_cap(speeds=(1.0, 1.5, 2.0, 2.25, 2.5, 3.0, 4.0), wind_speed=8.0, seconds=16.0, settle=4.0):
     """The fully depowered kite reeled in from 50 m at fixed speeds (m/s) in constant wind, no steering
-    (no force band: full speed above 1 mN): its elevation, azimuth and tension after `seconds`, and
-    whether it has flown over the zenith (azimuth 180 deg) by then. The quasi-steady reference
-    (kite_mj.references: the depowered kite's L/D caps the reel-in) against the model."""
+    (no force band: full speed above 1 mN), started at 75 deg elevation (near where it rests, 71 deg): over
+    `settle` to `seconds` s, the reel
+    speed reached, the line's range, the elevation's range, the mean tension, and whether it flew over
+    the zenith (azimuth 180 deg). The quasi-steady reference (kite_mj.references: on the downwind side
+    a depowered kite of L/D kappa reels in at most 1 / kappa of the wind) against the model."""
     import dataclasses
+    import math
 
     from kite_mj.references import PowerReference
+    from kite_mj.rollout import start_positions
     from kite_mj.wind import Wind
 
     kite = Kite.build(dataclasses.replace(kite_geometry("pumping-implicit"), line_length=50.0))
+    start = start_positions(kite, 0.0, math.radians(75.0))
     steps = int(round(seconds / kite.timestep))
+    window = slice(int(round(settle / kite.timestep)), steps)
     own = PowerReference.of(kite).own_depower_cycle(wind_speed)
-    print(f"Reel-in at fixed speeds from 50 m, full depower, constant {wind_speed:g} m/s, no steering; after "
-          f"{seconds:g} s (the reference's cap: {own['speed_in']:.2f} m/s at the zenith)")
-    print("| reel-in (m/s) | line (m) | elevation (deg) | azimuth (deg) | tension (N) | over the zenith |")
+    print(f"Reel-in at fixed speeds from 50 m and 75 deg, full depower, constant {wind_speed:g} m/s, no steering; {settle:g} to "
+          f"{seconds:g} s (the reference's bound: {own['speed_in']:.2f} m/s, at the zenith)")
+    print("| reel-in asked (m/s) | reached (m/s) | line (m) | elevation (deg) | tension (N) | over the zenith |")
     print("|---|---|---|---|---|---|")
 
     class Hold:
@@ -119,15 +125,16 @@ def reel_in_cap(speeds=(1.0, 1.5, 2.0, 2.25, 2.5, 3.0, 4.0), wind_speed=8.0, sec
             return self.out
 
     for v in speeds:
-        task = make_task("pumping", {"reel_out_factor": 0.0, "min_length": 10.0, "max_length": 50.0,
+        task = make_task("pumping", {"reel_out_factor": 0.0, "min_length": 5.0, "max_length": 50.0,
                                      "reel_in_speed": v, "min_force": 1e-3, "retraction_force": 1e9})
         flight = fly(kite, Hold(), Wind.constant(wind_speed).traces(steps, kite.timestep, [0]), np.arange(1),
-                     task=task, record=True)
+                     task=task, record=True, qpos0=start)
         r = flight.record
-        az, el = (np.degrees(a) for a in path_angles(r["positions"][:, 0]))
-        over = bool(np.any(np.abs(az[steps // 10:]) > 90))
-        print(f"| {v:g} | {r['line_length'][-1, 0]:.1f} | {el[-1]:.0f} | {az[-1]:.0f} | "
-              f"{r['winch_tension'][-1, 0]:.0f} | {'yes' if over else 'no'} |"
+        az, el = (np.degrees(a[window]) for a in path_angles(r["positions"][:, 0]))
+        line = r["line_length"][window, 0]
+        over = bool(np.any(np.abs(az) > 90))
+        print(f"| {v:g} | {-np.mean(r['reel_speed'][window, 0]):.2f} | {line[0]:.0f}-{line[-1]:.0f} | "
+              f"{el.min():.0f}-{el.max():.0f} | {np.mean(r['winch_tension'][window, 0]):.0f} | {'yes' if over else 'no'} |"
               + (" crashed" if flight.crashed[0] or flight.diverged[0] else ""))
 
 

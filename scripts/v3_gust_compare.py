@@ -73,11 +73,13 @@ def main(argv=None) -> int:
         def net(r, n):
             return r[n]["cycle_power_W"] - r[n]["cycle_motor_power_W"]
 
-        ratio = np.array([net(c, n) / net(h, n) for n in metered])
-        print(f"net of the KCU's motors, over the {len(metered)} starts where both closed a whole cycle: "
-              f"{evolved[0]} better on {(ratio > 1).sum()} (median ratio {np.median(ratio):.3f}, {ratio.min():.3f}-"
-              f"{ratio.max():.3f}); motors median {finite_median([c[n]['cycle_motor_power_W'] for n in metered]):.0f} W "
-              f"against the hand-written controller's {finite_median([h[n]['cycle_motor_power_W'] for n in metered]):.0f} W")
+        better = sum(net(c, n) > net(h, n) for n in metered)
+        ratio = np.array([net(c, n) / net(h, n) for n in metered if net(h, n) > 0])  # a ratio only over a gain
+        print(f"net of the KCU's motors, over the {len(metered)} starts where both closed a whole cycle with their "
+              f"motors metered: {evolved[0]} better on {better} (median ratio {np.median(ratio):.3f}, "
+              f"{ratio.min():.3f}-{ratio.max():.3f}, over the {len(ratio)} where the hand-written net is positive); "
+              f"motors median {finite_median([c[n]['cycle_motor_power_W'] for n in metered]):.0f} W against the "
+              f"hand-written controller's {finite_median([h[n]['cycle_motor_power_W'] for n in metered]):.0f} W")
     return 0
 
 

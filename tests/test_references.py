@@ -111,33 +111,55 @@ def test_a_depower_that_stops_at_some_lift_costs_the_ideal_cycle_its_reel_in_for
     p = ref.polar
     k = int(np.flatnonzero(p.cl > 0.2)[0])  # the first polar point above CL 0.2
     assert ref.resultant_coefficient(float(p.cl[k])) == pytest.approx(float(np.hypot(p.cl[k], p.cd[k])), rel=1e-9)
-    floor = ref.resultant_coefficient(0.2)
-    assert ref.depowered_drag() < floor < 0.3
+    floor = ref.resultant_coefficient(0.2, 37.5)  # with the lines' drag at the stroke's mid length
+    assert ref.depowered_drag() < ref.resultant_coefficient(0.2) < floor < 0.3
     full, held = ref.ideal_cycle(8.0), ref.ideal_cycle(8.0, reel_in_lift=0.2)
-    glide = 0.2 / np.sqrt(floor**2 - 0.2**2)  # L/D where CL is 0.2
-    assert held["reel_in_glide_ratio"] == pytest.approx(glide, rel=1e-9) and held["elevation_in_deg"] == 90.0
-    # at the zenith the cap is 1 / (L/D), and a faster reel-in pays here, so the cap binds
-    assert held["reel_in_factor"] == pytest.approx(1 / glide, rel=1e-3)
+    assert ref.ideal_cycle(8.0, reel_in_lift=0.0) == full
+    glide = 0.2 / np.sqrt(floor**2 - 0.2**2)  # L/D where CL is 0.2, the lines' drag included
+    assert held["reel_in_glide_ratio"] == pytest.approx(glide, rel=1e-9)
+    # a faster reel-in pays here, so it runs to the downwind bound 1 / (L/D), at the zenith
+    assert held["reel_in_factor"] == pytest.approx(1 / glide, rel=1e-3) and held["elevation_in_deg"] == pytest.approx(90, abs=0.5)
     assert held["reel_in_factor"] < full["reel_in_factor"]
     assert held["force_in_N"] == pytest.approx(0.5 * 1.225 * 8.0**2 * p.area * floor * (1 + (1 / glide) ** 2),
                                                rel=1e-2)
     assert held["cycle_power_W"] < 0.75 * full["cycle_power_W"]
     with pytest.raises(ValueError, match="cl must lie within"):
         ref.resultant_coefficient(5.0)
+    with pytest.raises(ValueError, match="reel_in_lift must be >= 0"):
+        ref.ideal_cycle(8.0, reel_in_lift=-0.1)
+    with pytest.raises(ValueError, match="give reel_in_lift"):
+        ref.ideal_cycle(8.0, reel_in_lift=0.2, reel_in_glide_ratio=2.0)
 
 
-def test_the_reel_in_cap_is_the_kinematic_ratio_of_radial_flight():
-    # sin b / (cos b + f) = L/D at the fastest reel-in: at 85 deg and L/D 3, f = sin 85 / 3 - cos 85
-    b = np.radians(85.0)
-    c = ideal_pumping_cycle(1.0, 0.2, 0.3, 10.0, 1.2, 8.0, elevation_in_deg=85.0, reel_in_glide_ratio=3.0)
-    assert c["reel_in_factor"] == pytest.approx(np.sin(b) / 3.0 - np.cos(b), rel=1e-3)
-    # the same kite reeled in drag-only (no lift) reels in faster and makes more
-    free = ideal_pumping_cycle(1.0, 0.2, 0.3, 10.0, 1.2, 8.0, elevation_in_deg=85.0)
-    assert free["reel_in_factor"] > 2 * c["reel_in_factor"] and free["cycle_power_W"] > c["cycle_power_W"]
-    with pytest.raises(ValueError, match="cannot be reeled in at 70"):  # tan 70 deg = 2.7 < 3: it rises there
-        ideal_pumping_cycle(1.0, 0.2, 0.3, 10.0, 1.2, 8.0, elevation_in_deg=70.0, reel_in_glide_ratio=3.0)
+@pytest.mark.parametrize("max_speed", [1.0, 8.0])  # 1 m/s: below the bound, so the kite reels in lower down
+def test_the_reel_in_holds_the_kite_in_radial_equilibrium(max_speed):
+    # by vectors, in the elevation plane: wind (v, 0), the kite reeled in at f v along e_r; its drag along the
+    # apparent wind, its lift across it at L/D 3 (rotated towards the zenith side); their sum must lie along
+    # the tether, whatever the formula for the elevation
+    c = ideal_pumping_cycle(1.0, 0.2, 0.3, 10.0, 1.2, 8.0, max_speed=max_speed, reel_in_glide_ratio=3.0)
+    b, f = np.radians(c["elevation_in_deg"]), c["reel_in_factor"]
+    e_r = np.array([np.cos(b), np.sin(b)])
+    apparent = np.array([8.0, 0.0]) + f * 8.0 * e_r
+    drag = apparent / np.linalg.norm(apparent)
+    lift = np.array([-drag[1], drag[0]])
+    total = drag + 3.0 * lift
+    assert abs(total[0] * e_r[1] - total[1] * e_r[0]) < 1e-9 * np.linalg.norm(total)
+    assert total @ e_r > 0  # it pulls the tether
+    if max_speed == 1.0:
+        assert f == pytest.approx(1.0 / 8.0, rel=1e-9) and c["elevation_in_deg"] < 88
+    else:
+        assert f == pytest.approx(1.0 / 3.0, rel=1e-3)
+    # the force at that elevation: q A C_R |apparent / v|^2
+    assert c["force_in_N"] == pytest.approx(0.5 * 1.2 * 10.0 * 0.3 * apparent @ apparent, rel=1e-6)
+    # the same kite reeled in drag-only (no lift, Luchsinger's) reels in faster
+    assert ideal_pumping_cycle(1.0, 0.2, 0.3, 10.0, 1.2, 8.0, max_speed=max_speed)["reel_in_factor"] >= f
     with pytest.raises(ValueError, match="reel_in_glide_ratio"):
         ideal_pumping_cycle(1.0, 0.2, 0.3, 10.0, 1.2, 8.0, reel_in_glide_ratio=-1.0)
+
+
+def test_a_tiny_reel_in_bound_is_kept():
+    c = ideal_pumping_cycle(1.0, 0.2, 0.3, 10.0, 1.2, 8.0, max_speed=1e-4, reel_in_glide_ratio=3.0)
+    assert 0 < c["speed_in"] <= 1e-4 * (1 + 1e-9)
 
 
 def test_the_pumping_kites_depower_floor_is_measured_in_flight(kite):
@@ -170,9 +192,9 @@ def test_the_pumping_kites_depower_floor_is_measured_in_flight(kite):
 
 
 def test_the_model_kite_reeled_in_past_the_cap_flies_over_the_zenith():
-    # the reference's claim against the model (scripts/measure_pumping.py --reel-in-cap): the fully depowered
-    # kite reeled in from 50 m in constant 8 m/s wind holds the downwind side below the cap (1.7 m/s; the
-    # model holds to 2.25), and at 4 m/s its lift carries it over the zenith (azimuth 180 deg)
+    # the reference's bound against the model (scripts/measure_pumping.py --reel-in-cap): the fully depowered
+    # kite reeled in from 50 m in constant 8 m/s wind holds the downwind side below the bound (2.03 m/s; the
+    # model holds to 2.25), and well above it its lift carries it over the zenith (azimuth 180 deg)
     from kite_mj.analysis import path_angles
     from kite_mj.rollout import fly
     from kite_mj.tasks import make_task
@@ -189,7 +211,7 @@ def test_the_model_kite_reeled_in_past_the_cap_flies_over_the_zenith():
             return self.out
 
     steps = int(round(10.0 / kite.timestep))
-    for speed, over in ((0.9 * cap, False), (4.0, True)):
+    for speed, over in ((0.9 * cap, False), (1.75 * cap, True)):
         task = make_task("pumping", {"reel_out_factor": 0.0, "min_length": 10.0, "max_length": 50.0,
                                      "reel_in_speed": speed, "min_force": 1e-3, "retraction_force": 1e9})
         flight = fly(kite, Hold(), Wind.constant(8.0).traces(steps, kite.timestep, [0]), np.arange(1), task=task,

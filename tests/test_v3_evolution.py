@@ -217,39 +217,56 @@ def test_the_seeds_table_pairs_each_start_and_gives_the_interval(tmp_path, capsy
     assert script.main(["table", str(tmp_path / "seed1"), str(tmp_path / "seed3")]) == 0  # the winch's: no window
 
 
-def test_an_assessment_reuses_an_earlier_ones_hand_written_flights_after_flying_one_again():
+def test_an_assessment_reuses_an_earlier_ones_hand_written_flights_after_flying_two_again(tmp_path):
+    import shutil
+
     from kite_mj.v3_evolution import assess
 
     config = V3EvolutionConfig(control="residual", depower_authority=0.0)
     genome = np.random.default_rng(5).uniform(-0.3, 0.3, config.spec.genome_size)
-    paths = [str(DATA)]
-    flown = assess(genome, config, paths, 2.0, processes=1)
-    earlier = {flown[0]["cycle"]: flown[0]["hand_written"]}
-    reused = assess(genome, config, paths, 2.0, processes=1, hand_written=earlier)
+    paths = []
+    for name in ("20191008_0019", "20191008_0020", "20191008_0021"):  # three starts named apart (the same file)
+        shutil.copy(DATA, tmp_path / f"{name}.csv.gz")
+        paths.append(str(tmp_path / f"{name}.csv.gz"))
+    flown = assess(genome, config, paths, 1.0, processes=1)
+    earlier = {r["cycle"]: r["hand_written"] for r in reversed(flown)}  # rows found by name, not by place
+    reused = assess(genome, config, paths, 1.0, processes=1, hand_written=earlier)
     assert json.dumps(reused) == json.dumps(flown)
-    changed = {name: {**row, "reel_out_power": row["reel_out_power"] + 1e-9} for name, row in earlier.items()}
-    with pytest.raises(ValueError, match="no longer reproduces"):
-        assess(genome, config, paths, 2.0, processes=1, hand_written=changed)
-    with pytest.raises(ValueError, match="no hand-written flight from v3_20191008_0019_60-75s"):
-        assess(genome, config, paths, 2.0, processes=1, hand_written={})
+    for name in ("20191008_0019", "20191008_0021"):  # the first and the last start are flown again
+        changed = {**earlier, name: {**earlier[name], "reel_out_power": earlier[name]["reel_out_power"] + 1e-9}}
+        with pytest.raises(ValueError, match=f"from {name} no longer reproduces"):
+            assess(genome, config, paths, 1.0, processes=1, hand_written=changed)
+    # the middle one is not: it is taken as stored
+    marked = {**earlier, "20191008_0020": {**earlier["20191008_0020"], "reel_out_power": -1.0}}
+    assert assess(genome, config, paths, 1.0, processes=1, hand_written=marked)[1]["hand_written"]["reel_out_power"] == -1.0
+    with pytest.raises(ValueError, match="no hand-written flight from 20191008_0020"):
+        assess(genome, config, paths, 1.0, processes=1, hand_written={k: v for k, v in earlier.items() if k != "20191008_0020"})
 
 
-def test_the_script_refuses_to_reuse_flights_of_other_settings_or_another_model(tmp_path):
+def test_the_script_refuses_to_reuse_flights_of_other_settings_model_or_code(tmp_path):
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("evolve_v3", pathlib.Path(__file__).parent.parent / "scripts" / "evolve_v3.py")
     script = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(script)
+    from kite_mj.v3_evolution import default_model_hash
+
     earlier = tmp_path / "assessment.json"
     rows = [{"cycle": "20191008_0001", "hand_written": {"first_cycle_power": 1500.0}}]
-    earlier.write_text(json.dumps({"seconds": 300.0, "motor_window": 0.1, "rows": rows}))
+    today = {"seconds": 300.0, "motor_window": 0.1, "rows": rows, "model_hash": default_model_hash(),
+             "code_digest": script.code_digest()}
+    earlier.write_text(json.dumps(today))
     assert script._earlier_hand_written(earlier, 300.0, 0.1) == {"20191008_0001": {"first_cycle_power": 1500.0}}
     with pytest.raises(ValueError, match="seconds 300.0, this one with 200.0"):
         script._earlier_hand_written(earlier, 200.0, 0.1)
     with pytest.raises(ValueError, match="motor_window 0.1, this one with 0.002"):
         script._earlier_hand_written(earlier, 300.0, 0.002)
-    earlier.write_text(json.dumps({"seconds": 300.0, "motor_window": 0.1, "rows": rows, "model_hash": "0" * 64}))
-    with pytest.raises(ValueError, match="another V3 model"):
-        script._earlier_hand_written(earlier, 300.0, 0.1)
+    for key, match in (("model_hash", "another model hash"), ("code_digest", "another code digest")):
+        earlier.write_text(json.dumps({**today, key: "0" * 16}))
+        with pytest.raises(ValueError, match=match):
+            script._earlier_hand_written(earlier, 300.0, 0.1)
+        earlier.write_text(json.dumps({k: v for k, v in today.items() if k != key}))
+        with pytest.raises(ValueError, match=f"records no {key}"):
+            script._earlier_hand_written(earlier, 300.0, 0.1)
     with pytest.raises(ValueError, match="no such file"):
         script._earlier_hand_written(tmp_path / "none.json", 300.0, 0.1)
