@@ -227,7 +227,6 @@ class PowerReference:
                    c.line_diameter, c.line_drag_coefficient, c.min_length, c.max_length,
                    min(c.max_reel_out_speed, c.max_reel_in_speed), floor)
 
-
     def loyd(self, wind_speed: float, line_length: float = 0.0) -> dict:
         """Loyd's limit (loyd_limit) at `wind_speed` m/s with `line_length` m of each line's drag."""
         return loyd_limit(self._with_lines(line_length), wind_speed, self.air_density)
