@@ -62,6 +62,22 @@ class SineSteering:
         return np.full(len(readings), self.amplitude * math.sin(2 * math.pi * time / self.period))
 
 
+class FixedCommands:
+    """Open loop: the same commands every step, `commands` (command units, in [-0.5, 0.5]) for every kite,
+    e.g. the pumping task's (steering, depower) = (0, 0.5): no steering, full depower."""
+
+    def __init__(self, *commands: float):
+        if not all(abs(c) <= COMMAND_LIMIT for c in commands):
+            raise ValueError(f"commands must be in [-{COMMAND_LIMIT}, {COMMAND_LIMIT}], got {commands}")
+        self.commands = np.array(commands, dtype=float)
+
+    def reset(self, n_kites):
+        self.out = np.tile(self.commands, (n_kites, 1))
+
+    def __call__(self, time, readings):
+        return self.out
+
+
 @dataclasses.dataclass
 class Flight:
     """What N trials flew. Per-step arrays are (T, N, ...), T steps recorded.

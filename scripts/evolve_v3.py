@@ -117,7 +117,8 @@ def _assess(args) -> int:
         raise ValueError(f"no cycle in {args.flightdata} outside the training cycles {config.train_cycles}")
     window = config.motor_window if args.motor_window is None else args.motor_window
     window_steps(window, TIMESTEP)  # a whole number of physics steps, or a clear error before any flight
-    hand_written = _earlier_hand_written(args.hand_written_from, args.seconds, window) if args.hand_written_from else None
+    reused = args.hand_written_from
+    hand_written = _earlier_hand_written(reused, args.seconds, window) if reused else None
     rows = assess(genome, config, paths, args.seconds, args.processes, window, hand_written)
     keys = ("whole_cycle_power", "first_cycle_power", "whole_cycle_net_power", "first_cycle_net_power",
             "reel_out_power", "reel_in_power")

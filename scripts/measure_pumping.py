@@ -27,7 +27,7 @@ from kite_mj.controllers import NetworkPolicy, load_controller
 from kite_mj.geometry import kite_geometry
 from kite_mj.kite import LINES, Kite
 from kite_mj.analysis import path_angles
-from kite_mj.rollout import fly
+from kite_mj.rollout import FixedCommands, fly
 from kite_mj.tasks import make_task
 from kite_mj.wind import parse_wind
 
@@ -112,30 +112,23 @@ def reel_in_cap(speeds=(1.0, 1.5, 2.0, 2.25, 2.5, 3.0, 4.0), wind_speed=8.0, sec
     steps = int(round(seconds / kite.timestep))
     window = slice(int(round(settle / kite.timestep)), steps)
     own = PowerReference.of(kite).own_depower_cycle(wind_speed)
-    print(f"Reel-in at fixed speeds from 50 m and 75 deg, full depower, constant {wind_speed:g} m/s, no steering; {settle:g} to "
-          f"{seconds:g} s (the reference's bound: {own['speed_in']:.2f} m/s, at the zenith)")
+    print(f"Reel-in at fixed speeds from 50 m and 75 deg, full depower, constant {wind_speed:g} m/s, no steering; "
+          f"{settle:g} to {seconds:g} s (the reference's bound: {own['speed_in']:.2f} m/s, at the zenith)")
     print("| reel-in asked (m/s) | reached (m/s) | line (m) | elevation (deg) | tension (N) | over the zenith |")
     print("|---|---|---|---|---|---|")
-
-    class Hold:
-        def reset(self, n):
-            self.out = np.tile([0.0, 0.5], (n, 1))  # no steering, full depower
-
-        def __call__(self, t, x):
-            return self.out
 
     for v in speeds:
         task = make_task("pumping", {"reel_out_factor": 0.0, "min_length": 5.0, "max_length": 50.0,
                                      "reel_in_speed": v, "min_force": 1e-3, "retraction_force": 1e9})
-        flight = fly(kite, Hold(), Wind.constant(wind_speed).traces(steps, kite.timestep, [0]), np.arange(1),
-                     task=task, record=True, qpos0=start)
+        flight = fly(kite, FixedCommands(0.0, 0.5), Wind.constant(wind_speed).traces(steps, kite.timestep, [0]),
+                     np.arange(1), task=task, record=True, qpos0=start)  # no steering, full depower
         r = flight.record
         az, el = (np.degrees(a[window]) for a in path_angles(r["positions"][:, 0]))
         line = r["line_length"][window, 0]
         over = bool(np.any(np.abs(az) > 90))
         print(f"| {v:g} | {-np.mean(r['reel_speed'][window, 0]):.2f} | {line[0]:.0f}-{line[-1]:.0f} | "
-              f"{el.min():.0f}-{el.max():.0f} | {np.mean(r['winch_tension'][window, 0]):.0f} | {'yes' if over else 'no'} |"
-              + (" crashed" if flight.crashed[0] or flight.diverged[0] else ""))
+              f"{el.min():.0f}-{el.max():.0f} | {np.mean(r['winch_tension'][window, 0]):.0f} | "
+              f"{'yes' if over else 'no'} |" + (" crashed" if flight.crashed[0] or flight.diverged[0] else ""))
 
 
 def steering_step(kite_names, levels=(0.05, 0.1, 0.2)):

@@ -118,7 +118,8 @@ def test_a_depower_that_stops_at_some_lift_costs_the_ideal_cycle_its_reel_in_for
     glide = 0.2 / np.sqrt(floor**2 - 0.2**2)  # L/D where CL is 0.2, the lines' drag included
     assert held["reel_in_glide_ratio"] == pytest.approx(glide, rel=1e-9)
     # a faster reel-in pays here, so it runs to the downwind bound 1 / (L/D), at the zenith
-    assert held["reel_in_factor"] == pytest.approx(1 / glide, rel=1e-3) and held["elevation_in_deg"] == pytest.approx(90, abs=0.5)
+    assert held["reel_in_factor"] == pytest.approx(1 / glide, rel=1e-3)
+    assert held["elevation_in_deg"] == pytest.approx(90, abs=0.5)
     assert held["reel_in_factor"] < full["reel_in_factor"]
     assert held["force_in_N"] == pytest.approx(0.5 * 1.225 * 8.0**2 * p.area * floor * (1 + (1 / glide) ** 2),
                                                rel=1e-2)
@@ -165,20 +166,13 @@ def test_a_tiny_reel_in_bound_is_kept():
 def test_the_pumping_kites_depower_floor_is_measured_in_flight(kite):
     # DEPOWERED_LIFT's measurement: held at 25 m in constant 8 m/s wind at full depower, no steering;
     # the whole kite's CL at the centre slices' mean angle of attack over 15-30 s
-    from kite_mj.rollout import fly
+    from kite_mj.rollout import FixedCommands, fly
     from kite_mj.tasks import make_task
     from kite_mj.wind import Wind
 
-    class Hold:
-        def reset(self, n):
-            self.out = np.tile([0.0, 0.5], (n, 1))  # no steering, full depower
-
-        def __call__(self, t, x):
-            return self.out
-
     steps = int(round(30.0 / kite.timestep))
-    flight = fly(kite, Hold(), Wind.constant(8.0).traces(steps, kite.timestep, [0]), np.arange(1),
-                 task=make_task("pumping", {"reel_out_factor": 0.0}), record=True)
+    flight = fly(kite, FixedCommands(0.0, 0.5), Wind.constant(8.0).traces(steps, kite.timestep, [0]), np.arange(1),
+                 task=make_task("pumping", {"reel_out_factor": 0.0}), record=True)  # no steering, full depower
     centre = kite.geometry.n_slices // 2
     alpha = flight.record["alpha"][steps // 2:, 0, centre - 1:centre + 1].mean()
     ref = PowerReference.of(kite, PumpingConfig())
@@ -188,7 +182,8 @@ def test_the_pumping_kites_depower_floor_is_measured_in_flight(kite):
     # its reference: the ideal cycle with that floor, well below Luchsinger's kite of no lift
     own, free = ref.own_depower_cycle(8.0), ref.ideal_cycle(8.0)
     assert 0.5 * free["cycle_power_W"] < own["cycle_power_W"] < 0.7 * free["cycle_power_W"]
-    assert PowerReference.of(Kite.build(), PumpingConfig()).own_depower_cycle(8.0) is None  # the paper's kite: not measured
+    # the paper's figure-eight kite (stiff lines): its floor is not measured
+    assert PowerReference.of(Kite.build(), PumpingConfig()).own_depower_cycle(8.0) is None
 
 
 def test_the_model_kite_reeled_in_past_the_cap_flies_over_the_zenith():
@@ -196,26 +191,19 @@ def test_the_model_kite_reeled_in_past_the_cap_flies_over_the_zenith():
     # kite reeled in from 50 m in constant 8 m/s wind holds the downwind side below the bound (2.03 m/s; the
     # model holds to 2.25), and well above it its lift carries it over the zenith (azimuth 180 deg)
     from kite_mj.analysis import path_angles
-    from kite_mj.rollout import fly
+    from kite_mj.rollout import FixedCommands, fly
     from kite_mj.tasks import make_task
     from kite_mj.wind import Wind
 
     kite = Kite.build(dataclasses.replace(kite_geometry("pumping-implicit"), line_length=50.0))
     cap = PowerReference.of(kite, PumpingConfig()).own_depower_cycle(8.0)["speed_in"]
 
-    class Hold:
-        def reset(self, n):
-            self.out = np.tile([0.0, 0.5], (n, 1))  # no steering, full depower
-
-        def __call__(self, t, x):
-            return self.out
-
     steps = int(round(10.0 / kite.timestep))
     for speed, over in ((0.9 * cap, False), (1.75 * cap, True)):
         task = make_task("pumping", {"reel_out_factor": 0.0, "min_length": 10.0, "max_length": 50.0,
                                      "reel_in_speed": speed, "min_force": 1e-3, "retraction_force": 1e9})
-        flight = fly(kite, Hold(), Wind.constant(8.0).traces(steps, kite.timestep, [0]), np.arange(1), task=task,
-                     record=True)
+        flight = fly(kite, FixedCommands(0.0, 0.5), Wind.constant(8.0).traces(steps, kite.timestep, [0]), np.arange(1),
+                     task=task, record=True)  # no steering, full depower
         azimuth, _ = path_angles(flight.record["positions"][steps // 10:, 0])
         assert not flight.crashed[0]
         assert flight.record["line_length"][-1, 0] < 50.0 - 0.5 * speed * 10.0  # it was reeled in

@@ -178,3 +178,13 @@ def test_divergence_is_flagged_on_the_compiled_path(kite):
     assert not f.diverged[0] and f.steps_flown[0] == f.n_steps
     assert f.diverged[1] and not f.crashed[1] and f.steps_flown[1] <= 52
     assert f.fitness("line")[1] == 0.0
+
+
+def test_fixed_commands_send_the_same_commands_to_every_kite():
+    from kite_mj.rollout import FixedCommands
+
+    policy = FixedCommands(0.1, 0.5)
+    policy.reset(3)
+    assert policy(0.0, np.zeros((3, 8))).tolist() == [[0.1, 0.5]] * 3
+    with pytest.raises(ValueError, match="commands must be in"):
+        FixedCommands(0.0, 0.6)

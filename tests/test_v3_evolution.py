@@ -238,9 +238,11 @@ def test_an_assessment_reuses_an_earlier_ones_hand_written_flights_after_flying_
             assess(genome, config, paths, 1.0, processes=1, hand_written=changed)
     # the middle one is not: it is taken as stored
     marked = {**earlier, "20191008_0020": {**earlier["20191008_0020"], "reel_out_power": -1.0}}
-    assert assess(genome, config, paths, 1.0, processes=1, hand_written=marked)[1]["hand_written"]["reel_out_power"] == -1.0
+    rows = assess(genome, config, paths, 1.0, processes=1, hand_written=marked)
+    assert rows[1]["hand_written"]["reel_out_power"] == -1.0
     with pytest.raises(ValueError, match="no hand-written flight from 20191008_0020"):
-        assess(genome, config, paths, 1.0, processes=1, hand_written={k: v for k, v in earlier.items() if k != "20191008_0020"})
+        without = {k: v for k, v in earlier.items() if k != "20191008_0020"}
+        assess(genome, config, paths, 1.0, processes=1, hand_written=without)
 
 
 def test_the_script_refuses_to_reuse_flights_of_other_settings_model_or_code(tmp_path):
