@@ -61,7 +61,12 @@ def test_pumping_evolve_fly_analyze_plot_assess(tmp_path, capsys):
     assert "heading baseline" in capsys.readouterr().out
     assert main(["fly", "--task", "pumping", "--steer", "flightpath", "--duration", "2",
                  "--out", str(tmp_path / "fp.npz")]) == 0
-    assert "flight-path baseline" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "flight-path baseline" in text and "Luchsinger 2013" in text
+    assert "with this kite's own depower" in text  # the task's kite: its depower floor is measured
+    assert main(["fly", "--task", "pumping", "--kite", "pumping-inboard", "--steer", "flightpath", "--duration", "1",
+                 "--out", str(tmp_path / "in.npz")]) == 0
+    assert "own depower" not in capsys.readouterr().out  # the inboard kite's is not
     assert main(["fly", "--steer", "heading", "--duration", "1", "--out", str(tmp_path / "h8.npz")]) == 2
     assert "--task pumping" in capsys.readouterr().err
     # a pumping controller cannot fly the figure-eight task
