@@ -312,9 +312,12 @@ def assess(genome, config: V3EvolutionConfig, cycle_paths: list[str], seconds: f
         import multiprocessing
 
         pool = multiprocessing.get_context("spawn").Pool(processes)
-        run = lambda jobs: pool.map(_assess_job, jobs, chunksize=1)  # noqa: E731
     else:
-        pool, run = None, lambda jobs: [_assess_job(j) for j in jobs]  # noqa: E731
+        pool = None
+
+    def run(jobs):
+        return pool.map(_assess_job, jobs, chunksize=1) if pool else [_assess_job(j) for j in jobs]
+
     try:
         flown = dict(zip(checked, run([job(cycle_paths[k], zero.tolist(), "residual") for k in checked])))
         if hand_written is not None:  # before the champion's flights: a stale file fails at once
