@@ -146,11 +146,12 @@ def succeeded(flight) -> bool:
 
 
 def assess_policy(kite, make_policy, task, wind, traces: int = 20, seconds: float | None = None,
-                  first_seed: int = 10**9, progress=None) -> tuple[dict, dict]:
+                  first_seed: int = 10**9, progress=None, qpos0=None) -> tuple[dict, dict]:
     """A pumping policy for n kites, make_policy(n), on `traces` fresh traces
     in one batch: per-flight PowerAnalysis fields and their summary
     (JSON-able), and the flight record. 'positive_without_crash': every
-    flight succeeded()."""
+    flight succeeded(). qpos0: the start pose (rollout.start_positions);
+    None: the kite's own, at the zenith."""
     from kite_mj.rollout import fly
     from kite_mj.sim import steps as to_steps
 
@@ -160,7 +161,7 @@ def assess_policy(kite, make_policy, task, wind, traces: int = 20, seconds: floa
     seeds = first_seed + np.arange(traces)
     steps = to_steps(seconds, kite.timestep)
     flight = fly(kite, make_policy(traces), wind.traces(steps, kite.timestep, seeds), seeds, record=True,
-                 task=task, progress=progress)
+                 task=task, progress=progress, qpos0=qpos0)
     reference = PowerReference.of(kite, task.config)
     flights = [analyze_power(flight.record, i, reference) for i in range(traces)]
     failed = [f.crashed or f.diverged for f in flights]

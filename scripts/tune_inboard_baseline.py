@@ -1,12 +1,13 @@
-"""Tuning trials of a heading baseline for the inboard kite (docs/pumping.md, "A depower that depowers").
+"""Tuning trials of a hand-written baseline for the inboard kite (docs/pumping.md, "A depower that depowers").
 
   python scripts/tune_inboard_baseline.py '[{"depower_max": 0.8, "steer_limit": 0.1, "limit_high": 0.25}]'
-      [--kite pumping-inboard] [--traces 5] [--wind gusty]
+      [--kite pumping-inboard] [--traces 5] [--wind gusty] [--base heading|flightpath] [--start-elevation DEG]
 
-Each JSON object is one variant: depower_max (m, the task's throw) and GlideHeading's settings (below);
-it flies the tuning traces (gusty 180 s, seeds from 5e9, never the test seeds) at the field station and
-prints whole-cycle power, crash rate, cycles, traction power, reel-out factor and duty cycle
-(kite_mj.power.assess_policy).
+Each JSON object is one variant: depower_max (m, the task's throw), "task" (more pumping-task options, e.g.
+{"reel_in_speed": 2.0}) and the baseline's settings (GlideHeading's or GlidePath's, below); it flies the
+tuning traces (gusty 180 s, seeds from 5e9, never the test seeds) at the field station, from the zenith or
+from --start-elevation deg straight downwind, and prints whole-cycle power, crash rate, cycles, traction
+power, reel-out factor and duty cycle (kite_mj.power.assess_policy).
 
 GlideHeading is HeadingBaseline with what the inboard kite asked for, as measured: its steering authority
 grows with the tension (steer_limit at zero total tension, limit_high from limit_tension up: at 0.25 from
@@ -14,6 +15,12 @@ the zenith its rear line went slack and it luffed in the launch dive), a larger 
 (climb_limit), and in the depowered hold a depower that rises with the elevation above hold_elevation
 (glide_depower there, glide_gain per rad) instead of full depower (the fully depowered kite parked at the
 zenith lost its tension and fell).
+
+GlidePath (--base flightpath) is FlightPathBaseline with the retraction's depower at retraction_depower of
+the throw, the commanded depower changed by at most depower_rate of the throw per second both ways (0: at
+once, through the motor's lag alone), the retraction's depower kept in traction while the elevation is above
+repower_elevation, and in traction below slow_speed (its speed estimate, m/s) a steering limit of
+slow_steer_limit.
 """
 
 from __future__ import annotations
@@ -25,10 +32,13 @@ import sys
 
 import numpy as np
 
-from kite_mj.baselines import HeadingBaseline
+import math
+
+from kite_mj.baselines import COMMAND_LIMIT, FlightPathBaseline, HeadingBaseline
 from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.power import assess_policy
+from kite_mj.rollout import start_positions
 from kite_mj.tasks import make_task
 from kite_mj.tasks.pumping import FIELD_STATION
 from kite_mj.wind import parse_wind
@@ -56,22 +66,65 @@ class GlideHeading(HeadingBaseline):
         return np.clip(self.glide_depower + self.glide_gain * (elevation - self.hold_elevation), 0.0, 1.0)
 
 
+@dataclasses.dataclass
+class GlidePath(FlightPathBaseline):
+    """FlightPathBaseline with a partial, rate-limited depower and a guarded repower (module docstring)."""
+
+    retraction_depower: float = 1.0  # of the throw
+    depower_rate: float = 0.0  # of the throw per s; 0: no limit
+    repower_elevation: float = math.pi / 2  # rad: the zenith, i.e. off
+    slow_steer_limit: float = 1.0  # 1: off (the command's range is +-0.5)
+    slow_speed: float = 10.0  # m/s
+
+    def reset(self, n_kites: int) -> None:
+        super().reset(n_kites)
+        self.depower_now = np.zeros(n_kites)  # of the throw
+
+    def __call__(self, time: float, inputs: np.ndarray) -> np.ndarray:
+        out = super().__call__(time, inputs)  # sets self.depowered (the retraction's latch) and the steering
+        high = self.angles[:, 1] > self.repower_elevation
+        kept = ~self.depowered & high & (self.depower_now > 0)
+        wanted = np.where(self.depowered | kept, self.retraction_depower, 0.0)
+        if self.depower_rate > 0:
+            step = self.depower_rate * self.timestep
+            wanted = self.depower_now + np.clip(wanted - self.depower_now, -step, step)
+        self.depower_now = wanted
+        out[:, 1] = wanted - COMMAND_LIMIT
+        slow = ~self.depowered & (self.speed(inputs) < self.slow_speed)
+        limit = np.where(slow, self.slow_steer_limit, self.steer_limit)
+        out[:, 0] = np.clip(out[:, 0], -limit, limit)
+        return out
+
+
+BASES = {"heading": GlideHeading, "flightpath": GlidePath}
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("variants", help="a JSON list of objects: depower_max and GlideHeading settings")
     p.add_argument("--kite", default="pumping-inboard")
     p.add_argument("--traces", type=int, default=5)
     p.add_argument("--wind", default="gusty")
+    p.add_argument("--base", choices=sorted(BASES), default="heading",
+                   help="GlideHeading (heading) or GlidePath (flightpath)")
+    p.add_argument("--start-elevation", type=float, default=90.0, help="deg, straight downwind (90: the zenith)")
     args = p.parse_args(argv)
     try:
+        if not 0 < args.start_elevation <= 90:
+            raise ValueError(f"--start-elevation must be in (0, 90] deg, got {args.start_elevation}")
         variants = json.loads(args.variants)
         for v in variants:
-            settings = {k: x for k, x in v.items() if k != "depower_max"}
-            task = make_task("pumping", {**FIELD_STATION, "depower_max": v.get("depower_max", 0.8)})
+            settings = {k: x for k, x in v.items() if k not in ("depower_max", "task")}
+            task = make_task("pumping", {**FIELD_STATION, "depower_max": v.get("depower_max", 0.8),
+                                         **v.get("task", {})})
             kite = Kite.build(dataclasses.replace(kite_geometry(args.kite), line_length=task.config.min_length))
-            GlideHeading(kite.timestep, **settings)  # bad settings: one line, before any flight
-            r, _ = assess_policy(kite, lambda n: GlideHeading(kite.timestep, **settings), task,
-                                 parse_wind(args.wind), args.traces, 180.0, TUNING_SEED)
+            base = BASES[args.base]
+            extra = (task.config.min_length,) if base is GlidePath else ()
+            base(kite.timestep, *extra, **settings)  # bad settings: one line, before any flight
+            start = (None if args.start_elevation == 90 else
+                     start_positions(kite, 0.0, math.radians(args.start_elevation)))
+            r, _ = assess_policy(kite, lambda n: base(kite.timestep, *extra, **settings), task,
+                                 parse_wind(args.wind), args.traces, 180.0, TUNING_SEED, qpos0=start)
             print(f"{json.dumps(v)}: {r['cycle_power_mean']:.0f} W of whole cycles, crash rate {r['crash_rate']:.2f}, "
                   f"{r['cycles']:.1f} cycles, traction {r['traction_power']:.0f} W, reel-out factor "
                   f"{r['reel_out_factor']:.2f}, duty {r['duty_cycle']:.2f}", flush=True)
