@@ -19,8 +19,8 @@ zenith lost its tension and fell).
 GlidePath (--base flightpath) is FlightPathBaseline with the retraction's depower at retraction_depower of
 the throw, the commanded depower changed by at most depower_rate of the throw per second both ways (0: at
 once, through the motor's lag alone), the retraction's depower kept in traction while the elevation is above
-repower_elevation, and in traction below slow_speed (its speed estimate, m/s) a steering limit of
-slow_steer_limit.
+repower_elevation, in traction below slow_speed (its speed estimate, m/s) a steering limit of
+slow_steer_limit, and in the depowered hold a steering limit of hold_steer_limit.
 """
 
 from __future__ import annotations
@@ -75,6 +75,7 @@ class GlidePath(FlightPathBaseline):
     repower_elevation: float = math.pi / 2  # rad: the zenith, i.e. off
     slow_steer_limit: float = 1.0  # 1: off (the command's range is +-0.5)
     slow_speed: float = 10.0  # m/s
+    hold_steer_limit: float = 0.0  # the depowered hold's steering limit; 0: steer_limit's
 
     def reset(self, n_kites: int) -> None:
         super().reset(n_kites)
@@ -92,6 +93,12 @@ class GlidePath(FlightPathBaseline):
         out[:, 1] = wanted - COMMAND_LIMIT
         slow = ~self.depowered & (self.speed(inputs) < self.slow_speed)
         limit = np.where(slow, self.slow_steer_limit, self.steer_limit)
+        if self.hold_steer_limit > 0:  # the hold's command again, within its own limit
+            elevation = self.angles[:, 1]
+            held = self.depowered & (elevation >= self.hold_guard)
+            hold = self.hold_azimuth * self.angles[:, 0] + self.hold_rate * self.rates[:, 0]
+            out[:, 0] = np.where(held, hold, out[:, 0])
+            limit = np.where(held, self.hold_steer_limit, limit)
         out[:, 0] = np.clip(out[:, 0], -limit, limit)
         return out
 
