@@ -195,9 +195,9 @@ def _start(text: str | None, kite):
 
     if not text:
         return None
+    if text != "zenith" and "," not in text:  # (evolve's random start is no start for one flight)
+        raise ValueError(f"--start for one flight must be zenith or AZIMUTH,ELEVATION in degrees, got {text!r}")
     start = parse_start(text)
-    if start == "random":
-        raise ValueError("--start for one flight must be zenith or AZIMUTH,ELEVATION in degrees")
     if start == "zenith":
         return None
     return start_positions(kite, math.radians(start[0]), math.radians(start[1]))
@@ -545,8 +545,11 @@ def cmd_evolve(args) -> int:
                       if trials and crashed > trials / 2 else "")
             from tqdm import tqdm
 
-            tqdm.write(f"measured {each:.1f} s a generation over {len(timing) - 1}: about {each * left / 60:.0f} min "
-                       f"for the {left} left at that rate (it depends on the cores free{caveat})", file=sys.stderr)
+            first = len(timing) == 2  # a first estimate: the early generations' trials often crash and end sooner
+            tqdm.write(f"{'a first estimate, ' if first else ''}measured {each:.1f} s a generation over "
+                       f"{len(timing) - 1}: about {each * left / 60:.0f} min for the {left} left at that rate (it "
+                       f"depends on the cores free{caveat}){'; measured again at generation 21' if first else ''}",
+                       file=sys.stderr)
 
     start = time.perf_counter()
     # measured with an empty numba cache (population 4, 1 s trials, a busy 2-core machine): the first
@@ -636,17 +639,23 @@ def cmd_view(args) -> int:
     os._exit(0)
 
 
+def _wind_help() -> str:
+    from kite_mj.wind import NAMED_PHASES, PRESETS
+
+    return (f"{', '.join([*PRESETS, *NAMED_PHASES])}, phases like constant:40,storm:40,constant, or a CSV of "
+            "time,speed[,direction_deg]")
+
+
 def _add_flight_options(p):
     from kite_mj.geometry import KITES
 
     p.add_argument("--steer", default="none", help="none, sine:AMPLITUDE:PERIOD (command units, s), heading or "
                    "flightpath (the pumping task's hand-written baselines, kite_mj.baselines)")
-    p.add_argument("--controller", help="a controller JSON (e.g. a run's champion.json)")
-    p.add_argument("--wind", default="gusty", help="constant, gusty, storm, fig5, phases like "
-                   "constant:40,storm:40,constant, or a CSV of time,speed[,direction_deg]")
+    p.add_argument("--controller", help="a controller JSON, or a run directory (its champion.json)")
+    p.add_argument("--wind", default="gusty", help=_wind_help() + " (default gusty)")
     p.add_argument("--wander", type=_number(0.0), default=0.0,
                    help="lateral wind direction wander, std in degrees (gust presets only)")
-    p.add_argument("--seed", type=int, default=1, help="seed of the wind trace and the sensor noise")
+    p.add_argument("--seed", type=_number(0, int), default=1, help="seed of the wind trace and the sensor noise")
     p.add_argument("--duration", type=_seconds, help="seconds (default: the task's, figure8 42 as the paper, "
                    f"pumping 180; at most {MAX_SECONDS:g})")
     p.add_argument("--kite", help=f"a kite variant: {', '.join(KITES)} (default: the controller's own, "
@@ -705,11 +714,17 @@ def cmd_replay(args) -> int:
         return 0
     if not args.cycle:
         raise ValueError("give a cycle file (CYCLE.csv or CYCLE.csv.gz) or --summary DIR")
+    from kite_mj.flightdata import load_cycle
+
+    print(f"replaying {load_cycle(args.cycle).name}: wind {args.wind}, steering {args.steer}, guidance {args.guidance}, "
+          f"the V3 model{' with ' + ', '.join(args.v3_option) if args.v3_option else ''}")
     m = replay_file(args.cycle, out, config, geometry)
     for phase, e in m["phases"].items():
         print(f"{phase:15s} force {e['force_mean_sim_N']:7.0f} N (measured {e['force_mean_measured_N']:7.0f}, "
               f"{e['force_mean_rel_error']:+.1%}), energy {e['energy_rel_error']:+.1%}, "
               f"r {e['force_correlation']:+.2f}, path {e['path_distance_mean_deg']:.1f} deg")
+    print("(per phase, simulated against measured: r the tether force's correlation, path the mean angular "
+          "distance from the measured path; docs/v3.md, \"Metrics\")")
     print(f"flown {m['seconds_flown']:.1f} of {m['duration_s']:.1f} s in {m['wall_seconds']:.1f} s"
           f"{', CRASHED' if m['crashed'] else ''}{', DIVERGED' if m['diverged'] else ''}; wrote {out}/")
     return 0
@@ -723,7 +738,7 @@ def parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("fly", help="fly one kite and write its record as NPZ")
     _add_flight_options(p)
-    p.add_argument("--start", help="AZIMUTH,ELEVATION in degrees (default: zenith)")
+    p.add_argument("--start", help="zenith (default) or AZIMUTH,ELEVATION in degrees")
     p.add_argument("--task-option", action="append", default=[], metavar="KEY=VALUE",
                    help="a pumping-task setting (a PumpingConfig field), over the controller's own; repeatable. "
                    "The field station: --task-option reel_out_law=force --task-option retraction_reference_wind=8")
@@ -743,11 +758,13 @@ def parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_analyze)
 
     p = sub.add_parser("assess", help="fly a controller on many fresh wind traces: crash rate, cycles, force")
-    p.add_argument("--controller", required=True, help="a controller JSON")
+    p.add_argument("--controller", required=True, help="a controller JSON, or a run directory (its champion.json)")
     p.add_argument("--wind", default="gusty", help="as for fly")
     p.add_argument("--wander", type=_number(0.0), default=0.0,
                    help="lateral wind direction wander, std in degrees (gust presets only)")
-    p.add_argument("--traces", type=_number(1, int), default=20)
+    p.add_argument("--traces", type=_number(1, int), default=20,
+                   help="fresh wind traces, one flight each (default 20; the seeds are the task's test seeds, "
+                   "kept apart from every seed evolution draws)")
     p.add_argument("--duration", type=_seconds, help="seconds per flight (default: the task's, 42 or 180)")
     p.add_argument("--kite", help=f"a kite variant: {', '.join(KITES)} (default: the controller's own, "
                    "else the task's)")
@@ -774,23 +791,30 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", metavar="RUNDIR", help="continue a run from its checkpoint")
     p.add_argument("--task", choices=("figure8", "pumping"),
                    help="figure8 (default, the paper's) or pumping (winch, depower; 180 s trials, power fitness)")
-    p.add_argument("--controller", choices=("dtrnn", "ctrnn"))
+    p.add_argument("--controller", choices=("dtrnn", "ctrnn"),
+                   help="the network: dtrnn (default, the paper's discrete-time one) or ctrnn")
     p.add_argument("--fitness", choices=("line", "total", "power"),
                    help="figure8: line (default) or total; pumping: power")
-    p.add_argument("--wind")
-    p.add_argument("--seed", type=int)
-    p.add_argument("--population", type=int)
-    p.add_argument("--generations", type=int)
-    p.add_argument("--trial-seconds", dest="trial_seconds", type=_seconds)
-    p.add_argument("--mutation", type=float)
+    p.add_argument("--wind", help="the training wind: " + _wind_help() + " (default gusty)")
+    p.add_argument("--seed", type=_number(0, int), help="the run's seed: genomes, tournaments, traces (default 1)")
+    p.add_argument("--population", type=int, help="genomes (default 20, the paper's)")
+    p.add_argument("--generations", type=int, help="generations, P/2 tournaments each for the GA (default 200)")
+    p.add_argument("--trial-seconds", dest="trial_seconds", type=_seconds,
+                   help="seconds per trial (default: the task's, figure8 42, pumping 180)")
+    p.add_argument("--mutation", type=float, help="MUT: mutation size, a share of each gene's range (default 0.05)")
     p.add_argument("--recombination", type=float, help="REC: probability a loser gene is copied")
-    p.add_argument("--deme", type=int)
-    p.add_argument("--mode", choices=("batch", "sequential"))
-    p.add_argument("--trials-per-tournament", dest="trials_per_tournament", type=int)
+    p.add_argument("--deme", type=int, help="a tournament's pairs within this many places on the population's "
+                   "ring (default 0: anywhere)")
+    p.add_argument("--mode", choices=("batch", "sequential"),
+                   help="batch (default: a generation's P/2 tournaments flown at once) or sequential (one "
+                   "tournament at a time, the next drawn after the last was settled: the faithful reference)")
+    p.add_argument("--trials-per-tournament", dest="trials_per_tournament", type=int,
+                   help="wind traces each pair of a tournament flies (default 1)")
     p.add_argument("--champion-traces", dest="champion_traces", type=int,
                    help="fresh traces the final population is re-flown on to choose the champion (default: the "
                    "task's, figure8 10, pumping 30); with --resume of a finished run it re-chooses")
-    p.add_argument("--centre-crossing", dest="centre_crossing", action="store_const", const=True)
+    p.add_argument("--centre-crossing", dest="centre_crossing", action="store_const", const=True,
+                   help="ctrnn only: start the first genomes at the centre-crossing condition")
     p.add_argument("--start", help="zenith (default), random, or AZIMUTH,ELEVATION in degrees")
     p.add_argument("--kite", help="a kite variant: default or flat-plate")
     p.add_argument("--optimizer", choices=("ga", "cmaes"), help="the microbial GA (default, the paper's) or CMA-ES")
@@ -857,12 +881,16 @@ def parser() -> argparse.ArgumentParser:
                    help="a V3 model setting (a numeric V3Geometry field, kite_mj/v3.py) over the default's; "
                    "repeatable, e.g. --v3-option depowered_drag_area=2 (another model: its own model hash)")
     p.set_defaults(func=cmd_replay)
+    top.commands = sub.choices  # name -> its parser: main names the subcommand an unknown option was given to
     return top
 
 
 def main(argv=None) -> int:
     try:
-        args = parser().parse_args(argv)
+        top = parser()
+        args, unknown = top.parse_known_args(argv)
+        if unknown:
+            top.commands[args.command].error(f"unrecognized arguments: {' '.join(unknown)}")
     except _UsageError as err:
         print(err, file=sys.stderr)
         return 2

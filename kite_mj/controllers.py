@@ -275,8 +275,10 @@ V3_TASK = "v3-pumping"  # the task a V3 controller file records (kite_mj.v3_evol
 
 
 def load_controller(path: pathlib.Path | str) -> tuple[NetworkSpec, np.ndarray, dict]:
-    """(spec, genome (G,), the whole document) from a controller JSON."""
+    """(spec, genome (G,), the whole document) from a controller JSON (a run directory: its champion.json)."""
     path = pathlib.Path(path)
+    if path.is_dir():
+        path = path / "champion.json"
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
         spec = NetworkSpec.from_dict(doc["controller"])
@@ -284,8 +286,8 @@ def load_controller(path: pathlib.Path | str) -> tuple[NetworkSpec, np.ndarray, 
     except OSError as err:
         hint = ""
         if path.name == "champion.json" and (path.parent / "best.json").is_file():
-            hint = (f" (the run has not finished: {path.parent / 'best.json'} is its best so far; rerun its evolve "
-                    "command to finish it)")
+            hint = (f" (the run has not finished: {path.parent / 'best.json'} is its best so far; continue it with "
+                    f"kite-mj evolve --resume {path.parent})")
         raise ValueError(f"cannot read controller {path}: {err.strerror}{hint}") from None
     except UnicodeDecodeError:  # a binary file, often a flight record (.npz) given for its controller
         raise ValueError(f"{path} is not a kite_mj controller file: it is binary, not JSON text "

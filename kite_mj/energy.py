@@ -338,7 +338,7 @@ def ledger_lines(record: dict, i: int = 0) -> list[str]:
     fraction = float(np.asarray(record["ledger_residual_fraction"])[i])
     return [
         f"energy ledger       aero {kj['aero']:.2f} kJ in; winch {kj['winch']:.2f}, depower {kj['depower']:.2f}, "
-        f"steering {kj['steering']:.2f} kJ out",
+        f"steering {kj['steering']:.2f} kJ out (docs/energy.md: the terms)",
         f"                    stored {stored:+.2f} kJ (kinetic {kj['kinetic']:+.2f}, potential {kj['potential']:+.2f}, "
         f"elastic {kj['elastic']:+.2f}); lost {lost:.2f} kJ (line dampers {kj['line_damping']:.2f}, links "
         f"{kj['links']:.2f}, limit lines {kj['limit_lines']:.2f})",
