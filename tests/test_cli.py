@@ -349,8 +349,27 @@ def test_a_v3_controller_is_refused_with_the_command_that_flies_it(tmp_path, cap
 
 def test_an_unfinished_runs_champion_points_to_its_best(tmp_path, capsys):
     (tmp_path / "best.json").write_text("{}")
-    assert main(["fly", "--controller", str(tmp_path / "champion.json"), "--out", str(tmp_path / "x.npz")]) == 2
-    assert "best.json is its best so far" in capsys.readouterr().err
+    for controller in (tmp_path / "champion.json", tmp_path):  # the file, or the run directory
+        assert main(["fly", "--controller", str(controller), "--out", str(tmp_path / "x.npz")]) == 2
+        err = capsys.readouterr().err
+        assert "best.json is its best so far" in err and f"kite-mj evolve --resume {tmp_path})" in err
+
+
+def test_a_run_directory_flies_its_champion(tmp_path, capsys):
+    shipped = pathlib.Path(__file__).resolve().parent.parent / "models" / "controllers" / "dtrnn_seed2.json"
+    (tmp_path / "champion.json").write_text(shipped.read_text())
+    for controller, out in ((shipped, "file.npz"), (tmp_path, "dir.npz")):
+        assert main(["fly", "--controller", str(controller), "--duration", "2", "--out", str(tmp_path / out)]) == 0
+    with np.load(tmp_path / "file.npz") as a, np.load(tmp_path / "dir.npz") as b:
+        assert np.array_equal(a["positions"], b["positions"])  # the same controller flown
+
+
+@pytest.mark.parametrize("command", ["evolve", "assess", "fly"])
+def test_every_option_says_what_it_is(command):
+    from kite_mj.cli import parser
+
+    options = [a for a in parser().commands[command]._actions if a.option_strings]
+    assert len(options) > 5 and [a.option_strings[-1] for a in options if not a.help] == []
 
 
 @pytest.mark.parametrize("script", sorted((pathlib.Path(__file__).resolve().parent.parent / "scripts").glob("*.py")),
