@@ -51,10 +51,9 @@ def _command_lines():
         for line in page.read_text(encoding="utf-8").splitlines():
             if not line.startswith("    "):
                 continue
-            for part in line.split("&&"):
-                words = shlex.split(part, comments=True)
-                if words and words[0] in ("kite-mj", ".venv/bin/kite-mj"):
-                    yield page, words[1:]
+            for part in line.split("&&"):  # (an indented prose line of a nested list is no command)
+                if part.strip().startswith(("kite-mj ", ".venv/bin/kite-mj ")):
+                    yield page, shlex.split(part, comments=True)[1:]
 
 
 def test_every_documented_command_line_parses():
