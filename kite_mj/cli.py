@@ -193,13 +193,13 @@ def _steering(args, kite, task=None):
 def _start(text: str | None, kite):
     from kite_mj.rollout import parse_start, start_positions
 
-    if not text:
+    if not text or text == "zenith":
         return None
-    if text != "zenith" and "," not in text:  # (evolve's random start is no start for one flight)
-        raise ValueError(f"--start for one flight must be zenith or AZIMUTH,ELEVATION in degrees, got {text!r}")
-    start = parse_start(text)
-    if start == "zenith":
-        return None
+    try:  # two numbers (evolve's random start is no start for one flight)
+        _, _ = (float(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"--start for one flight must be zenith or AZIMUTH,ELEVATION in degrees, got {text!r}") from None
+    start = parse_start(text)  # its range check
     return start_positions(kite, math.radians(start[0]), math.radians(start[1]))
 
 
@@ -546,10 +546,10 @@ def cmd_evolve(args) -> int:
             from tqdm import tqdm
 
             first = len(timing) == 2  # a first estimate: the early generations' trials often crash and end sooner
+            again = "; measured again after 19 more generations" if first and left >= 19 else ""
             tqdm.write(f"{'a first estimate, ' if first else ''}measured {each:.1f} s a generation over "
                        f"{len(timing) - 1}: about {each * left / 60:.0f} min for the {left} left at that rate (it "
-                       f"depends on the cores free{caveat}){'; measured again at generation 21' if first else ''}",
-                       file=sys.stderr)
+                       f"depends on the cores free{caveat}){again}", file=sys.stderr)
 
     start = time.perf_counter()
     # measured with an empty numba cache (population 4, 1 s trials, a busy 2-core machine): the first

@@ -18,9 +18,10 @@ zenith lost its tension and fell).
 
 GlidePath (--base flightpath) is FlightPathBaseline with the retraction's depower at retraction_depower of
 the throw, the commanded depower changed by at most depower_rate of the throw per second both ways (0: at
-once, through the motor's lag alone), the retraction's depower kept in traction while the elevation is above
-repower_elevation, in traction below slow_speed (its speed estimate, m/s) a steering limit of
-slow_steer_limit, and in the depowered hold a steering limit of hold_steer_limit.
+once, through the motor's lag alone), the retraction's depower kept into traction until the elevation first
+falls below repower_elevation, in traction below slow_speed (its speed estimate, m/s) a steering limit of
+slow_steer_limit (it only tightens FlightPathBaseline's steer_limit), and in the depowered hold a steering
+limit of hold_steer_limit (which may be wider).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ import numpy as np
 
 import math
 
-from kite_mj.baselines import COMMAND_LIMIT, FlightPathBaseline, HeadingBaseline
+from kite_mj.baselines import COMMAND_LIMIT, PHASE_INPUT, FlightPathBaseline, HeadingBaseline
 from kite_mj.geometry import kite_geometry
 from kite_mj.kite import Kite
 from kite_mj.power import assess_policy
@@ -77,21 +78,32 @@ class GlidePath(FlightPathBaseline):
     slow_speed: float = 10.0  # m/s
     hold_steer_limit: float = 0.0  # the depowered hold's steering limit; 0: steer_limit's
 
+    def __post_init__(self):
+        super().__post_init__()
+        problems = [f"{name} must be in [{low:g}, {high:g}], got {getattr(self, name)}"
+                    for name, low, high in (("retraction_depower", 0, 1), ("depower_rate", 0, math.inf),
+                                            ("slow_steer_limit", 0, 1), ("slow_speed", 0, math.inf),
+                                            ("hold_steer_limit", 0, COMMAND_LIMIT))
+                    if not low <= getattr(self, name) <= high]
+        if problems:
+            raise ValueError("GlidePath: " + "; ".join(problems))
+
     def reset(self, n_kites: int) -> None:
         super().reset(n_kites)
         self.depower_now = np.zeros(n_kites)  # of the throw
+        self.keeping = np.zeros(n_kites, bool)  # the retraction's depower still kept in traction
 
     def __call__(self, time: float, inputs: np.ndarray) -> np.ndarray:
         out = super().__call__(time, inputs)  # sets self.depowered (the retraction's latch) and the steering
-        high = self.angles[:, 1] > self.repower_elevation
-        kept = ~self.depowered & high & (self.depower_now > 0)
-        wanted = np.where(self.depowered | kept, self.retraction_depower, 0.0)
+        traction = inputs[:, PHASE_INPUT] < 0.5
+        self.keeping = self.depowered | (self.keeping & (self.angles[:, 1] > self.repower_elevation))
+        wanted = np.where(self.keeping, self.retraction_depower, 0.0)
         if self.depower_rate > 0:
             step = self.depower_rate * self.timestep
             wanted = self.depower_now + np.clip(wanted - self.depower_now, -step, step)
         self.depower_now = wanted
         out[:, 1] = wanted - COMMAND_LIMIT
-        slow = ~self.depowered & (self.speed(inputs) < self.slow_speed)
+        slow = traction & (self.speed(inputs) < self.slow_speed)
         limit = np.where(slow, self.slow_steer_limit, self.steer_limit)
         if self.hold_steer_limit > 0:  # the hold's command again, within its own limit
             elevation = self.angles[:, 1]
@@ -108,7 +120,8 @@ BASES = {"heading": GlideHeading, "flightpath": GlidePath}
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("variants", help="a JSON list of objects: depower_max and GlideHeading settings")
+    p.add_argument("variants", help="a JSON list of objects: depower_max, task (pumping-task options) and the "
+                   "base's settings (GlideHeading's or GlidePath's)")
     p.add_argument("--kite", default="pumping-inboard")
     p.add_argument("--traces", type=int, default=5)
     p.add_argument("--wind", default="gusty")
