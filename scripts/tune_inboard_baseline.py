@@ -2,10 +2,11 @@
 
   python scripts/tune_inboard_baseline.py '[{"depower_max": 0.8, "steer_limit": 0.1, "limit_high": 0.25}]'
       [--kite pumping-inboard] [--traces 5] [--wind gusty] [--base heading|flightpath] [--start-elevation DEG]
+      [--seconds 180]
 
 Each JSON object is one variant: depower_max (m, the task's throw), "task" (more pumping-task options, e.g.
 {"reel_in_speed": 2.0}) and the baseline's settings (GlideHeading's or GlidePath's, below); it flies the
-tuning traces (gusty 180 s, seeds from 5e9, never the test seeds) at the field station, from the zenith or
+tuning traces (gusty, 180 s or --seconds, seeds from 5e9, never the test seeds) at the field station, from the zenith or
 from --start-elevation deg straight downwind, and prints whole-cycle power, crash rate, cycles, traction
 power, reel-out factor and duty cycle (kite_mj.power.assess_policy).
 
@@ -128,8 +129,11 @@ def main(argv=None) -> int:
     p.add_argument("--base", choices=sorted(BASES), default="heading",
                    help="GlideHeading (heading) or GlidePath (flightpath)")
     p.add_argument("--start-elevation", type=float, default=90.0, help="deg, straight downwind (90: the zenith)")
+    p.add_argument("--seconds", type=float, default=180.0, help="seconds a flight (default 180)")
     args = p.parse_args(argv)
     try:
+        if not args.seconds > 0:
+            raise ValueError(f"--seconds must be > 0, got {args.seconds}")
         if not 0 < args.start_elevation <= 90:
             raise ValueError(f"--start-elevation must be in (0, 90] deg, got {args.start_elevation}")
         variants = json.loads(args.variants)
@@ -144,7 +148,7 @@ def main(argv=None) -> int:
             start = (None if args.start_elevation == 90 else
                      start_positions(kite, 0.0, math.radians(args.start_elevation)))
             r, _ = assess_policy(kite, lambda n: base(kite.timestep, *extra, **settings), task,
-                                 parse_wind(args.wind), args.traces, 180.0, TUNING_SEED, qpos0=start)
+                                 parse_wind(args.wind), args.traces, args.seconds, TUNING_SEED, qpos0=start)
             print(f"{json.dumps(v)}: {r['cycle_power_mean']:.0f} W of whole cycles, crash rate {r['crash_rate']:.2f}, "
                   f"{r['cycles']:.1f} cycles, traction {r['traction_power']:.0f} W, reel-out factor "
                   f"{r['reel_out_factor']:.2f}, duty {r['duty_cycle']:.2f}", flush=True)
