@@ -216,7 +216,8 @@ def _kite(args, task=None):
             name = under.get("kite")
     if name is None and task is not None:
         name = task.kite
-    kite = Kite.build(kite_geometry(name or "default"))
+    geometry = kite_geometry(name or "default")
+    kite = Kite.build(task.fit_geometry(geometry) if task is not None else geometry)
     if getattr(args, "controller", None):
         _warn_other_kite(args.controller, kite, name or "default", task)
     return kite

@@ -182,7 +182,7 @@ def load(wind: str = "gusty", reward: str | None = None, duration: float | None 
     if task not in TASK_NAMES:
         raise ValueError(f"task must be one of {', '.join(TASK_NAMES)}, got {task!r}")
     the_task = make_task(task, options)
-    kite = kite or Kite.build(kite_geometry(the_task.kite))
+    kite = kite or Kite.build(the_task.fit_geometry(kite_geometry(the_task.kite)))
     control_task = KiteControl(the_task, wind=wind, reward=reward or the_task.fitness_kinds[0], duration=duration,
                                seed=seed)
     return control.Environment(KitePhysics.from_kite(kite), control_task, time_limit=control_task.duration,

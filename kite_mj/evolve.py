@@ -242,10 +242,10 @@ class Evolution:
         self.config = config
         self.recorded_config = config.to_dict()  # as run.json holds it (resume may extend generations)
         self.dir = pathlib.Path(directory)
-        self.kite = kite or Kite.build(kite_geometry(config.kite))
+        self.task = config.task_model
+        self.kite = kite or Kite.build(self.task.fit_geometry(kite_geometry(config.kite)))
         self.nthread = nthread
         self.spec = config.spec
-        self.task = config.task_model
         self.wind = parse_wind(config.wind)
         self.n_steps = steps(config.trial_seconds, self.kite.timestep)
         self.rng = np.random.default_rng(config.seed)

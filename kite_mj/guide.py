@@ -42,12 +42,14 @@ GUIDE_PARAMS = ("flightpath", "timestep", "smoothing", "target_azimuth", "target
                 "climb_elevation", "hold_azimuth", "hold_rate", "hold_guard")
 
 
-def make_guide(name: str, timestep: float, min_length: float):
-    """The baseline `name` (GUIDES) with its defaults, as the numpy class."""
+def make_guide(name: str, timestep: float, min_length: float, target_elevation: float = 0.0):
+    """The baseline `name` (GUIDES) with its defaults, as the numpy class; target_elevation (rad) > 0 aims
+    its turn points there instead (PumpingConfig.baseline_target_elevation)."""
+    aim = {"target_elevation": target_elevation} if target_elevation else {}
     if name == "heading":
-        return HeadingBaseline(timestep)
+        return HeadingBaseline(timestep, **aim)
     if name == "flightpath":
-        return FlightPathBaseline(timestep, min_length)
+        return FlightPathBaseline(timestep, min_length, **aim)
     raise ValueError(f"guide must be one of {', '.join(GUIDES)} (or empty: none), got {name!r}")
 
 

@@ -84,7 +84,7 @@ class KiteBatch:
         if n < 1:
             raise ValueError(f"the number of kites must be >= 1, got {n}")
         self.task = make_task(task, options)
-        self.kite = kite or Kite.build(kite_geometry(self.task.kite))
+        self.kite = kite or Kite.build(self.task.fit_geometry(kite_geometry(self.task.kite)))
         if self.kite.geometry.elastic_lines and self.task.name == "figure8":
             raise ValueError("the figure8 environment flies inextensible lines only; elastic ones: task='pumping'")
         self.n_steps = steps(self.task.default_seconds if duration is None else duration, self.kite.timestep)

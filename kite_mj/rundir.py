@@ -117,7 +117,7 @@ def assess(directory: pathlib.Path, traces: int) -> dict:
     if not (d / CHAMPION).exists():
         raise ValueError(f"{d} has no {CHAMPION}: not a finished run directory")
     config = recorded_config(d)
-    kite = Kite.build(kite_geometry(config.kite))
+    kite = Kite.build(config.task_model.fit_geometry(kite_geometry(config.kite)))
     spec, genome, doc = load_controller(d / CHAMPION)
     if doc.get("model_hash") != kite.model_hash:
         raise ValueError(f"{d / CHAMPION} was evolved on another kite model (model hash differs)")

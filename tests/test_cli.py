@@ -380,3 +380,23 @@ def test_every_script_answers_help_without_starting_its_work(script):
     out = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-500:]
     assert len(out.stdout.strip().splitlines()) >= 2 and "Traceback" not in out.stderr
+
+
+def test_a_pumping_stroke_beyond_the_kites_lines_builds_the_kite_on_longer_lines(tmp_path, capsys):
+    """--task-option min_length=50: the kite is built on 50 m lines (task.fit_geometry), where the winch
+    starts; the aimed baseline flies (baseline_target_elevation)."""
+    out = tmp_path / "long.npz"
+    assert main(["fly", "--task", "pumping", "--steer", "flightpath", "--start", "0,45", "--duration", "2",
+                 "--task-option", "min_length=50", "--task-option", "max_length=100",
+                 "--task-option", "baseline_target_elevation=0.5", "--out", str(out)]) == 0
+    with np.load(out) as record:
+        assert record["line_length"][0, 0] == pytest.approx(50.0, abs=0.01)
+        from kite_mj.geometry import kite_geometry
+        from kite_mj.kite import Kite
+
+        assert str(record["model_hash"]) != Kite.build(kite_geometry("pumping-implicit")).model_hash
+    from kite_mj.evolve import Evolution, EvolutionConfig
+
+    config = EvolutionConfig(task="pumping", task_options={"min_length": 50.0, "max_length": 100.0},
+                             kite="pumping-implicit", fitness="power", trial_seconds=180.0)
+    assert Evolution(config, tmp_path / "run").kite.geometry.line_length == 50.0

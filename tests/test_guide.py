@@ -159,3 +159,31 @@ def test_a_figure_eight_policy_on_a_guided_task_adds_its_steering_and_no_depower
     x = np.zeros((3, len(INPUT_NAMES)))
     x[:, 5] = [0.0, 1.0, 1.0]  # traction and retraction alike
     assert np.array_equal(policy(0.0, x), np.array([[0.1, 0.0]] * 3))
+
+
+def test_the_baselines_target_elevation_reaches_the_task_baselines_and_the_guide():
+    kite = Kite.build(kite_geometry("pumping-implicit"))
+    aimed = make_task("pumping", {"baseline_target_elevation": 0.5})
+    for name in ("heading", "flightpath"):
+        assert aimed.baseline(name, kite)[0].target_elevation == 0.5
+        assert make_task("pumping").baseline(name, kite)[0].target_elevation == 0.8  # the baselines' own
+    # a guided run's compiled guide carries it (its GUIDE_PARAMS), and a zero network then flies the aimed
+    # baseline's commands
+    from kite_mj.guide import GUIDE_PARAMS
+    from kite_mj.sim import KiteSim
+
+    sim = KiteSim(kite, 1, nthread=1)
+    run = make_task("pumping", {"guide": "flightpath", "baseline_target_elevation": 0.5}).start(sim)
+    assert run.guide_params[GUIDE_PARAMS.index("target_elevation")] == 0.5
+    x = made_up_inputs(2000, 3, np.random.default_rng(4))
+    baseline = FlightPathBaseline(DT, 25.0, target_elevation=0.5)
+    baseline.reset(3)
+    state, out = new_guide_state(3), np.zeros((3, 2))
+    worst = 0.0
+    for k in range(2000):
+        want = baseline(k * DT, x[k])
+        guide_commands(x[k], state, run.guide_params, np.ones(3, bool), out)
+        worst = max(worst, float(np.abs(out - want).max()))
+    assert worst < 1e-9
+    with pytest.raises(ValueError, match=r"baseline_target_elevation must be in \[0, pi/2\)"):
+        make_task("pumping", {"baseline_target_elevation": 2.0})

@@ -12,6 +12,7 @@ step calls (kite_mj.rollout, kite_mj.gym, kite_mj.env):
   add_forces(wind)             forces of its own into qfrc_applied
   compile(policy)              sense .. add_forces in one compiled call, or None
   command_shape, motor_position, record_arrays, write_record, summary
+and `task.fit_geometry(geometry)` is the kite geometry it flies (pumping: lines within the winch's range).
 
   figure8  the paper's (kite_mj.tasks.figure8): steer the rear lines for the
            aero force along the lines ('line') or its magnitude ('total'), 42 s

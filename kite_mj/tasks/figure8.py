@@ -36,6 +36,10 @@ class Figure8Task:
     n_outputs = 1
     options: dict = {}
 
+    def fit_geometry(self, geometry):
+        """The kite geometry this task flies (for figure8: as given)."""
+        return geometry
+
     def start(self, sim: SimState) -> "Figure8Run":
         return Figure8Run(sim)
 

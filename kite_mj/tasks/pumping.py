@@ -163,6 +163,12 @@ class PumpingConfig:
     # commands to the controller's, whatever the controller (a network of zero outputs then flies the
     # baseline: issue 20's condition seeded from the baseline); "": none, the controller flies alone.
     guide: str = ""
+    # The hand-written baselines' target elevation, rad: their turn points' (kite_mj.baselines), for the task's
+    # baselines (kite-mj fly --steer heading|flightpath) and a guide; 0 keeps each one's own, 0.8 rad (46 deg).
+    # Measured: aimed at 0.5 rad on a 50-100 m stroke, the flight-path baseline reaches the ideal cycle's
+    # power factor, where on 25-50 m 0.7 rad crashed every flight (docs/pumping.md, "Where the traction power
+    # goes").
+    baseline_target_elevation: float = 0.0
     # Depower: the most the rear lines lengthen relative to the front (m);
     # models/README.md has the measured mean angle of attack against it.
     depower_max: float = 0.3
@@ -213,6 +219,9 @@ class PumpingConfig:
             problems.append("reel_in_speed must not exceed max_reel_in_speed")
         if not 0 <= self.depower_max < self.min_length / 2:
             problems.append(f"depower_max must be in [0, min_length / 2), got {self.depower_max}")
+        if not 0 <= self.baseline_target_elevation < math.pi / 2:
+            problems.append(f"baseline_target_elevation must be in [0, pi/2) rad (0: the baselines' own), got "
+                            f"{self.baseline_target_elevation}")
         if self.guide and self.guide not in GUIDES:
             problems.append(f"guide must be one of {', '.join(GUIDES)} or empty (none), got {self.guide!r}")
         if self.guide and self.outputs != 2:
@@ -444,6 +453,14 @@ class PumpingTask:
     def n_outputs(self) -> int:
         return self.config.outputs
 
+    def fit_geometry(self, geometry):
+        """The kite geometry this task flies: as given if its line length lies in the winch's range, else
+        with its lines at min_length, where the winch starts (so --task-option min_length=50 builds a
+        kite on 50 m lines, a model of its own hash; the default 25 m kite is unchanged)."""
+        if self.config.min_length <= geometry.line_length <= self.config.max_length:
+            return geometry
+        return dataclasses.replace(geometry, line_length=self.config.min_length)
+
     @property
     def options(self) -> dict:
         """The config's fields that differ from the defaults (what a controller file records)."""
@@ -521,10 +538,12 @@ class PumpingTask:
         if self.config.guide:
             raise ValueError(f"this pumping task adds the {self.config.guide} baseline to its controller's "
                              "commands (guide); fly a baseline on a task without a guide")
+        aim = ({"target_elevation": self.config.baseline_target_elevation}
+               if self.config.baseline_target_elevation else {})
         if name == "heading":
-            return HeadingBaseline(kite.timestep), "the heading baseline (kite_mj.baselines)"
+            return HeadingBaseline(kite.timestep, **aim), "the heading baseline (kite_mj.baselines)"
         if name == "flightpath":
-            return (FlightPathBaseline(kite.timestep, self.config.min_length),
+            return (FlightPathBaseline(kite.timestep, self.config.min_length, **aim),
                     "the flight-path baseline (kite_mj.baselines)")
         raise ValueError(f"the pumping task's baselines are 'heading' and 'flightpath', got {name!r}")
 
@@ -564,7 +583,7 @@ class PumpingRun:
         self.sheared = np.zeros((n, 3))
         # the guide (kite_mj.guide): the baseline's filters and constants
         self.guide_state = new_guide_state(n)
-        guide = make_guide(c.guide, kite.timestep, c.min_length) if c.guide else None
+        guide = make_guide(c.guide, kite.timestep, c.min_length, c.baseline_target_elevation) if c.guide else None
         self.guide_params = guide_params(guide) if guide else np.zeros(0)
         self.reset(np.arange(n))
         sim.after_step_hook = self.book  # the step's work, booked with the tensions that acted
