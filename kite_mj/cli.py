@@ -267,7 +267,7 @@ def cmd_fly(args) -> int:
     np.savez_compressed(out, **record)
     print(f"{what}, task {task.name}, wind {wind.name}, seed {args.seed}: wrote {out}"
           + (" (it replaced the file there)" if replacing else ""))
-    for line in _analysis_lines(record):
+    for line in _analysis_lines(record, getattr(task, "config", None)):
         print("  " + line)
     residual = float(record.get("ledger_residual_fraction", np.zeros(1))[0])
     if residual > 0.01:  # the energy ledger: more than 1 % of its largest term made by the model
@@ -276,8 +276,9 @@ def cmd_fly(args) -> int:
     return 0
 
 
-def _analysis_lines(record: dict) -> list[str]:
-    """The figure-eight analysis, and for a pumping record its power too."""
+def _analysis_lines(record: dict, config=None) -> list[str]:
+    """The figure-eight analysis, and for a pumping record its power too (its references on `config`'s
+    stroke and station, a PumpingConfig; None: the task's defaults)."""
     from kite_mj.analysis import analyze_record
     from kite_mj.power import analyze_power, is_pumping_record
 
@@ -295,7 +296,7 @@ def _analysis_lines(record: dict) -> list[str]:
         flown, length = str(record.get("model_hash", "")), float(record["line_length"][0, 0])
         kites = [k for k in (Kite.build(dataclasses.replace(kite_geometry(name), line_length=length))
                              for name in DEPOWERED_LIFT) if k.model_hash == flown]
-        lines += analyze_power(record, 0, PowerReference.of(kites[0] if kites else Kite.build())).lines()
+        lines += analyze_power(record, 0, PowerReference.of(kites[0] if kites else Kite.build(), config)).lines()
     from kite_mj.energy import ledger_lines
 
     return lines + ledger_lines(record)

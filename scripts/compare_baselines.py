@@ -17,8 +17,9 @@ Stations (PumpingConfig options):
            (retraction_reference_wind 8 m/s), no transition hold, 25-50 m
   field75  the same on a 25-75 m stroke
   field100 the field station on a 50-100 m stroke with the reel-in speed at 2.25 m/s, the fastest at which
-           the depowered kite holds the downwind side in 8 m/s (measure_pumping.py --reel-in-cap,
-           docs/power.md): faster, the longer lines' retraction carried it over the zenith and it fell
+           the depowered kite held the downwind side reeled in from 50 m in steady 8 m/s
+           (measure_pumping.py --reel-in-cap, docs/power.md): at 4 m/s the longer lines' retraction carried
+           it over the zenith and it fell
 The kite flies from the zenith (or --start-elevation deg, straight downwind) with its line at min_length.
 """
 
@@ -96,36 +97,45 @@ def main(argv=None) -> int:
     try:
         if not 0 < args.start_elevation <= 90:
             raise ValueError(f"--start-elevation must be in (0, 90] deg, got {args.start_elevation}")
+        if args.traces < 1 or not args.seconds > 0:
+            raise ValueError(f"need --traces >= 1 and --seconds > 0, got {args.traces} and {args.seconds}")
         args.settings = _settings(args.baseline_option)
-        return _compare(args)
+        stations = [_station(name, args) for name in args.station]  # every bad input said before any flight
+        if args.records:
+            pathlib.Path(args.records).mkdir(parents=True, exist_ok=True)
+        return _compare(args, stations)
     except ValueError as err:  # a bad --kite, --depower-max or setting: one line, not a traceback
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:
+        print(f"error: cannot write --records {args.records}: {err.strerror or err}", file=sys.stderr)
+        return 2
 
 
-def _compare(args) -> int:
+def _station(name: str, args):
+    """(name, task, kite, start pose) of station `name` with the command line's options."""
+    options = dict(STATIONS[name])
+    if args.depower_max is not None:
+        options["depower_max"] = args.depower_max
+    task = make_task("pumping", options)
+    kite = Kite.build(task.fit_geometry(kite_geometry(args.kite or task.kite)))
+    start = None if args.start_elevation == 90 else start_positions(kite, 0.0, math.radians(args.start_elevation))
+    return name, task, kite, start
+
+
+def _compare(args, stations) -> int:
     print("| station | baseline | whole cycles, mean (W) | worst flight (W) | crash rate | cycles per flight | "
           "traction power (W) | reel-out factor | duty cycle |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for station in args.station:
-        options = dict(STATIONS[station])
-        if args.depower_max is not None:
-            options["depower_max"] = args.depower_max
-        task = make_task("pumping", options)
-        geometry = kite_geometry(args.kite or task.kite)
-        kite = Kite.build(dataclasses.replace(geometry, line_length=task.config.min_length))
-        start = (None if args.start_elevation == 90 else
-                 start_positions(kite, 0.0, math.radians(args.start_elevation)))
+    for station, task, kite, start in stations:
         for name, make in baselines(kite, task, args.settings).items():
             r, record = assess_policy(kite, make, task, parse_wind("gusty"), args.traces, args.seconds,
                                       args.first_seed, qpos0=start)
-            if args.records:
-                folder = pathlib.Path(args.records)
-                folder.mkdir(parents=True, exist_ok=True)
-                np.savez_compressed(folder / f"{station}-{name}.npz", **record)
             print(f"| {station} | {name} | {r['cycle_power_mean']:.0f} | {r['cycle_power_min']:.0f} | "
                   f"{r['crash_rate']:.2f} | {r['cycles']:.1f} | {r['traction_power']:.0f} | "
                   f"{r['reel_out_factor']:.2f} | {r['duty_cycle']:.2f} |", flush=True)
+            if args.records:
+                np.savez_compressed(pathlib.Path(args.records) / f"{station}-{name}.npz", **record)
     return 0
 
 

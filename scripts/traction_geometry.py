@@ -11,8 +11,9 @@ traction power factor (cos beta - f)^2 f (Schmehl et al. 2013, "Traction power g
 wings"; Loyd 1980 at cos beta = 1), whose ratio between two flights or to the ideal cycle's is the share
 of traction power their places in the window allow. The quasi-steady crosswind airspeed at the kite's
 place is v_w (cos beta - f) sqrt(1 + G^2), G the whole kite's glide ratio with its lines' drag at Loyd's
-point (kite_mj.references.PowerReference.loyd at the flight's mean line length). Medians over the
-flight's steps; one line per kite.
+point (kite_mj.references.PowerReference.loyd at the flight's mean line length; G of the pumping kite
+whatever the record's). Medians over the flight's traction steps, but the traction power (tension x reel
+speed), a mean; one line per kite.
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ def traction_geometry(record, i: int, after: float, glide_ratio: float) -> dict 
             "quasi_steady_airspeed": float(np.median(quasi_steady)),
             "tangential_speed": float(np.median(np.linalg.norm(tangential, axis=1))),
             "force_area_m2": float(np.median(tension / (0.5 * air_density * airspeed ** 2))),
-            "power_factor": float(np.median((cos_beta - factor) ** 2 * factor)),
+            "power_factor": float(np.median(np.clip(cos_beta - factor, 0.0, None) ** 2 * factor)),
             "traction_power_W": float(np.mean(tension * factor * wind_speed))}
 
 

@@ -386,9 +386,12 @@ def test_a_pumping_stroke_beyond_the_kites_lines_builds_the_kite_on_longer_lines
     """--task-option min_length=50: the kite is built on 50 m lines (task.fit_geometry), where the winch
     starts; the aimed baseline flies (baseline_target_elevation)."""
     out = tmp_path / "long.npz"
+    # docs/pumping.md's command, for 2 s
     assert main(["fly", "--task", "pumping", "--steer", "flightpath", "--start", "0,45", "--duration", "2",
+                 "--task-option", "reel_out_law=force", "--task-option", "retraction_reference_wind=8",
                  "--task-option", "min_length=50", "--task-option", "max_length=100",
-                 "--task-option", "baseline_target_elevation=0.5", "--out", str(out)]) == 0
+                 "--task-option", "reel_in_speed=2.25", "--task-option", "baseline_target_elevation=0.5",
+                 "--out", str(out)]) == 0
     with np.load(out) as record:
         assert record["line_length"][0, 0] == pytest.approx(50.0, abs=0.01)
         from kite_mj.geometry import kite_geometry

@@ -185,5 +185,6 @@ def test_the_baselines_target_elevation_reaches_the_task_baselines_and_the_guide
         guide_commands(x[k], state, run.guide_params, np.ones(3, bool), out)
         worst = max(worst, float(np.abs(out - want).max()))
     assert worst < 1e-9
-    with pytest.raises(ValueError, match=r"baseline_target_elevation must be in \[0, pi/2\)"):
-        make_task("pumping", {"baseline_target_elevation": 2.0})
+    for bad in (2.0, 0.3):
+        with pytest.raises(ValueError, match=r"baseline_target_elevation must be 0 \(the baselines' own\) or in"):
+            make_task("pumping", {"baseline_target_elevation": bad})

@@ -166,7 +166,7 @@ class PumpingConfig:
     # The hand-written baselines' target elevation, rad: their turn points' (kite_mj.baselines), for the task's
     # baselines (kite-mj fly --steer heading|flightpath) and a guide; 0 keeps each one's own, 0.8 rad (46 deg).
     # Measured: aimed at 0.5 rad on a 50-100 m stroke, the flight-path baseline reaches the ideal cycle's
-    # power factor, where on 25-50 m 0.7 rad crashed every flight (docs/pumping.md, "Where the traction power
+    # power factor, where on 25-50 m 0.7 rad crashed all 5 tuning flights (docs/pumping.md, "Where the traction power
     # goes").
     baseline_target_elevation: float = 0.0
     # Depower: the most the rear lines lengthen relative to the front (m);
@@ -219,9 +219,9 @@ class PumpingConfig:
             problems.append("reel_in_speed must not exceed max_reel_in_speed")
         if not 0 <= self.depower_max < self.min_length / 2:
             problems.append(f"depower_max must be in [0, min_length / 2), got {self.depower_max}")
-        if not 0 <= self.baseline_target_elevation < math.pi / 2:
-            problems.append(f"baseline_target_elevation must be in [0, pi/2) rad (0: the baselines' own), got "
-                            f"{self.baseline_target_elevation}")
+        if not (self.baseline_target_elevation == 0 or 0.35 < self.baseline_target_elevation < math.pi / 2):
+            problems.append(f"baseline_target_elevation must be 0 (the baselines' own) or in (0.35, pi/2) rad, above "
+                            f"their guard elevation, got {self.baseline_target_elevation}")
         if self.guide and self.guide not in GUIDES:
             problems.append(f"guide must be one of {', '.join(GUIDES)} or empty (none), got {self.guide!r}")
         if self.guide and self.outputs != 2:
@@ -454,10 +454,10 @@ class PumpingTask:
         return self.config.outputs
 
     def fit_geometry(self, geometry):
-        """The kite geometry this task flies: as given if its line length lies in the winch's range, else
-        with its lines at min_length, where the winch starts (so --task-option min_length=50 builds a
-        kite on 50 m lines, a model of its own hash; the default 25 m kite is unchanged)."""
-        if self.config.min_length <= geometry.line_length <= self.config.max_length:
+        """The kite geometry this task flies: its lines at min_length, where the winch starts a flight (so
+        --task-option min_length=50 builds a kite on 50 m lines, a model of its own hash; the 25 m kites of
+        the default 25 m stroke are unchanged). The scripts that build a pumping kite do the same."""
+        if geometry.line_length == self.config.min_length:
             return geometry
         return dataclasses.replace(geometry, line_length=self.config.min_length)
 
