@@ -30,7 +30,12 @@ def evolved_under(path):
 
 
 def own_kite(path):
-    return Kite.build(kite_geometry(evolved_under(path).get("kite", "default")))
+    """The kite a shipped controller was evolved on: its task's (a pumping stroke's lines, task.fit_geometry)."""
+    under = evolved_under(path)
+    geometry = kite_geometry(under.get("kite", "default"))
+    if under.get("task") == "pumping":
+        geometry = make_task("pumping", under.get("task_options", {})).fit_geometry(geometry)
+    return Kite.build(geometry)
 
 
 FIGURE8 = [p for p in SHIPPED if evolved_under(p).get("task", "figure8") == "figure8"]
