@@ -141,7 +141,7 @@ def main(argv=None) -> int:
             settings = {k: x for k, x in v.items() if k not in ("depower_max", "task")}
             task = make_task("pumping", {**FIELD_STATION, "depower_max": v.get("depower_max", 0.8),
                                          **v.get("task", {})})
-            kite = Kite.build(dataclasses.replace(kite_geometry(args.kite), line_length=task.config.min_length))
+            kite = Kite.build(task.fit_geometry(kite_geometry(args.kite)))
             base = BASES[args.base]
             extra = (task.config.min_length,) if base is GlidePath else ()
             base(kite.timestep, *extra, **settings)  # bad settings: one line, before any flight

@@ -532,20 +532,17 @@ class PumpingTask:
                                              "retraction (the pumping baseline)")
 
     def baseline(self, name: str, kite):
-        """The hand-written baseline `name` (kite_mj.baselines): 'heading' or 'flightpath'."""
-        from kite_mj.baselines import FlightPathBaseline, HeadingBaseline
-
+        """The hand-written baseline `name` (kite_mj.baselines): 'heading' or 'flightpath', built as a guide
+        is (kite_mj.guide.make_guide: the defaults, aimed at baseline_target_elevation if set)."""
         if self.config.guide:
             raise ValueError(f"this pumping task adds the {self.config.guide} baseline to its controller's "
                              "commands (guide); fly a baseline on a task without a guide")
-        aim = ({"target_elevation": self.config.baseline_target_elevation}
-               if self.config.baseline_target_elevation else {})
-        if name == "heading":
-            return HeadingBaseline(kite.timestep, **aim), "the heading baseline (kite_mj.baselines)"
-        if name == "flightpath":
-            return (FlightPathBaseline(kite.timestep, self.config.min_length, **aim),
-                    "the flight-path baseline (kite_mj.baselines)")
-        raise ValueError(f"the pumping task's baselines are 'heading' and 'flightpath', got {name!r}")
+        what = {"heading": "the heading baseline", "flightpath": "the flight-path baseline"}
+        if name not in what:
+            raise ValueError(f"the pumping task's baselines are 'heading' and 'flightpath', got {name!r}")
+        c = self.config
+        return (make_guide(name, kite.timestep, c.min_length, c.baseline_target_elevation),
+                f"{what[name]} (kite_mj.baselines)")
 
     def champion_success(self, flight) -> np.ndarray:
         """(N,) bool: the flight banked positive energy in whole cycles and did
