@@ -69,8 +69,9 @@ class Assessment:
 
 def assess(kite: Kite, spec: NetworkSpec, genome: np.ndarray, wind: Wind, traces: int = 20,
            seconds: float = 42.0, first_seed: int = FRESH_SEED, launch_seconds: float = 8.0,
-           progress=None) -> Assessment:
-    """Fly the controller once on each of `traces` fresh traces, all at once."""
+           progress=None, qpos0=None) -> Assessment:
+    """Fly the controller once on each of `traces` fresh traces, all at once, from the start pose qpos0
+    (rollout.start_positions; None: the zenith)."""
     if traces < 1:
         raise ValueError(f"traces must be >= 1, got {traces}")
     if not seconds > 0:
@@ -78,7 +79,8 @@ def assess(kite: Kite, spec: NetworkSpec, genome: np.ndarray, wind: Wind, traces
     seeds = first_seed + np.arange(traces)
     steps = to_steps(seconds, kite.timestep)
     policy = NetworkPolicy.copies(spec, genome, traces, kite.timestep)
-    flight = fly(kite, policy, wind.traces(steps, kite.timestep, seeds), seeds, record=True, progress=progress)
+    flight = fly(kite, policy, wind.traces(steps, kite.timestep, seeds), seeds, record=True, progress=progress,
+                 qpos0=qpos0)
     return Assessment(tuple(analyze_record(flight.record, i, steps) for i in range(traces)), launch_seconds,
                       stall_share(flight.record, kite.polar.summary()["cl_max_deg"]))
 

@@ -190,17 +190,24 @@ def _steering(args, kite, task=None):
     return SineSteering(amplitude, period), f"sine steering {amplitude:g} x {period:g} s"
 
 
-def _start(text: str | None, kite):
-    from kite_mj.rollout import parse_start, start_positions
+def _start(text: str | None, kite, controller: str | None = None):
+    """The start pose of --start; without it, a controller's own start (evolved_under.start) when that is
+    AZIMUTH,ELEVATION, else the zenith (None)."""
+    from kite_mj.rollout import start_pose
 
-    if not text or text == "zenith":
-        return None
-    try:  # two numbers (evolve's random start is no start for one flight)
-        _, _ = (float(v) for v in text.split(","))
-    except ValueError:
-        raise ValueError(f"--start for one flight must be zenith or AZIMUTH,ELEVATION in degrees, got {text!r}") from None
-    start = parse_start(text)  # its range check
-    return start_positions(kite, math.radians(start[0]), math.radians(start[1]))
+    if text is None and controller:
+        own = _load_controller(controller)[2].get("evolved_under", {}).get("start", "zenith")
+        if own not in ("zenith", "random"):
+            print(f"start: {own} (azimuth, elevation in degrees), where {controller} was evolved to start "
+                  "(--start zenith to override)", file=sys.stderr)
+            text = own
+    if text and text != "zenith":
+        try:  # two numbers (evolve's random start is no start for one flight)
+            _, _ = (float(v) for v in text.split(","))
+        except ValueError:
+            raise ValueError(f"--start for one flight must be zenith or AZIMUTH,ELEVATION in degrees, "
+                             f"got {text!r}") from None
+    return start_pose(kite, text or "zenith")  # (and its range check)
 
 
 def _kite(args, task=None):
@@ -258,7 +265,7 @@ def cmd_fly(args) -> int:
     kite = _kite(args, task)
     n_steps = steps(duration, kite.timestep)
     policy, what = _policy(args, kite, task)
-    qpos0 = _start(args.start, kite)
+    qpos0 = _start(args.start, kite, args.controller)
     winds = wind.trace(n_steps, kite.timestep, args.seed)[None]
     progress = _Progress(f"fly {duration:g} s")
     flight = fly(kite, policy, winds, [args.seed], qpos0=qpos0, record=True, progress=progress, task=task)
@@ -364,9 +371,11 @@ def cmd_assess(args) -> int:
     task = _task(args)
     duration = task.default_seconds if args.duration is None else args.duration
     kite = _kite(args, task)
+    qpos0 = _start(args.start, kite, args.controller)
     lines = task.assessment_lines(kite, spec, genome, wind, args.traces, duration,
-                                  progress=_Progress(f"assess {args.traces} flights"))
-    print(f"{args.controller} ({task.name}) on {args.traces} fresh {wind.name} traces of {duration:g} s:")
+                                  progress=_Progress(f"assess {args.traces} flights"), qpos0=qpos0)
+    start = "from the zenith" if qpos0 is None else f"from {args.start or 'its own start'}"
+    print(f"{args.controller} ({task.name}) on {args.traces} fresh {wind.name} traces of {duration:g} s, {start}:")
     for line in lines:
         print("  " + line)
     return 0
@@ -740,7 +749,8 @@ def parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("fly", help="fly one kite and write its record as NPZ")
     _add_flight_options(p)
-    p.add_argument("--start", help="zenith (default) or AZIMUTH,ELEVATION in degrees")
+    p.add_argument("--start", help="zenith or AZIMUTH,ELEVATION in degrees (default: the controller's own "
+                   "start if it was evolved from one such place, else the zenith)")
     p.add_argument("--task-option", action="append", default=[], metavar="KEY=VALUE",
                    help="a pumping-task setting (a PumpingConfig field), over the controller's own; repeatable. "
                    "The field station: --task-option reel_out_law=force --task-option retraction_reference_wind=8")
@@ -770,6 +780,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=_seconds, help="seconds per flight (default: the task's, 42 or 180)")
     p.add_argument("--kite", help=f"a kite variant: {', '.join(KITES)} (default: the controller's own, "
                    "else the task's)")
+    p.add_argument("--start", help="zenith or AZIMUTH,ELEVATION in degrees, every flight (default: the "
+                   "controller's own start if it was evolved from one such place, else the zenith)")
     p.set_defaults(func=cmd_assess)
 
     p = sub.add_parser("render", help="render a flight NPZ offscreen to an MP4 video (or a GIF)")

@@ -193,14 +193,14 @@ def assess_policy(kite, make_policy, task, wind, traces: int = 20, seconds: floa
 
 
 def assess_pumping(kite, spec, genome, task, wind, traces: int = 20, seconds: float | None = None,
-                   first_seed: int = 10**9, progress=None) -> dict:
-    """assess_policy's summary for one network controller (spec, genome)."""
+                   first_seed: int = 10**9, progress=None, qpos0=None) -> dict:
+    """assess_policy's summary for one network controller (spec, genome), from qpos0 (None: the zenith)."""
     from kite_mj.controllers import NetworkPolicy
 
     def make_policy(n):
         return NetworkPolicy.copies(spec, genome, n, kite.timestep, task.input_scale)
 
-    return assess_policy(kite, make_policy, task, wind, traces, seconds, first_seed, progress)[0]
+    return assess_policy(kite, make_policy, task, wind, traces, seconds, first_seed, progress, qpos0)[0]
 
 
 def assessment_lines(result: dict) -> list[str]:

@@ -146,6 +146,15 @@ def parse_start(text: str) -> tuple[float, float] | str:
     return az, el
 
 
+def start_pose(kite: Kite, text: str):
+    """The start pose (start_positions) of a fixed start 'AZ,EL'; None for 'zenith' (the kite's own pose)
+    and 'random' (each tournament draws its own: no one pose)."""
+    start = parse_start(text)
+    if isinstance(start, str):
+        return None
+    return start_positions(kite, math.radians(start[0]), math.radians(start[1]))
+
+
 def fly(
     kite: Kite,
     policy: Policy,

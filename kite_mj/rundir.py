@@ -105,13 +105,15 @@ def open_run(directory: pathlib.Path, nthread: int = 0, generations: int | None 
 
 def assess(directory: pathlib.Path, traces: int) -> dict:
     """Judge a finished run's champion on its task's held-out traces (Task.held_out, under the run's
-    own task settings and trial length); written to assessment.json and returned."""
+    own task settings, trial length and fixed start, if it had one); written to assessment.json and
+    returned."""
     import json
 
     from kite_mj.checkpoint import atomic_write_text
     from kite_mj.controllers import load_controller
     from kite_mj.geometry import kite_geometry
     from kite_mj.kite import Kite
+    from kite_mj.rollout import start_pose
 
     d = pathlib.Path(directory)
     if not (d / CHAMPION).exists():
@@ -121,7 +123,8 @@ def assess(directory: pathlib.Path, traces: int) -> dict:
     spec, genome, doc = load_controller(d / CHAMPION)
     if doc.get("model_hash") != kite.model_hash:
         raise ValueError(f"{d / CHAMPION} was evolved on another kite model (model hash differs)")
-    result = config.task_model.held_out(kite, spec, genome, traces, config.trial_seconds)
+    result = config.task_model.held_out(kite, spec, genome, traces, config.trial_seconds,
+                                        qpos0=start_pose(kite, config.start))
     atomic_write_text(d / ASSESSMENT, json.dumps(result, indent=1) + "\n")
     return result
 

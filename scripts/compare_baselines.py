@@ -20,6 +20,8 @@ Stations (PumpingConfig options):
            the depowered kite held the downwind side reeled in from 50 m in steady 8 m/s
            (measure_pumping.py --reel-in-cap, docs/power.md): at 4 m/s the longer lines' retraction carried
            it over the zenith and it fell
+  field100-wind  the same with the reel-in at most 0.28 x the wind (reel_in_wind_ratio: 2.25 m/s at 8 m/s,
+           less in a lull, where the fixed 2.25 m/s carried the depowered kite over the zenith)
 The kite flies from the zenith (or --start-elevation deg, straight downwind) with its line at min_length.
 """
 
@@ -44,6 +46,7 @@ from kite_mj.wind import parse_wind
 
 STATIONS = {"default": {}, "field": FIELD_STATION, "field75": {**FIELD_STATION, "max_length": 75.0},
             "field100": {**FIELD_STATION, "min_length": 50.0, "max_length": 100.0, "reel_in_speed": 2.25}}
+STATIONS["field100-wind"] = {**STATIONS["field100"], "reel_in_wind_ratio": 0.28}
 
 
 def baselines(kite, task, settings: dict | None = None):

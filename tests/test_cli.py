@@ -1,3 +1,4 @@
+import math
 import os
 import pathlib
 import shutil
@@ -403,3 +404,24 @@ def test_a_pumping_stroke_beyond_the_kites_lines_builds_the_kite_on_longer_lines
     config = EvolutionConfig(task="pumping", task_options={"min_length": 50.0, "max_length": 100.0},
                              kite="pumping-implicit", fitness="power", trial_seconds=180.0)
     assert Evolution(config, tmp_path / "run").kite.geometry.line_length == 50.0
+
+
+def test_a_controller_flies_from_where_it_was_evolved_to_start(tmp_path, capsys):
+    """fly and assess start a controller evolved from a fixed AZ,EL there unless --start says otherwise
+    (a long-stroke pumping run starts at 45 deg; flown from the zenith it would be judged on another task)."""
+    from kite_mj.controllers import NetworkSpec, save_controller
+
+    spec = NetworkSpec()
+    save_controller(tmp_path / "c.json", spec, np.zeros(spec.genome_size), evolved_under={"start": "0,45"})
+    height = {}
+    for start in (None, "zenith"):
+        out = tmp_path / f"{start}.npz"
+        assert main(["fly", "--controller", str(tmp_path / "c.json"), "--duration", "0.1", "--out", str(out)]
+                    + (["--start", start] if start else [])) == 0
+        with np.load(out) as z:
+            centre = z["positions"][0, 0].mean(axis=0)
+        height[start] = math.degrees(math.asin(centre[2] / np.linalg.norm(centre)))
+    assert height[None] == pytest.approx(45.0, abs=1.0) and height["zenith"] > 80.0
+    assert "start: 0,45" in capsys.readouterr().err
+    assert main(["assess", "--controller", str(tmp_path / "c.json"), "--traces", "1", "--duration", "0.2"]) == 0
+    assert "from its own start" in capsys.readouterr().out

@@ -186,6 +186,14 @@ def test_the_reel_in_band_scales_with_the_dynamic_pressure():
     assert fastest[16.0] == pytest.approx(-c.reel_in_speed, abs=1e-9)
 
 
+def test_the_reel_in_speed_follows_the_wind_with_reel_in_wind_ratio():
+    # at most ratio x wind (a lull slows the reel-in), never above reel_in_speed (a gust does not speed it)
+    for ratio, wind, expected in ((0.28, 5.0, 1.4), (0.28, 8.0, 2.24), (0.28, 16.0, 2.25), (0.0, 5.0, 2.25)):
+        c = PumpingConfig(max_length=35.0, reel_in_speed=2.25, reel_in_wind_ratio=ratio)
+        out, _ = _station(c, tension=1000.0, retraction_tension=100.0, wind_speed=wind, steps=6000)
+        assert out[out[:, 2] == 1, 1].min() == pytest.approx(-expected, abs=1e-9)
+
+
 def test_the_transition_holds_the_winch_before_the_reel_in():
     c = PumpingConfig(transition_time=2.0)
     out, _ = _station(c, tension=1000.0, retraction_tension=100.0, steps=8000)
@@ -226,6 +234,7 @@ def test_a_stalled_stroke_ends_after_stall_time():
     ({"transition_time": -1.0}, "transition_time"),
     ({"stall_time": -1.0}, "stall_time"),
     ({"retraction_reference_wind": -8.0}, "retraction_reference_wind"),
+    ({"reel_in_wind_ratio": -0.1}, "reel_in_wind_ratio"),
 ])
 def test_bad_station_settings_are_named(options, message):
     with pytest.raises(ValueError, match=message):

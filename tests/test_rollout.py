@@ -188,3 +188,12 @@ def test_fixed_commands_send_the_same_commands_to_every_kite():
     assert policy(0.0, np.zeros((3, 8))).tolist() == [[0.1, 0.5]] * 3
     with pytest.raises(ValueError, match="commands must be in"):
         FixedCommands(0.0, 0.6)
+
+
+def test_start_pose_is_a_pose_only_for_a_fixed_start(kite):
+    from kite_mj.rollout import start_pose
+
+    assert start_pose(kite, "zenith") is None and start_pose(kite, "random") is None
+    assert np.array_equal(start_pose(kite, "10,45"), start_positions(kite, math.radians(10), math.radians(45)))
+    with pytest.raises(ValueError, match="start must be zenith, random or AZIMUTH,ELEVATION"):
+        start_pose(kite, "45")

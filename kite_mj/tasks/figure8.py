@@ -55,17 +55,20 @@ class Figure8Task:
     bar = "robust figure-eights"
     fitness_unit = "N"  # mean line force
 
-    def held_out(self, kite, spec, genome, traces: int, seconds: float) -> dict:
-        """The held-out test battery (kite_mj.assess.battery): gusty, light, storm and fig5 traces."""
+    def held_out(self, kite, spec, genome, traces: int, seconds: float, qpos0=None) -> dict:
+        """The held-out test battery (kite_mj.assess.battery): gusty, light, storm and fig5 traces, each from
+        the zenith as the paper's tests, whatever qpos0 (a run's start) says."""
         from kite_mj.assess import battery
 
         return battery(kite, spec, genome, traces)
 
-    def assessment_lines(self, kite, spec, genome, wind, traces: int, seconds: float, progress=None) -> list[str]:
-        """kite-mj assess: the controller on `traces` fresh traces of `wind`."""
+    def assessment_lines(self, kite, spec, genome, wind, traces: int, seconds: float, progress=None,
+                         qpos0=None) -> list[str]:
+        """kite-mj assess: the controller on `traces` fresh traces of `wind`, from qpos0 (None: the zenith)."""
         from kite_mj.assess import assess
 
-        return assess(kite, spec, genome, wind, traces=traces, seconds=seconds, progress=progress).lines()
+        return assess(kite, spec, genome, wind, traces=traces, seconds=seconds, progress=progress,
+                      qpos0=qpos0).lines()
 
     def adapt(self, policy, what: str, spec=None):
         """A steering policy flies this task as it is."""

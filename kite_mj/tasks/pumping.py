@@ -14,7 +14,8 @@ Per step, for each kite still flying (kernel `ground_station`):
                  scaled by the tension from 0 at traction_force to 1 at twice
                  it (a force limit as in WinchControllers.jl: the winch pays
                  out no line the kite does not pull hard for), until L_max;
-      retraction (phase 1): reel in at reel_in_speed, scaled by the tension
+      retraction (phase 1): reel in at reel_in_speed (or reel_in_wind_ratio x
+                 wind speed, if that is less), scaled by the tension
                  from 0 at min_force to 1 at twice it (the lower force limit:
                  reeling in slack line would let the depowered kite overfly
                  the zenith and fall) and from 1 at retraction_force to 0 at
@@ -147,6 +148,12 @@ class PumpingConfig:
     # (Luchsinger 2013's reel-in force is q A C_D,i (1 + 2 f cos b + f^2); KiteControllers.jl holds a
     # fixed f_reelin). 0: the fixed band above.
     retraction_reference_wind: float = 0.0
+    # A reel-in speed that follows the wind: at most reel_in_wind_ratio x the anemometer's wind (and never
+    # above reel_in_speed); 0: off. Why: a depowered kite that keeps lift holds the window's downwind side
+    # only while its reel-in factor v_in / v_w stays below 1 / kappa, kappa its depowered L/D
+    # (kite_mj.references), so a fixed reel-in speed that is safe at 8 m/s carries it over the zenith in a
+    # lull. 0.28: the paper kite's measured bound at 8 m/s, 2.25 m/s (docs/power.md, "Depower").
+    reel_in_wind_ratio: float = 0.0
     # A transition phase: after the reel-out the winch holds still for transition_time s (the
     # quasi-steady model of Schelbergen & Schmehl 2020 holds zero reel speed in transitions;
     # KiteControllers.jl lets the kite climb to its reel-in elevation first) while the network or
@@ -207,7 +214,8 @@ class PumpingConfig:
             problems.append(f"reel_out_law must be one of {', '.join(REEL_OUT_LAWS)}, got {self.reel_out_law!r}")
         if not 0 <= self.force_low < self.force_high:
             problems.append(f"need 0 <= force_low < force_high, got {self.force_low}, {self.force_high}")
-        for name in ("speed_at_high", "retraction_reference_wind", "transition_time", "stall_time"):
+        for name in ("speed_at_high", "retraction_reference_wind", "reel_in_wind_ratio", "transition_time",
+                     "stall_time"):
             if not getattr(self, name) >= 0:
                 problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
         if not 0 <= self.reel_out_factor <= 1:
@@ -259,7 +267,7 @@ STATE = ("steer", "depower", "length", "speed", "phase", "power", "tension", "en
 PARAMS = ("dt", "gain", "throw", "depower_max", "reel_out_factor", "max_factor", "n_outputs", "min_force",
           "reel_in_speed", "max_out", "max_in", "acceleration", "min_length", "max_length", "rear_offset",
           "traction_force", "retraction_force", "reel_out_law", "force_low", "force_high", "speed_at_high",
-          "retraction_reference_wind", "transition_time", "stall_time")
+          "retraction_reference_wind", "transition_time", "stall_time", "reel_in_wind_ratio")
 
 
 @numba.njit(cache=True, nogil=True)
@@ -292,8 +300,8 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
      acceleration, min_length, max_length, rear_offset, traction_force, retraction_force) = (
         params[0], params[1], params[2], params[3], params[4], params[5], int(params[6]), params[7], params[8],
         params[9], params[10], params[11], params[12], params[13], params[14], params[15], params[16])
-    force_law, force_low, force_high, speed_at_high, reference_wind, transition_time, stall_time = (
-        params[17] == 1.0, params[18], params[19], params[20], params[21], params[22], params[23])
+    force_law, force_low, force_high, speed_at_high, reference_wind, transition_time, stall_time, wind_ratio = (
+        params[17] == 1.0, params[18], params[19], params[20], params[21], params[22], params[23], params[24])
     for i in range(command.shape[0]):
         s = state[i]
         if not flying[i]:
@@ -330,7 +338,8 @@ def ground_station(command, flying, wind, tensions, params, front_ids, rear_ids,
             band = retraction_force
             if reference_wind > 0.0:
                 band *= (wind_speed / reference_wind) ** 2
-            target = -reel_in_speed * _unit(total / min_force - 1.0) * _unit(2.0 - total / band)
+            cap = min(reel_in_speed, wind_ratio * wind_speed) if wind_ratio > 0.0 else reel_in_speed
+            target = -cap * _unit(total / min_force - 1.0) * _unit(2.0 - total / band)
         step = acceleration * dt
         speed += min(max(target - speed, -step), step)
         speed = min(max(speed, -max_in), max_out)
@@ -499,21 +508,26 @@ class PumpingTask:
 
         return all(succeeded(f) for f in assessment["flights"][:self.bar_traces])
 
-    def held_out(self, kite, spec, genome, traces: int, seconds: float) -> dict:
-        """Net power on unseen gusty traces of the trial's length, seeded from TEST_SEED."""
+    def held_out(self, kite, spec, genome, traces: int, seconds: float, qpos0=None) -> dict:
+        """Net power on unseen gusty traces of the trial's length, seeded from TEST_SEED, from the start pose
+        qpos0 (None: the zenith)."""
         from kite_mj.power import assess_pumping
         from kite_mj.wind import parse_wind
 
-        return assess_pumping(kite, spec, genome, self, parse_wind("gusty"), traces, seconds, first_seed=TEST_SEED)
+        return assess_pumping(kite, spec, genome, self, parse_wind("gusty"), traces, seconds, first_seed=TEST_SEED,
+                              qpos0=qpos0)
 
-    def assessment_lines(self, kite, spec, genome, wind, traces: int, seconds: float, progress=None) -> list[str]:
-        """kite-mj assess: the controller on `traces` fresh traces of `wind`, its power and cycles."""
+    def assessment_lines(self, kite, spec, genome, wind, traces: int, seconds: float, progress=None,
+                         qpos0=None) -> list[str]:
+        """kite-mj assess: the controller on `traces` fresh traces of `wind`, its power and cycles, from the
+        start pose qpos0 (None: the zenith)."""
         from kite_mj.power import assess_pumping, assessment_lines
 
         if spec.n_inputs != len(self.input_names):
             raise ValueError(f"a controller with {spec.n_inputs} inputs is not a pumping controller; "
                              "fly it with kite-mj fly --task pumping for the baseline")
-        return assessment_lines(assess_pumping(kite, spec, genome, self, wind, traces, seconds, progress=progress))
+        return assessment_lines(assess_pumping(kite, spec, genome, self, wind, traces, seconds, progress=progress,
+                                               qpos0=qpos0))
 
     def adapt(self, policy, what: str, spec=None):
         """A figure-eight steering (5 inputs) flies as the hand-made baseline: it steers in traction,
@@ -572,7 +586,7 @@ class PumpingRun:
                   "retraction_force": c.retraction_force, "reel_out_law": REEL_OUT_LAWS.index(c.reel_out_law),
                   "force_low": c.force_low, "force_high": c.force_high, "speed_at_high": c.speed_at_high,
                   "retraction_reference_wind": c.retraction_reference_wind, "transition_time": c.transition_time,
-                  "stall_time": c.stall_time}
+                  "stall_time": c.stall_time, "reel_in_wind_ratio": c.reel_in_wind_ratio}
         self.params = np.array([float(values[name]) for name in PARAMS])
         self.front_ids, self.rear_ids = ids[:2].copy(), ids[2:].copy()
         self.state = np.zeros((n, len(STATE)))
