@@ -4,7 +4,7 @@
 
 For each run (a CMA-ES run directory, finished or not): pycma's mean (xfavorite, in the gene box) is
 flown on `traces` gusty 180 s traces from kite_mj.tasks.pumping.TEST_SEED, as every pumping assessment
-(kite_mj.power.assess_pumping); prints whole-cycle and net power, crash rate, cycles and the ledger's
+(kite_mj.power.assess_pumping), from the run's start (its fixed AZ,EL, else the zenith); prints whole-cycle and net power, crash rate, cycles and the ledger's
 worst residual. --zero also flies the zero genome on the same task (on a guided task: the baseline).
 """
 
@@ -18,6 +18,7 @@ import numpy as np
 from kite_mj.checkpoint import CheckpointError
 from kite_mj.evolve import Evolution
 from kite_mj.power import assess_pumping
+from kite_mj.rollout import start_pose
 from kite_mj.tasks.pumping import TEST_SEED
 from kite_mj.wind import parse_wind
 
@@ -42,7 +43,7 @@ def main(argv=None) -> int:
             (f"mean at generation {evo.generation}", mean)]
         for name, genome in genomes:
             s = assess_pumping(evo.kite, evo.spec, genome, evo.task, parse_wind("gusty"), a.traces, 180.0,
-                               first_seed=TEST_SEED)
+                               first_seed=TEST_SEED, qpos0=start_pose(evo.kite, evo.config.start))
             print(f"{run}, {name}: whole cycles {s['cycle_power_mean']:.0f} W, net {s['net_power_mean']:.0f} W, "
                   f"crash rate {s['crash_rate']:.2f}, cycles {s['cycles']:.2f}, ledger worst "
                   f"{100 * s['ledger_residual_fraction_max']:+.2f} %", flush=True)
