@@ -205,8 +205,8 @@ def _start(text: str | None, kite, controller: str | None = None):
         try:  # two numbers (evolve's random start is no start for one flight)
             _, _ = (float(v) for v in text.split(","))
         except ValueError:
-            raise ValueError(f"--start for one flight must be zenith or AZIMUTH,ELEVATION in degrees, "
-                             f"got {text!r}") from None
+            raise ValueError(f"--start must be zenith or AZIMUTH,ELEVATION in degrees (random is evolve's "
+                             f"alone), got {text!r}") from None
     return start_pose(kite, text or "zenith")  # (and its range check)
 
 

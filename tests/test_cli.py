@@ -121,8 +121,11 @@ def test_evolve_then_resume_then_fly_the_champion(tmp_path, capsys):
     (["fly", "--dureation", "3"], "kite-mj fly: error: unrecognized arguments: --dureation 3 (see kite-mj fly --help)"),
     (["fly", "--seed", "-1"], "argument --seed: must be >= 0, got -1"),
     (["fly", "--controller", "missing.json"], "cannot read controller"),
-    (["fly", "--start", "10"], "--start for one flight must be zenith or AZIMUTH,ELEVATION in degrees, got '10'"),
-    (["fly", "--start", "random"], "--start for one flight must be zenith or AZIMUTH,ELEVATION in degrees, got 'random'"),
+    (["fly", "--start", "10"], "--start must be zenith or AZIMUTH,ELEVATION in degrees (random is evolve's alone), "
+                               "got '10'"),
+    (["fly", "--start", "random"], "--start must be zenith or AZIMUTH,ELEVATION in degrees (random is evolve's "
+                                   "alone), got 'random'"),
+    (["assess", "--controller", "c.json", "--start", "10"], "--start must be zenith or AZIMUTH,ELEVATION"),
     (["analyze", "missing.npz"], "no flight file missing.npz"),
     (["analyze", "notes.txt"], "notes.txt is not a flight record"),
     (["render", "notes.txt"], "notes.txt is not a flight record"),
