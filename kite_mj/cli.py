@@ -481,6 +481,21 @@ def cmd_report(args) -> int:
     return 0
 
 
+def _same_run(directory: pathlib.Path, config, single_stage: bool) -> None:
+    """Refuse (ValueError) unless the run in `directory` was started with `config` (and staged as this
+    command would stage it): rerunning the command that started a run carries it on, any other is refused."""
+    from kite_mj import rundir
+    from kite_mj.stages import stage_configs
+
+    staged = len(stage_configs(config)) > 1 and not single_stage
+    recorded = rundir.recorded_config(directory).to_dict()
+    differ = sorted(k for k, v in config.to_dict().items() if recorded.get(k) != v)
+    if differ or rundir.is_staged(directory) != staged:
+        what = f"its {', '.join(differ)} differ" if differ else "it was staged otherwise (--single-stage)"
+        raise ValueError(f"{directory} already holds a run started with other settings ({what}): resume it with "
+                         f"--resume {directory}, or choose another --out")
+
+
 def cmd_evolve(args) -> int:
     from kite_mj import rundir
     from kite_mj.checkpoint import CheckpointError
@@ -511,6 +526,12 @@ def cmd_evolve(args) -> int:
             task_defaults = ("kite", "fitness", "trial_seconds", "champion_traces")
             base = {k: v for k, v in base.items() if k not in task_defaults}
         config = EvolutionConfig.from_dict({**base, **overrides}, source="options")
+        if not args.force and rundir.holds_run(pathlib.Path(args.out)):
+            _same_run(pathlib.Path(args.out), config, args.single_stage)  # or a clear error
+            print(f"{args.out} holds this run, started before with the same settings: resuming it "
+                  f"(as --resume {args.out})")
+            return cmd_evolve(argparse.Namespace(**{**vars(args), "resume": args.out, "config": None,
+                                                    "single_stage": False, **{name: None for name in overrides}}))
         rundir.check_new(pathlib.Path(args.out), args.force)
         from kite_mj.geometry import kite_geometry
 

@@ -91,8 +91,33 @@ def test_evolve_then_resume_then_fly_the_champion(tmp_path, capsys):
     assert main(["plot", str(run)]) == 0 and (run / "fitness.png").exists()
     assert main(["fly", "--controller", str(run / "champion.json"), "--duration", "1", "--out",
                  str(tmp_path / "c.npz")]) == 0
-    assert main(args) == 2  # the run directory is taken
-    assert "already holds a run" in capsys.readouterr().err
+
+
+def test_the_command_that_started_a_run_carries_it_on(tmp_path, capsys, monkeypatch):
+    """Rerunning the command that started a run resumes it (the README's main command, run again after a
+    stop, picks up where it stopped); a command with other settings is refused and the run kept."""
+    from kite_mj.evolve import Evolution
+
+    run = tmp_path / "run"
+    args = ["evolve", "--out", str(run), "--population", "4", "--generations", "2", "--trial-seconds", "0.5",
+            "--champion-traces", "1"]
+    save = Evolution.save
+
+    def save_then_stop(self):  # Ctrl-C just after generation 1's checkpoint
+        save(self)
+        if self.generation == 1:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(Evolution, "save", save_then_stop)
+    assert main(args) == 130
+    monkeypatch.undo()
+    assert len((run / "log.csv").read_text().splitlines()) == 2 and not (run / "champion.json").exists()
+    capsys.readouterr()
+    assert main(args) == 0
+    assert "holds this run" in capsys.readouterr().out
+    assert len((run / "log.csv").read_text().splitlines()) == 3 and (run / "champion.json").exists()
+    assert main(args + ["--seed", "2"]) == 2
+    assert "started with other settings (its seed differ" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("argv, message", [

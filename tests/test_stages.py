@@ -95,8 +95,9 @@ def test_evolve_runs_the_pumping_stages_and_resumes_them(tmp_path, capsys, short
     assert (out / "champion.json").read_text() == (out / "stage2" / "champion.json").read_text()
     assert main(["plot", str(out)]) == 0 and (out / "fitness.png").stat().st_size > 10_000
     assert _fitness_unit(out) == "W" and _fitness_unit(out / "stage1") == "W"
-    assert main(argv) == 2 and "already holds a run" in capsys.readouterr().err
-    assert main(argv + ["--single-stage"]) == 2 and "already holds a run" in capsys.readouterr().err
+    capsys.readouterr()
+    assert main(argv) == 0 and "holds this run" in capsys.readouterr().out  # the same command carries it on
+    assert main(argv + ["--single-stage"]) == 2 and "staged otherwise" in capsys.readouterr().err
     assert main(["evolve", "--resume", str(out)]) == 0  # finished: nothing left but the summary
     assert "all 2 stages have finished" in capsys.readouterr().out
     assert main(["evolve", "--resume", str(out), "--generations", "5"]) == 2
